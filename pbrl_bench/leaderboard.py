@@ -1,0 +1,124 @@
+"""Aggregation of curves into N_p-to-ε leaderboards (paper Table 2 form)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from pbrl_bench.config import REFERENCE_ROWS
+
+GROUP = ["env", "dataset", "strategy", "labeller", "learner"]
+Z_95 = 1.96
+
+
+def mean_ci(values: pd.Series) -> tuple[float, float]:
+    """Mean and 95% normal half-width ``1.96·sd/√n`` (0 for a single value)."""
+    values = values.dropna().astype(float)
+    if values.empty:
+        return float("nan"), float("nan")
+    half = Z_95 * values.std(ddof=1) / np.sqrt(len(values)) if len(values) > 1 else 0.0
+    return float(values.mean()), float(half)
+
+
+def first_reaching(curve: pd.DataFrame, threshold: float) -> float:
+    """Smallest checkpoint ``n_prefs`` whose score ≥ threshold, NaN when never reached."""
+    hits = curve.loc[curve["score"] >= threshold, "n_prefs"]
+    return float(hits.min()) if len(hits) else float("nan")
+
+
+def per_seed(curves: pd.DataFrame, epsilon: float) -> pd.DataFrame:
+    """One row per (strategy trial, seed): N_p to ``100 − ε``, N_p to within ε of
+    ``pi-star-offline`` of the same (env, dataset, seed), and the final score."""
+    refs = curves[curves["strategy"].isin(REFERENCE_ROWS)]
+    offline = refs[refs["strategy"] == "pi-star-offline"].set_index(["env", "dataset", "seed"])["score"]
+    rows = []
+    runs = curves[~curves["strategy"].isin(REFERENCE_ROWS)]
+    for key, curve in runs.groupby([*GROUP, "seed"], sort=True):
+        record = dict(zip([*GROUP, "seed"], key))
+        curve = curve.sort_values("n_prefs")
+        off = offline.get((record["env"], record["dataset"], record["seed"]), np.nan)
+        record.update(
+            online=bool(curve["online"].iloc[0]),
+            np_to_eps=first_reaching(curve, 100 - epsilon),
+            np_to_offline=first_reaching(curve, off - epsilon) if np.isfinite(off) else np.nan,
+            final_score=float(curve["score"].iloc[-1]),
+            budget=int(curve["n_prefs"].max()),
+        )
+        rows.append(record)
+    return pd.DataFrame(rows)
+
+
+def _np_cell(values: pd.Series) -> str:
+    reached = values.notna().sum()
+    if reached * 2 <= len(values):
+        return f"✗ ({reached}/{len(values)})"
+    mean, half = mean_ci(values)
+    return f"{mean:.0f} ± {half:.0f} ({reached}/{len(values)})"
+
+
+def _score_cell(values: pd.Series) -> str:
+    mean, half = mean_ci(values)
+    return f"{mean:.1f} ± {half:.1f}"
+
+
+def summary(curves: pd.DataFrame, epsilon: float = 20.0) -> pd.DataFrame:
+    """The leaderboard as a frame: one row per (env, dataset, strategy, labeller, learner)."""
+    seeds = per_seed(curves, epsilon)
+    rows = []
+    for key, group in seeds.groupby(GROUP, sort=True):
+        record = dict(zip(GROUP, key))
+        record.update(
+            online=bool(group["online"].iloc[0]),
+            seeds=len(group),
+            budget=int(group["budget"].max()),
+            np_to_eps=_np_cell(group["np_to_eps"]),
+            np_to_offline=_np_cell(group["np_to_offline"]),
+            final_score=_score_cell(group["final_score"]),
+        )
+        rows.append(record)
+    refs = curves[curves["strategy"].isin(REFERENCE_ROWS)]
+    for key, group in refs.groupby(GROUP, sort=True):
+        record = dict(zip(GROUP, key))
+        record.update(online=False, seeds=group["seed"].nunique(), budget=0, np_to_eps="",
+                      np_to_offline="", final_score=_score_cell(group["score"]))
+        rows.append(record)
+    frame = pd.DataFrame(rows)
+    if frame.empty:
+        return frame
+    frame["_ref"] = frame["strategy"].isin(REFERENCE_ROWS)
+    return frame.sort_values(["env", "dataset", "_ref", "online", "strategy"]).drop(columns="_ref")
+
+
+def to_markdown(curves: pd.DataFrame, epsilon: float = 20.0) -> str:
+    """Markdown leaderboard: per (env, dataset), strategies then reference rows.
+
+    Online strategies are marked *(online)*; ``✗ (k/n)`` means most seeds never
+    reached the target within the budget.
+    """
+    table = summary(curves, epsilon)
+    if table.empty:
+        return "No finished trials.\n"
+    lines = []
+    for (env, dataset), group in table.groupby(["env", "dataset"], sort=True):
+        refs = group[group["strategy"].isin(REFERENCE_ROWS)]
+        gap = refs.loc[refs["strategy"] == "pi-star-offline", "final_score"]
+        lines += [
+            f"## {env} — dataset `{dataset}`",
+            "",
+            f"`N_p` to reach a score of {100 - epsilon:g} (ε = {epsilon:g}), mean ± 95% CI over the "
+            "seeds that reached it (reached/seeds); `✗` when most seeds never did. "
+            f"`N_p` to within ε of `pi-star-offline` (score {gap.iloc[0] if len(gap) else 'n/a'}).",
+            "",
+            "| strategy | labeller | learner | N_p to ε | N_p to π*_offline − ε | final score | budget |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for _, row in group.iterrows():
+            name = f"{row.strategy} *(online)*" if row.online else row.strategy
+            if row.strategy in REFERENCE_ROWS:
+                name = f"*{row.strategy}* (reference)"
+            lines.append(
+                f"| {name} | {row.labeller} | {row.learner} | {row.np_to_eps} | "
+                f"{row.np_to_offline} | {row.final_score} | {row.budget or ''} |"
+            )
+        lines.append("")
+    return "\n".join(lines)

@@ -1,0 +1,81 @@
+"""Batches of reward-free trajectories and preference pairs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+SOURCES = ("offline", "simulated", "rollout")
+
+
+@dataclass(frozen=True)
+class Trajectories:
+    """A padded batch of ``N`` trajectories with at most ``H`` decisions.
+
+    observations: (N, H+1, *obs_shape); entries past ``lengths[i]`` repeat the last one.
+    actions: (N, H, *act_shape); entries at ``t >= lengths[i]`` are padding.
+    lengths: (N,) number of decisions actually taken.
+    source: provenance of the whole batch, one of ``SOURCES``.
+
+    There is deliberately no reward field: nothing downstream of the dataset
+    loader can read a reward from a trajectory.
+    """
+
+    observations: np.ndarray
+    actions: np.ndarray
+    lengths: np.ndarray
+    source: str
+
+    def __post_init__(self) -> None:
+        if self.source not in SOURCES:
+            raise ValueError(f"source must be one of {SOURCES}, got {self.source!r}")
+        n = len(self.lengths)
+        if self.observations.shape[0] != n or self.actions.shape[0] != n:
+            raise ValueError("observations, actions and lengths disagree on the batch size")
+        if self.observations.shape[1] != self.actions.shape[1] + 1:
+            raise ValueError("observations must have one more step than actions")
+
+    def __len__(self) -> int:
+        return len(self.lengths)
+
+    @property
+    def horizon(self) -> int:
+        return self.actions.shape[1]
+
+    @property
+    def mask(self) -> np.ndarray:
+        """(N, H) bool: True where a decision was taken."""
+        return np.arange(self.horizon)[None, :] < self.lengths[:, None]
+
+    def take(self, index: np.ndarray) -> Trajectories:
+        """The sub-batch ``index`` (any integer index array)."""
+        index = np.asarray(index)
+        return Trajectories(
+            self.observations[index], self.actions[index], self.lengths[index], self.source
+        )
+
+    @staticmethod
+    def concatenate(batches: list[Trajectories], source: str | None = None) -> Trajectories:
+        """Stack batches of equal horizon; ``source`` defaults to the first batch's."""
+        return Trajectories(
+            np.concatenate([b.observations for b in batches]),
+            np.concatenate([b.actions for b in batches]),
+            np.concatenate([b.lengths for b in batches]),
+            source or batches[0].source,
+        )
+
+
+@dataclass(frozen=True)
+class PreferencePairs:
+    """``N`` queries: ``first[i]`` against ``second[i]``."""
+
+    first: Trajectories
+    second: Trajectories
+
+    def __post_init__(self) -> None:
+        if len(self.first) != len(self.second):
+            raise ValueError("a preference batch needs as many first as second trajectories")
+
+    def __len__(self) -> int:
+        return len(self.first)

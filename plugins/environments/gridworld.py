@@ -1,0 +1,104 @@
+"""Gridworld (paper Appendix D, Fig. 8): 4×4 cells, 5 actions, horizon 10.
+
+Cell ``(row, col)`` is state ``4·row + col``; start (0, 0). Rewards: (3,3) +10;
+(0,2), (0,3), (1,2), (1,3) −1; (2,1) +20 but walled in on all four sides.
+A move goes in its direction w.p. 0.9 and the other 0.1 is shared equally by
+the other feasible directions; a direction that leaves the grid or crosses
+the wall is infeasible and its mass is shared equally among the feasible
+ones (so a move into a wall spreads all its mass over the feasible
+directions). ``stay`` keeps the cell w.p. 1.
+
+Dataset ``paper``: 150 episodes of the ε-optimal behaviour (ε = 0.1: the
+optimal time-dependent action w.p. 0.9, else uniform over the 5 actions).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pbrl_bench.tabular import TabularMDP, backward_induction
+from pbrl_bench.tabular_env import TabularEnvironment, register_gym
+
+SIZE = 4
+N_STATES = SIZE * SIZE
+ACTIONS = ("up", "left", "down", "right", "stay")
+MOVES = {0: (-1, 0), 1: (0, -1), 2: (1, 0), 3: (0, 1)}
+WALLED = (2, 1)
+REWARDS = {(3, 3): 10.0, (0, 2): -1.0, (0, 3): -1.0, (1, 2): -1.0, (1, 3): -1.0, (2, 1): 20.0}
+SUCCESS, EPSILON = 0.9, 0.1
+GYM_ID = "pbrl_bench/Gridworld-v0"
+
+
+def _target(cell: tuple[int, int], direction: int) -> tuple[int, int] | None:
+    """The cell a move reaches, or None when it leaves the grid or crosses the wall."""
+    r, c = cell[0] + MOVES[direction][0], cell[1] + MOVES[direction][1]
+    if not (0 <= r < SIZE and 0 <= c < SIZE) or WALLED in (cell, (r, c)):
+        return None
+    return r, c
+
+
+def move_probabilities(cell: tuple[int, int], direction: int) -> dict[tuple[int, int], float]:
+    """Next-cell distribution of a move from ``cell``."""
+    feasible = {d: t for d in MOVES if (t := _target(cell, d)) is not None}
+    if not feasible:
+        return {cell: 1.0}
+    if direction not in feasible:
+        return {t: 1.0 / len(feasible) for t in feasible.values()}
+    others = [d for d in feasible if d != direction]
+    probs = {feasible[direction]: SUCCESS if others else 1.0}
+    for d in others:
+        probs[feasible[d]] = probs.get(feasible[d], 0.0) + (1 - SUCCESS) / len(others)
+    return probs
+
+
+def gridworld_mdp() -> TabularMDP:
+    P = np.zeros((N_STATES, len(ACTIONS), N_STATES))
+    for s in range(N_STATES):
+        cell = divmod(s, SIZE)
+        P[s, 4, s] = 1.0
+        for a in MOVES:
+            for (r, c), p in move_probabilities(cell, a).items():
+                P[s, a, r * SIZE + c] += p
+    state_reward = np.zeros(N_STATES)
+    for (r, c), value in REWARDS.items():
+        state_reward[r * SIZE + c] = value
+    R = np.repeat(state_reward[:, None], len(ACTIONS), axis=1)
+    return TabularMDP(P, R, np.eye(N_STATES)[0], Gridworld.horizon)
+
+
+def make_gym_env():
+    from pbrl_bench.tabular import TabularEnv
+
+    return TabularEnv(gridworld_mdp())
+
+
+class Gridworld(TabularEnvironment):
+    name = "gridworld"
+    horizon = 10
+    r_max = 20.0
+    feature_dim = N_STATES
+    gym_id = GYM_ID
+    defaults = {
+        "batch_size": 4, "lambda_T": 0.5, "lambda_R": 0.1,
+        "transition_model": "mlp", "reward_model": "mlp",
+    }
+
+    def build_mdp(self) -> TabularMDP:
+        return gridworld_mdp()
+
+    def behaviour(self, variant: str):
+        mdp = self.tabular_mdp()
+        optimal, _ = backward_induction(mdp.P, mdp.expected_reward(), mdp.horizon)
+
+        def eps_optimal(observations: list[int], t: int, rng: np.random.Generator) -> int:
+            if rng.random() < EPSILON:
+                return int(rng.integers(len(ACTIONS)))
+            return int(optimal[t, observations[-1]])
+
+        return eps_optimal, 150
+
+    def describe(self, obs) -> str:
+        return "cell (%d, %d)" % divmod(int(obs), SIZE)
+
+
+register_gym(GYM_ID, "pbrl_bench_plugins.environments.gridworld:make_gym_env")

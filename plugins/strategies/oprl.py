@@ -1,0 +1,40 @@
+"""OPRL (Shin et al. 2022): queries over trajectories of the offline dataset."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pbrl_bench import ElicitationContext, ElicitationStrategy, PreferencePairs
+from pbrl_bench_plugins.strategies.pairing import most_uncertain, pair_up
+
+
+class OPRLUniform(ElicitationStrategy):
+    """Two distinct offline trajectories drawn uniformly at random per query."""
+
+    online = False
+
+    def select(self, context: ElicitationContext, n_pairs: int) -> PreferencePairs:
+        n = len(context.offline)
+        index = np.stack([context.rng.choice(n, size=2, replace=False) for _ in range(n_pairs)])
+        return pair_up(context.offline, index)
+
+
+class OPRLUncertainty(ElicitationStrategy):
+    """Per query: draw ``pool_size`` offline trajectories and ask about the pair of
+    largest preference uncertainty u_P among their ``pool_size·(pool_size−1)/2`` pairs."""
+
+    online = False
+
+    def __init__(self, pool_size: int = 10):
+        self.pool_size = pool_size
+
+    def select(self, context: ElicitationContext, n_pairs: int) -> PreferencePairs:
+        n = len(context.offline)
+        size = min(self.pool_size, n)
+        i, j = np.triu_indices(size, k=1)
+        chosen = []
+        for _ in range(n_pairs):
+            rows = context.rng.choice(n, size=size, replace=False)
+            candidates = np.stack([rows[i], rows[j]], axis=1)
+            chosen.append(most_uncertain(context, context.offline, candidates, 1)[0])
+        return pair_up(context.offline, np.stack(chosen))

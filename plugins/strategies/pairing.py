@@ -1,0 +1,51 @@
+"""Choosing pairs out of a pool of trajectories."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pbrl_bench import ElicitationContext, PreferencePairs, RewardEnsemble, Trajectories
+
+
+def pair_up(pool: Trajectories, index: np.ndarray) -> PreferencePairs:
+    """index: (N, 2) rows of ``pool`` -> the N pairs."""
+    return PreferencePairs(pool.take(index[:, 0]), pool.take(index[:, 1]))
+
+
+def cross_group_pairs(groups: np.ndarray) -> np.ndarray:
+    """(K, 2) every unordered pair (i < j) of pool rows whose ``groups`` (M,) differ."""
+    i, j = np.triu_indices(len(groups), k=1)
+    keep = groups[i] != groups[j]
+    return np.stack([i[keep], j[keep]], axis=1)
+
+
+def distinct_content_pairs(pool: Trajectories, candidates: np.ndarray) -> np.ndarray:
+    """Drop candidate pairs (K, 2) whose two trajectories are identical, and repeats of a
+    pair of trajectory contents (rollouts of near-deterministic policies often coincide)."""
+    keys = {}
+    content = np.empty(len(pool), np.int64)
+    for row in range(len(pool)):
+        n = int(pool.lengths[row])
+        key = (pool.observations[row, : n + 1].tobytes(), pool.actions[row, :n].tobytes())
+        content[row] = keys.setdefault(key, len(keys))
+    a, b = content[candidates[:, 0]], content[candidates[:, 1]]
+    pair_key = np.minimum(a, b) * len(keys) + np.maximum(a, b)
+    _, first = np.unique(pair_key, return_index=True)
+    keep = np.sort(first)
+    return candidates[keep[a[keep] != b[keep]]]
+
+
+def most_uncertain(
+    context: ElicitationContext, pool: Trajectories, candidates: np.ndarray, n_pairs: int
+) -> np.ndarray:
+    """The ``n_pairs`` rows of ``candidates`` (K, 2) with the largest u_P (ties: first)."""
+    returns = context.predicted_returns(pool)
+    u = RewardEnsemble.preference_uncertainty(returns[:, candidates[:, 0]], returns[:, candidates[:, 1]])
+    order = np.argsort(-u, kind="stable")
+    return candidates[order[:n_pairs]]
+
+
+def policy_rollout_pool(rollouts: list[Trajectories]) -> tuple[Trajectories, np.ndarray]:
+    """Stack per-policy rollouts; returns (pool, group (M,) = index of the policy)."""
+    groups = np.concatenate([np.full(len(r), k) for k, r in enumerate(rollouts)])
+    return Trajectories.concatenate(rollouts), groups

@@ -1,0 +1,77 @@
+"""Sim-OPRL (paper Algorithm 3): queries over rollouts simulated in the learned model.
+
+For every reward member ``R_i`` a policy optimal in ``T_hat`` for
+``R_i − λ_T·u_T`` (the near-optimal set ``Π_offline``); ``n_rollouts`` rollouts
+of each in the learned model; the batch is the ``n_pairs`` cross-policy pairs
+of largest preference uncertainty ``u_P`` (one simulation per batch).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pbrl_bench import ElicitationContext, ElicitationStrategy, Objective, PreferencePairs
+from pbrl_bench_plugins.strategies.pairing import (
+    cross_group_pairs,
+    distinct_content_pairs,
+    most_uncertain,
+    pair_up,
+    policy_rollout_pool,
+)
+
+
+class SimOPRL(ElicitationStrategy):
+    """Pessimistic in transitions, optimistic (max u_P) in preferences."""
+
+    online = False
+    rollout_pessimism = True
+    optimism = True
+    output_pessimism = True
+
+    def __init__(self, n_rollouts: int = 10):
+        self.n_rollouts = n_rollouts
+
+    def transition_coef(self, context: ElicitationContext) -> float:
+        return -context.lambda_T if self.rollout_pessimism else 0.0
+
+    def rollouts(self, context: ElicitationContext, policies):
+        return [context.simulate(policy, self.n_rollouts) for policy in policies]
+
+    def select(self, context: ElicitationContext, n_pairs: int) -> PreferencePairs:
+        policies = context.candidate_policies(self.transition_coef(context))
+        pool, groups = policy_rollout_pool(self.rollouts(context, policies))
+        candidates = distinct_content_pairs(pool, cross_group_pairs(groups))
+        if len(candidates) == 0:
+            candidates = cross_group_pairs(groups)
+        if self.optimism:
+            chosen = most_uncertain(context, pool, candidates, n_pairs)
+        else:
+            take = min(n_pairs, len(candidates))
+            chosen = candidates[context.rng.choice(len(candidates), size=take, replace=False)]
+        if len(chosen) < n_pairs:
+            extra = candidates[context.rng.choice(len(candidates), size=n_pairs - len(chosen))]
+            chosen = np.concatenate([chosen, extra])
+        return pair_up(pool, chosen)
+
+    def final_objective(self, context: ElicitationContext) -> Objective:
+        if self.output_pessimism:
+            return context.pessimistic_objective()
+        return context.pessimistic_objective(lambda_R=0.0, lambda_T=0.0)
+
+
+class SimOPRLNoOutputPessimism(SimOPRL):
+    """Ablation: the final policy maximises ``R_hat`` in ``T_hat`` with no penalties."""
+
+    output_pessimism = False
+
+
+class SimOPRLNoRolloutPessimism(SimOPRL):
+    """Ablation: ``Π_offline`` is built without the ``−λ_T·u_T`` penalty."""
+
+    rollout_pessimism = False
+
+
+class SimOPRLNoOptimism(SimOPRL):
+    """Ablation: a uniformly random cross-policy pair instead of the max-u_P one."""
+
+    optimism = False

@@ -64,13 +64,14 @@ def _seeds(seed: int) -> dict[str, np.random.Generator | int]:
 
 
 def _fit_transitions(env: Environment, settings: Settings, seed: int) -> Callable[[Trajectories], TabularModel]:
-    mdp_space = env.observation_space, env.action_space
-    if not all(hasattr(space, "n") for space in mdp_space):
+    """A fit function ``data -> TabularModel`` (PbOP calls it again on growing data)."""
+    spaces = env.observation_space, env.action_space
+    if not all(hasattr(space, "n") for space in spaces):
         raise PbrlBenchError(f"{env.name}: only enumerable (Discrete) spaces have a learned model yet")
 
     def fit(data: Trajectories) -> TabularModel:
         ensemble = TabularTransitionEnsemble(
-            int(mdp_space[0].n), int(mdp_space[1].n), kind=settings.transition_model, seed=seed
+            int(spaces[0].n), int(spaces[1].n), kind=settings.transition_model, seed=seed
         ).fit(data)
         return TabularModel(ensemble, env.horizon, env.r_max, env.features, env.feature_of)
 
@@ -156,7 +157,8 @@ def _elicit(config: TrialConfig, env: Environment, emit: Reporter) -> list[dict[
     offline = load_offline(env, config.dataset, config.seed)
     fit = _fit_transitions(env, settings, int(rngs["transitions"].integers(2**31)))
     rewards = RewardEnsemble(
-        env.feature_dim, kind=settings.reward_model, seed=int(rngs["rewards"].integers(2**31))
+        env.feature_dim, kind=settings.reward_model, scale=env.r_max,
+        seed=int(rngs["rewards"].integers(2**31)),
     )
     oracle = Oracle(env, labeller, config.budget, rngs["oracle"])
     args = (offline, fit(offline), rewards, learner)

@@ -17,10 +17,17 @@ class RewardEnsemble:
     """``E`` reward models ``R_i(features)``, each fit on a bootstrap of the preferences.
 
     kind: ``"linear"`` (no bias: a constant is not identifiable from preferences)
-    or ``"mlp"`` (2 hidden ReLU layers of width ``hidden``). Before any
-    preference the members keep their random initialisation. Every ``fit``
-    restarts from that initialisation, so a fit depends only on the data and
-    the bootstrap draw.
+    or ``"mlp"`` (2 hidden ReLU layers of width ``hidden``). Each member's output
+    is ``scale · g_i(features)``; with ``scale`` the environment's reward bound,
+    the untrained members disagree on the scale of plausible rewards (a prior
+    in reward units) rather than on the ±1/√F scale of a fresh network.
+
+    Every ``fit`` restarts from the members' initialisation and minimises the
+    bootstrap-weighted Bradley–Terry loss plus ``anchor/N · ‖θ_i − θ_i⁰‖²``
+    (anchored ensembles: MAP under a Gaussian prior centred on each member's
+    own initialisation). The anchor keeps the maximum-likelihood rewards
+    finite when the labels separate the data, and keeps the members apart
+    where no preference says anything.
     """
 
     def __init__(
@@ -31,14 +38,16 @@ class RewardEnsemble:
         hidden: int = 32,
         steps: int = 300,
         lr: float = 1e-2,
-        weight_decay: float = 1e-4,
+        anchor: float = 1.0,
         bootstrap: float = 0.9,
+        scale: float = 1.0,
         seed: int = 0,
     ):
         if kind not in REWARD_KINDS:
             raise ValueError(f"reward model must be one of {REWARD_KINDS}, got {kind!r}")
         self.feature_dim, self.kind, self.n_members = feature_dim, kind, n_members
-        self.steps, self.lr, self.weight_decay, self.bootstrap = steps, lr, weight_decay, bootstrap
+        self.steps, self.lr, self.anchor, self.bootstrap = steps, lr, anchor, bootstrap
+        self.scale = scale
         gen = torch.Generator().manual_seed(seed)
         layers = () if kind == "linear" else (hidden, hidden)
         self.net_ = EnsembleMLP(n_members, feature_dim, 1, layers, gen, bias=kind != "linear")
@@ -61,30 +70,36 @@ class RewardEnsemble:
         if n == 0:
             return self
         weights = torch.from_numpy(bootstrap_weights(n, self.n_members, self.bootstrap, rng))
-        f1, f2 = torch.as_tensor(first, dtype=torch.float32), torch.as_tensor(second, dtype=torch.float32)
-        m1, m2 = torch.as_tensor(first_mask, dtype=torch.float32), torch.as_tensor(second_mask, dtype=torch.float32)
+        # Evaluate the members once per distinct step feature and sum into returns:
+        # (2N·H, F) steps -> U unique rows, each step a (trajectory, row) index.
+        steps = np.concatenate([first[first_mask], second[second_mask]])
+        unique, row = np.unique(steps.reshape(len(steps), -1), axis=0, return_inverse=True)
+        owner = np.concatenate([np.nonzero(first_mask)[0], n + np.nonzero(second_mask)[0]])
+        inputs = torch.as_tensor(unique, dtype=torch.float32)
+        row_t, owner_t = torch.as_tensor(row.ravel()), torch.as_tensor(owner)
         y = torch.as_tensor(labels, dtype=torch.float32)
+        params = list(self.net_.parameters())
+        anchors = [self._init_state[k] for k, _ in self.net_.named_parameters()]
 
         def loss() -> torch.Tensor:
-            logits = self._returns(f1, m1) - self._returns(f2, m2)
+            per_row = self.scale * self.net_(inputs)[..., 0]
+            returns = torch.zeros(self.n_members, 2 * n).index_add_(1, owner_t, per_row[:, row_t])
+            logits = returns[:, :n] - returns[:, n:]
             nll = torch.nn.functional.binary_cross_entropy_with_logits(
                 logits, y.expand_as(logits), reduction="none"
             )
-            return ((weights * nll).sum(dim=1) / weights.sum(dim=1)).sum()
+            fit = ((weights * nll).sum(dim=1) / weights.sum(dim=1)).sum()
+            prior = sum(((p - p0) ** 2).sum() for p, p0 in zip(params, anchors))
+            return fit + self.anchor / n * prior
 
-        train(list(self.net_.parameters()), loss, self.steps, self.lr, self.weight_decay)
+        train(params, loss, self.steps, self.lr)
         return self
-
-    def _returns(self, feats: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        n, h, f = feats.shape
-        steps = self.net_(feats.reshape(n * h, f)).reshape(self.n_members, n, h)
-        return (steps * mask).sum(dim=-1)
 
     def step_rewards(self, feats: np.ndarray) -> np.ndarray:
         """feats: (..., F) -> (E, ...) reward of each member."""
         flat = torch.as_tensor(feats, dtype=torch.float32).reshape(-1, self.feature_dim)
         with torch.no_grad():
-            out = self.net_(flat)[..., 0].numpy()
+            out = self.scale * self.net_(flat)[..., 0].numpy()
         return out.reshape(self.n_members, *feats.shape[:-1])
 
     def returns(self, feats: np.ndarray, mask: np.ndarray) -> np.ndarray:

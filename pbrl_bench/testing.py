@@ -1,0 +1,489 @@
+"""Contract checks a plugin author can run on a plugin (as scikit-learn's ``check_estimator``).
+
+Each ``check_*`` function exercises one plugin kind against the contract of
+``DESIGN.md`` and raises :class:`AssertionError` with a one-line message naming
+the broken rule; it returns normally (or returns what it built) when the plugin
+conforms. Use them in a plugin's own test suite::
+
+    from pbrl_bench.testing import check_strategy
+
+    def test_my_strategy():
+        check_strategy(MyStrategy)
+
+The checks are fast (a few seconds each on a laptop CPU) and need no Ray.
+``check_strategy`` and ``check_learner`` use an installed tabular environment
+(``star-mdp`` by default); ``check_strategy`` builds its offline dataset into
+the dataset cache (``PBRL_BENCH_DATA``) when it is missing.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import math
+from collections.abc import Callable, Iterator
+from numbers import Real
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pandas as pd
+
+from pbrl_bench import registry
+from pbrl_bench.config import TrialConfig
+from pbrl_bench.datasets import check_variant, episodes_to_trajectories
+from pbrl_bench.environment import Environment
+from pbrl_bench.errors import PbrlBenchError
+from pbrl_bench.labeller import Labeller
+from pbrl_bench.learner import PolicyLearner
+from pbrl_bench.loop import run_trial
+from pbrl_bench.models.tabular_model import TabularModel
+from pbrl_bench.models.transition import TabularTransitionEnsemble
+from pbrl_bench.objective import Objective
+from pbrl_bench.policy import Policy, TabularPolicy
+from pbrl_bench.strategy import ElicitationContext, OnlineContext
+from pbrl_bench.tabular import TabularMDP, backward_induction, greedy_probs, policy_value
+from pbrl_bench.trajectories import PreferencePairs, Trajectories
+
+__all__ = ["check_environment", "check_labeller", "check_learner", "check_strategy", "check_suite"]
+
+FEATURE_OF = ("state-action", "next-state")
+
+
+def _fail(message: str) -> AssertionError:
+    return AssertionError(message)
+
+
+def _require(condition: Any, message: str) -> None:
+    if not condition:
+        raise _fail(message)
+
+
+# --------------------------------------------------------------------------- environments
+
+
+def check_environment(env: Environment) -> None:
+    """Check an :class:`~pbrl_bench.Environment` instance.
+
+    Checks the class attributes; that ``make()`` is a ``gymnasium.Env`` with
+    the plugin's spaces that replays exactly for a reset seed and a fixed
+    action sequence; the shapes of ``features`` ``(N, H, F)`` and ``reward``
+    ``(N, H)`` on batched inputs; that ``generate_episodes`` is deterministic
+    for a seed and its episodes have ``len(observations) == len(actions) + 1
+    <= horizon + 1``; and, when ``tabular_mdp()`` is not ``None``, that the
+    exact MDP is a proper distribution consistent with the spaces, the horizon,
+    ``r_max`` and the rewards the true environment pays.
+    """
+    label = f"environment {getattr(env, 'name', type(env).__name__)!r}"
+    _check_env_attributes(env, label)
+    _check_env_make(env, label)
+    _check_env_features(env, label)
+    _check_env_episodes(env, label)
+    mdp = env.tabular_mdp()
+    if mdp is not None:
+        _check_tabular_mdp(env, mdp, label)
+
+
+def _check_env_attributes(env: Environment, label: str) -> None:
+    for attr in ("name", "horizon", "r_max", "feature_dim", "feature_of", "dataset_variants"):
+        _require(hasattr(env, attr), f"{label}: missing class attribute {attr!r}")
+    _require(isinstance(env.name, str) and env.name, f"{label}: name must be a non-empty str")
+    for attr in ("horizon", "feature_dim"):
+        value = getattr(env, attr)
+        _require(
+            isinstance(value, int) and not isinstance(value, bool) and value > 0,
+            f"{label}: {attr} must be a positive int, got {value!r}",
+        )
+    _require(
+        isinstance(env.r_max, Real) and math.isfinite(env.r_max) and env.r_max > 0,
+        f"{label}: r_max must be a finite number > 0, got {env.r_max!r}",
+    )
+    _require(
+        env.feature_of in FEATURE_OF,
+        f"{label}: feature_of must be one of {FEATURE_OF}, got {env.feature_of!r}",
+    )
+    variants = env.dataset_variants
+    _require(
+        isinstance(variants, (tuple, list))
+        and len(variants) > 0
+        and all(isinstance(v, str) for v in variants),
+        f"{label}: dataset_variants must be a non-empty tuple of str, got {variants!r}",
+    )
+    _require(
+        isinstance(env.observation_space, gym.Space) and isinstance(env.action_space, gym.Space),
+        f"{label}: observation_space and action_space must be gymnasium spaces",
+    )
+
+
+def _replay(gym_env: gym.Env, action_space: gym.Space, horizon: int, seed: int) -> list[Any]:
+    """Observations and rewards of one episode for a reset seed and seeded random actions."""
+    space = copy.deepcopy(action_space)
+    space.seed(seed)
+    obs, _ = gym_env.reset(seed=seed)
+    trace = [np.asarray(obs)]
+    for _ in range(horizon):
+        obs, reward, terminated, truncated, _ = gym_env.step(space.sample())
+        trace += [np.asarray(obs), float(reward)]
+        if terminated or truncated:
+            break
+    return trace
+
+
+def _check_env_make(env: Environment, label: str) -> None:
+    first, second = env.make(), env.make()
+    try:
+        _require(isinstance(first, gym.Env), f"{label}: make() returned {type(first).__name__}, "
+                 "not a gymnasium.Env")
+        _require(first.observation_space == env.observation_space,
+                 f"{label}: make().observation_space {first.observation_space} differs from "
+                 f"env.observation_space {env.observation_space}")
+        _require(first.action_space == env.action_space,
+                 f"{label}: make().action_space {first.action_space} differs from "
+                 f"env.action_space {env.action_space}")
+        for seed in (0, 1):
+            a = _replay(first, env.action_space, env.horizon, seed)
+            b = _replay(second, env.action_space, env.horizon, seed)
+            _require(
+                len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b, strict=True)),
+                f"{label}: make() is not deterministic: two episodes with reset(seed={seed}) "
+                "and the same actions differ",
+            )
+            _require(env.observation_space.contains(a[0]),
+                     f"{label}: reset() observation {a[0]!r} is outside observation_space")
+    finally:
+        first.close()
+        second.close()
+
+
+def _samples(space: gym.Space, shape: tuple[int, ...], seed: int) -> np.ndarray:
+    space = copy.deepcopy(space)
+    space.seed(seed)
+    draws = np.stack([np.asarray(space.sample()) for _ in range(int(np.prod(shape)))])
+    return draws.reshape(*shape, *draws.shape[1:])
+
+
+def _check_env_features(env: Environment, label: str) -> None:
+    n, h = 3, min(env.horizon, 7)
+    obs = _samples(env.observation_space, (n, h), 0)
+    actions = _samples(env.action_space, (n, h), 1)
+    next_obs = _samples(env.observation_space, (n, h), 2)
+    features = np.asarray(env.features(obs, actions, next_obs))
+    _require(features.shape == (n, h, env.feature_dim),
+             f"{label}: features() of ({n}, {h}) inputs has shape {features.shape}, "
+             f"expected {(n, h, env.feature_dim)}")
+    _require(np.issubdtype(features.dtype, np.floating),
+             f"{label}: features() must be a float array, got dtype {features.dtype}")
+    _require(np.isfinite(features).all(), f"{label}: features() returned non-finite values")
+    rewards = np.asarray(env.reward(obs, actions, next_obs))
+    _require(rewards.shape == (n, h),
+             f"{label}: reward() of ({n}, {h}) inputs has shape {rewards.shape}, expected {(n, h)}")
+    _require(np.isfinite(rewards).all(), f"{label}: reward() returned non-finite values")
+
+
+def _concrete_variant(env: Environment) -> str:
+    """The first dataset variant that is a name rather than a pattern such as ``size-*``."""
+    for variant in env.dataset_variants:
+        if "*" not in variant:
+            return variant
+    raise _fail(f"environment {env.name!r}: every dataset variant is a pattern; "
+                "name at least one concrete variant")
+
+
+def _check_env_episodes(env: Environment, label: str) -> None:
+    variant = _concrete_variant(env)
+    runs = [env.generate_episodes(variant, seed=0) for _ in range(2)]
+    _require(len(runs[0]) > 0, f"{label}: generate_episodes({variant!r}, 0) returned no episodes")
+    _require(len(runs[0]) == len(runs[1]),
+             f"{label}: generate_episodes({variant!r}, 0) is not deterministic (episode counts)")
+    for i, (a, b) in enumerate(zip(*runs, strict=True)):
+        obs, actions = np.asarray(a.observations), np.asarray(a.actions)
+        _require(np.array_equal(obs, np.asarray(b.observations))
+                 and np.array_equal(actions, np.asarray(b.actions)),
+                 f"{label}: generate_episodes({variant!r}, 0) is not deterministic "
+                 f"(episode {i} differs between two calls)")
+        _require(1 <= len(actions) <= env.horizon and len(obs) == len(actions) + 1,
+                 f"{label}: episode {i} of {variant!r} has {len(obs)} observations and "
+                 f"{len(actions)} actions; expected len(actions)+1 observations, "
+                 f"1 <= len(actions) <= horizon={env.horizon}")
+
+
+def _check_tabular_mdp(env: Environment, mdp: TabularMDP, label: str) -> None:
+    P = np.asarray(mdp.P)
+    _require(P.ndim == 3 and P.shape[0] == P.shape[2],
+             f"{label}: tabular_mdp().P must have shape (S, A, S), got {P.shape}")
+    S, A = P.shape[:2]
+    _require((P >= 0).all() and np.allclose(P.sum(axis=-1), 1.0, atol=1e-8),
+             f"{label}: tabular_mdp().P rows must be distributions (>= 0, summing to 1)")
+    R = np.asarray(mdp.R)
+    _require(R.shape in ((S, A), (S, A, S)),
+             f"{label}: tabular_mdp().R must have shape {(S, A)} or {(S, A, S)}, got {R.shape}")
+    _require(np.isfinite(R).all() and np.abs(R).max() <= env.r_max * (1 + 1e-9),
+             f"{label}: tabular_mdp().R must be finite with |R| <= r_max={env.r_max}")
+    init = np.asarray(mdp.init)
+    _require(init.shape == (S,) and (init >= 0).all() and np.isclose(init.sum(), 1.0),
+             f"{label}: tabular_mdp().init must be a distribution of shape {(S,)}")
+    _require(mdp.horizon == env.horizon,
+             f"{label}: tabular_mdp().horizon={mdp.horizon} differs from horizon={env.horizon}")
+    _require(mdp.terminal is None or np.asarray(mdp.terminal).shape == (S,),
+             f"{label}: tabular_mdp().terminal must be None or of shape {(S,)}")
+    for space, n, what in ((env.observation_space, S, "states"), (env.action_space, A, "actions")):
+        _require(not isinstance(space, gym.spaces.Discrete) or space.n == n,
+                 f"{label}: tabular_mdp() has {n} {what} but the space has {space}")
+    # The exact MDP must pay what env.reward() pays along the generated episodes.
+    for i, episode in enumerate(env.generate_episodes(_concrete_variant(env), seed=0)[:20]):
+        obs, actions = np.asarray(episode.observations), np.asarray(episode.actions)
+        table = mdp.R[obs[:-1], actions] if mdp.R.ndim == 2 else mdp.R[obs[:-1], actions, obs[1:]]
+        paid = np.asarray(env.reward(obs[:-1], actions, obs[1:]))
+        _require(np.allclose(table, paid),
+                 f"{label}: reward() along episode {i} differs from tabular_mdp().R")
+
+
+# --------------------------------------------------------------------------- strategies
+
+
+@contextlib.contextmanager
+def _registered(kind: str, factory: Callable) -> Iterator[str]:
+    """Register ``factory`` under a temporary name for the duration of the check.
+
+    :func:`pbrl_bench.run_trial` resolves plugins by name, so the (wrapped)
+    factory is added to the process-wide registry and removed afterwards.
+    """
+    plugins = registry.registry()[kind]
+    name = f"pbrl-bench-check/{getattr(factory, '__qualname__', type(factory).__name__)}"
+    plugins[name] = registry.PluginInfo(kind, name, factory, "pbrl_bench.testing", "0")
+    try:
+        yield name
+    finally:
+        plugins.pop(name, None)
+
+
+_RAISED = object()  # placeholder of a select() call that raised
+
+
+def _recording(factory: Callable, calls: list[tuple[Any, int, Any]]) -> Callable:
+    """A factory whose strategies record every ``(context, n_pairs, returned)`` of ``select``."""
+
+    def make(**params: Any) -> Any:
+        strategy = factory(**params)
+        select = strategy.select
+
+        def recorded(context: ElicitationContext, n_pairs: int) -> Any:
+            calls.append((context, n_pairs, _RAISED))
+            pairs = select(context, n_pairs)
+            calls[-1] = (context, n_pairs, pairs)
+            return pairs
+
+        strategy.select = recorded
+        return strategy
+
+    make.online = factory.online  # type: ignore[attr-defined]
+    make.__qualname__ = getattr(factory, "__qualname__", "strategy")
+    return make
+
+
+def _check_select_calls(label: str, online: bool, calls: list[tuple[Any, int, Any]]) -> None:
+    _require(calls, f"{label}: select() was never called")
+    for context, n_pairs, pairs in calls:
+        if pairs is _RAISED:
+            continue
+        _require(isinstance(pairs, PreferencePairs),
+                 f"{label}: select(context, {n_pairs}) returned {type(pairs).__name__}, "
+                 "expected PreferencePairs")
+        _require(len(pairs) == n_pairs,
+                 f"{label}: select(context, {n_pairs}) returned {len(pairs)} pairs, "
+                 f"expected exactly {n_pairs}")
+        expected = OnlineContext if online else ElicitationContext
+        exact = online or not isinstance(context, OnlineContext)
+        _require(isinstance(context, expected) and exact,
+                 f"{label}: online={online} strategy was handed a {type(context).__name__}")
+
+
+def check_strategy(
+    factory: Callable,
+    env_name: str = "star-mdp",
+    budget: int = 8,
+    seed: int = 0,
+    batch_size: int = 3,
+) -> pd.DataFrame:
+    """Check an elicitation-strategy factory (usually an ``ElicitationStrategy`` subclass).
+
+    ``factory.online`` must be a bool. Two trials of ``budget`` queries on
+    ``env_name`` with the same ``seed`` run through :func:`pbrl_bench.run_trial`
+    (batches of ``batch_size``, so the last batch is smaller whenever
+    ``budget % batch_size``); every ``select(context, n_pairs)`` must return
+    ``PreferencePairs`` of exactly ``n_pairs``, the context must be an
+    ``OnlineContext`` iff the strategy is online, the curve must have
+    non-decreasing ``n_prefs`` ending at ``budget`` and finite scores, and the
+    two curves must be identical. Returns the curve.
+    """
+    label = f"strategy {getattr(factory, '__qualname__', factory)!r}"
+    online = getattr(factory, "online", None)
+    _require(isinstance(online, bool), f"{label}: class attribute online must be a bool, "
+             f"got {online!r}")
+    curves = []
+    for _ in range(2):
+        calls: list[tuple[Any, int, Any]] = []
+        with _registered("strategy", _recording(factory, calls)) as name:
+            config = TrialConfig(env=env_name, strategy=name, budget=budget, seed=seed,
+                                 batch_size=batch_size)
+            try:
+                curve = run_trial(config)
+            except Exception as exc:
+                _check_select_calls(label, online, calls)
+                raise _fail(f"{label}: a {budget}-query trial on {env_name} raised "
+                            f"{type(exc).__name__}: {exc}") from exc
+        _check_select_calls(label, online, calls)
+        curves.append(curve)
+    curve = curves[0]
+    n_prefs = curve["n_prefs"].to_numpy()
+    _require(len(curve) > 0, f"{label}: the trial produced an empty curve")
+    _require((np.diff(n_prefs) >= 0).all(), f"{label}: n_prefs is not non-decreasing: {n_prefs}")
+    _require(n_prefs[-1] == budget, f"{label}: the curve ends at n_prefs={n_prefs[-1]}, "
+             f"not at the budget {budget}")
+    _require(np.isfinite(curve["score"].to_numpy(dtype=float)).all(),
+             f"{label}: the curve has non-finite scores")
+    _require((curve["online"] == online).all(),
+             f"{label}: the curve's online column is not {online}")
+    cols = ["n_prefs", "score", "value", "stderr"]
+    _require(curves[0][cols].equals(curves[1][cols]),
+             f"{label}: two trials with seed {seed} gave different curves:\n"
+             f"{curves[0][cols].to_string()}\nvs\n{curves[1][cols].to_string()}")
+    return curve
+
+
+# --------------------------------------------------------------------------- labellers
+
+
+def _dummy_pairs(n: int) -> PreferencePairs:
+    """``n`` pairs of one-step trajectories (state 0 -> 0); labellers judge by ``returns``."""
+    batch = Trajectories(np.zeros((n, 2), np.int64), np.zeros((n, 1), np.int64),
+                         np.ones(n, np.int64), "offline")
+    return PreferencePairs(batch, batch)
+
+
+def check_labeller(factory: Callable[..., Labeller]) -> None:
+    """Check a labeller factory (called with no arguments).
+
+    ``label(pairs, returns, rng)`` must give ``(N,)`` values in {0, 1}, the
+    same labels for the same ``rng`` seed, and prefer the higher of two
+    returns far apart (+100 vs −100) in at least 90% of 200 queries.
+    """
+    label = f"labeller {getattr(factory, '__qualname__', factory)!r}"
+    labeller = factory()
+    n = 200
+    pairs = _dummy_pairs(n)
+    returns = np.random.default_rng(0).normal(scale=3.0, size=(n, 2))
+    outcomes = [
+        np.asarray(labeller.label(pairs, returns, np.random.default_rng(7))) for _ in range(2)
+    ]
+    _require(outcomes[0].shape == (n,), f"{label}: label() of {n} pairs has shape "
+             f"{outcomes[0].shape}, expected ({n},)")
+    _require(np.isin(outcomes[0], (0, 1)).all(),
+             f"{label}: label() returned values outside {{0, 1}}")
+    _require(np.array_equal(outcomes[0], outcomes[1]),
+             f"{label}: label() is not deterministic for the same rng seed")
+    first_better = np.random.default_rng(1).random(n) < 0.5
+    far = np.where(first_better[:, None], [100.0, -100.0], [-100.0, 100.0])
+    labels = np.asarray(labeller.label(pairs, far, np.random.default_rng(2)))
+    agreement = float((labels == first_better).mean())
+    _require(agreement >= 0.9, f"{label}: preferred the higher return (+100 vs -100) in only "
+             f"{agreement:.0%} of {n} queries; expected >= 90%")
+
+
+# --------------------------------------------------------------------------- learners
+
+
+def _true_model(env: Environment, mdp: TabularMDP) -> TabularModel:
+    """A :class:`TabularModel` whose every ensemble member is the true MDP (u_T = 0)."""
+    S, A = mdp.n_states, mdp.n_actions
+    ensemble = TabularTransitionEnsemble(S, A, kind="counts", n_members=2)
+    ensemble.P_ = np.stack([mdp.P, mdp.P])
+    ensemble.mean_ = np.asarray(mdp.P)
+    ensemble.disagreement_ = np.zeros((S, A))
+    ensemble.init_ = np.asarray(mdp.init)
+    ensemble.terminal_ = mdp.terminal_mask
+    return TabularModel(ensemble, env.horizon, env.r_max, env.features, env.feature_of)
+
+
+def check_learner(factory: Callable[..., PolicyLearner], env_name: str = "star-mdp") -> None:
+    """Check a policy-learner factory (called with no arguments) on a tabular environment.
+
+    ``optimize`` must return a :class:`~pbrl_bench.Policy` in the learned
+    tabular model of a small dataset of ``env_name`` (and accept that policy
+    back as ``warm_start``), whose actions lie in the action space. Given the
+    *true* MDP as the model and the true reward table as the objective, a
+    learner returning a :class:`~pbrl_bench.TabularPolicy` must attain the
+    optimal value exactly (backward induction). A learner returning another
+    kind of policy (an approximate, e.g. SB3, learner) skips that exactness
+    check; it still has to accept a tabular model.
+    """
+    label = f"learner {getattr(factory, '__qualname__', factory)!r}"
+    env: Environment = registry.get("environment", env_name).factory()
+    mdp = env.tabular_mdp()
+    _require(mdp is not None, f"check_learner needs a tabular environment; {env_name!r} is not")
+    learner = factory()
+    episodes = env.generate_episodes(_concrete_variant(env), seed=0)
+    offline = episodes_to_trajectories(episodes, env.horizon)
+    ensemble = TabularTransitionEnsemble(mdp.n_states, mdp.n_actions, kind="counts", seed=0)
+    ensemble.fit(offline)
+    model = TabularModel(ensemble, env.horizon, env.r_max, env.features, env.feature_of)
+    objective = model.objective(base=mdp.expected_reward(model.P), transition_coef=-0.5)
+    rng = np.random.default_rng(0)
+    policy = learner.optimize(model, objective, seed=0)
+    _require(isinstance(policy, Policy), f"{label}: optimize() returned "
+             f"{type(policy).__name__}, not a pbrl_bench.Policy")
+    policy = learner.optimize(model, objective, warm_start=policy, seed=1)
+    _require(isinstance(policy, Policy), f"{label}: optimize(warm_start=...) returned "
+             f"{type(policy).__name__}, not a pbrl_bench.Policy")
+    start = np.flatnonzero(mdp.init)[:1]
+    action = np.asarray(policy.act(start, 0, rng))
+    _require(action.shape[:1] == (1,) and env.action_space.contains(action[0]),
+             f"{label}: the policy's act() gave {action!r}, not one action of {env.action_space}")
+
+    truth = _true_model(env, mdp)
+    policy = learner.optimize(truth, Objective(table=mdp.expected_reward()), seed=0)
+    _require(isinstance(policy, Policy), f"{label}: optimize() returned "
+             f"{type(policy).__name__}, not a pbrl_bench.Policy")
+    if not isinstance(policy, TabularPolicy):
+        return
+    actions, _ = backward_induction(mdp.P, mdp.expected_reward(), mdp.horizon, mdp.terminal)
+    best = policy_value(mdp, greedy_probs(actions, mdp.n_actions))
+    got = policy_value(mdp, policy.probs)
+    _require(np.isclose(got, best, rtol=1e-9, atol=1e-9),
+             f"{label}: in the true {env_name} MDP with the true reward the policy is worth "
+             f"{got:.6g}, the optimum is {best:.6g}")
+
+
+# --------------------------------------------------------------------------- suites
+
+
+def check_suite(path: str | Path) -> list[TrialConfig]:
+    """Check a suite file: it loads, expands, and every plugin name and parameter resolves.
+
+    Loads with :func:`pbrl_bench.suite.load_suite`, expands with
+    :func:`pbrl_bench.suite.expand`, checks every trial's dataset variant and
+    constructs its strategy, labeller and learner with the trial's parameters.
+    Returns the expanded trials.
+    """
+    from pbrl_bench.suite import expand, load_suite
+
+    try:
+        trials = expand(load_suite(Path(path)))
+        for trial in trials:
+            check_variant(registry.get("environment", trial.env).factory(), trial.dataset)
+    except PbrlBenchError as exc:
+        raise _fail(f"suite {path}: {exc}") from exc
+    for trial in trials:
+        plugins = [("labeller", trial.labeller, trial.labeller_params),
+                   ("learner", trial.learner, trial.learner_params)]
+        if trial.kind == "elicitation":
+            plugins.append(("strategy", trial.strategy, trial.strategy_params))
+        for kind, name, params in plugins:
+            try:
+                registry.get(kind, name).factory(**params)
+            except Exception as exc:
+                raise _fail(f"suite {path}: {kind} {name!r} rejects {kind}_params {params!r}: "
+                            f"{type(exc).__name__}: {exc}") from exc
+    _require(trials, f"suite {path}: expands to no trials")
+    return trials

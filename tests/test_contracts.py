@@ -1,0 +1,228 @@
+"""Every installed plugin passes the contract checks of ``pbrl_bench.testing``, and the
+checks themselves reject plugins that break the contract."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pbrl_bench
+from pbrl_bench import Labeller, PolicyLearner, TabularPolicy
+from pbrl_bench.testing import (
+    check_environment,
+    check_labeller,
+    check_learner,
+    check_strategy,
+    check_suite,
+)
+
+ENVIRONMENTS = pbrl_bench.environments()
+STRATEGIES = pbrl_bench.strategies()
+LABELLERS = pbrl_bench.labellers()
+LEARNERS = pbrl_bench.learners()
+SUITES = pbrl_bench.suites()
+
+
+def test_first_party_plugins_are_registered():
+    assert {"star-mdp", "gridworld"} <= set(ENVIRONMENTS)
+    assert {"oprl-uniform", "oprl-uncertainty", "sim-oprl", "pbop"} <= set(STRATEGIES)
+    assert {"bradley-terry", "deterministic"} <= set(LABELLERS)
+    assert "tabular-dp" in LEARNERS
+    assert {"smoke", "paper-tabular"} <= set(SUITES)
+
+
+@pytest.mark.parametrize("name", sorted(ENVIRONMENTS))
+def test_environment_contract(name):
+    check_environment(ENVIRONMENTS[name])
+
+
+@pytest.mark.parametrize("name", sorted(STRATEGIES))
+def test_strategy_contract(name):
+    curve = check_strategy(STRATEGIES[name])
+    assert curve["n_prefs"].tolist() == [0, 3, 6, 8]
+
+
+@pytest.mark.parametrize("name", sorted(LABELLERS))
+def test_labeller_contract(name):
+    check_labeller(LABELLERS[name])
+
+
+@pytest.mark.parametrize("env_name", ["star-mdp", "gridworld"])
+@pytest.mark.parametrize("name", sorted(LEARNERS))
+def test_learner_contract(name, env_name):
+    check_learner(LEARNERS[name], env_name=env_name)
+
+
+@pytest.mark.parametrize("name", sorted(SUITES))
+def test_suite_contract(name):
+    trials = check_suite(SUITES[name])
+    assert {t.kind for t in trials} == {"elicitation", "references"}
+
+
+# --------------------------------------------------------------- the checks can fail
+
+Uniform = STRATEGIES["oprl-uniform"]
+
+
+class TooFewPairs(Uniform):
+    def select(self, context, n_pairs):
+        pairs = super().select(context, n_pairs)
+        return pbrl_bench.PreferencePairs(pairs.first.take([0]), pairs.second.take([0]))
+
+
+class ReturnsNone(Uniform):
+    def select(self, context, n_pairs):
+        return None
+
+
+class OnlineNotBool(Uniform):
+    online = "no"
+
+
+class RaisesInSelect(Uniform):
+    def select(self, context, n_pairs):
+        raise RuntimeError("boom in select")
+
+
+def test_check_strategy_rejects_wrong_number_of_pairs():
+    with pytest.raises(AssertionError, match=r"returned 1 pairs, expected exactly 3"):
+        check_strategy(TooFewPairs)
+
+
+def test_check_strategy_rejects_non_pairs():
+    with pytest.raises(AssertionError, match=r"returned NoneType, expected PreferencePairs"):
+        check_strategy(ReturnsNone)
+
+
+def test_check_strategy_rejects_non_bool_online():
+    with pytest.raises(AssertionError, match="online must be a bool"):
+        check_strategy(OnlineNotBool)
+
+
+def test_check_strategy_reports_a_raising_strategy():
+    with pytest.raises(AssertionError, match="RuntimeError: boom in select"):
+        check_strategy(RaisesInSelect)
+
+
+def test_check_strategy_leaves_the_registry_as_it_was():
+    before = set(pbrl_bench.strategies())
+    check_strategy(Uniform, budget=2, batch_size=2)
+    with pytest.raises(AssertionError):
+        check_strategy(TooFewPairs)
+    assert set(pbrl_bench.strategies()) == before
+
+
+class Contrarian(Labeller):
+    def label(self, pairs, returns, rng):
+        return (returns[:, 0] < returns[:, 1]).astype(int)
+
+
+class GlobalCoin(Labeller):
+    def label(self, pairs, returns, rng):
+        return np.random.default_rng().integers(0, 2, len(returns))
+
+
+class Column(Labeller):
+    def label(self, pairs, returns, rng):
+        return (returns[:, :1] > returns[:, 1:]).astype(int)
+
+
+class Scores(Labeller):
+    def label(self, pairs, returns, rng):
+        return returns[:, 0] - returns[:, 1]
+
+
+@pytest.mark.parametrize(
+    "labeller, message",
+    [
+        (Contrarian, "preferred the higher return"),
+        (GlobalCoin, "not deterministic"),
+        (Column, "has shape"),
+        (Scores, "outside"),
+    ],
+)
+def test_check_labeller_rejects(labeller, message):
+    with pytest.raises(AssertionError, match=message):
+        check_labeller(labeller)
+
+
+class UniformLearner(PolicyLearner):
+    def optimize(self, model, objective, warm_start=None, seed=0):
+        return TabularPolicy.uniform(model.horizon, model.n_states, model.n_actions)
+
+
+class ArrayLearner(PolicyLearner):
+    def optimize(self, model, objective, warm_start=None, seed=0):
+        return np.zeros((model.horizon, model.n_states), int)
+
+
+def test_check_learner_rejects_a_suboptimal_learner():
+    with pytest.raises(AssertionError, match="the optimum is"):
+        check_learner(UniformLearner)
+
+
+def test_check_learner_rejects_a_non_policy():
+    with pytest.raises(AssertionError, match="not a pbrl_bench.Policy"):
+        check_learner(ArrayLearner)
+
+
+StarMDP = type(ENVIRONMENTS["star-mdp"])
+
+
+class LeakyP(StarMDP):
+    def build_mdp(self):
+        mdp = super().build_mdp()
+        return replace(mdp, P=mdp.P * 0.9)
+
+
+class ZeroHorizon(StarMDP):
+    horizon = 0
+
+
+class FlatFeatures(StarMDP):
+    def features(self, obs, actions, next_obs):
+        return np.asarray(obs, dtype=np.float32)
+
+
+class WrongHorizonMDP(StarMDP):
+    def build_mdp(self):
+        return replace(super().build_mdp(), horizon=3)
+
+
+class NoisyEpisodes(StarMDP):
+    def generate_episodes(self, variant, seed):
+        return super().generate_episodes(variant, int(np.random.default_rng().integers(1000)))
+
+
+@pytest.mark.parametrize(
+    "env, message",
+    [
+        (LeakyP, "rows must be distributions"),
+        (ZeroHorizon, "horizon must be a positive int"),
+        (FlatFeatures, "features"),
+        (WrongHorizonMDP, "horizon=3 differs"),
+        (NoisyEpisodes, "not deterministic"),
+    ],
+)
+def test_check_environment_rejects(env, message):
+    with pytest.raises(AssertionError, match=message):
+        check_environment(env())
+
+
+def test_check_suite_rejects_unknown_names(tmp_path: Path):
+    path = tmp_path / "bad.yaml"
+    path.write_text("name: bad\nstrategies: [sim-oprll]\nexperiments:\n  - env: star-mdp\n"
+                    "    budget: 4\n")
+    with pytest.raises(AssertionError, match=r"bad\.yaml.*sim-oprll.*did you mean: sim-oprl"):
+        check_suite(path)
+
+
+def test_check_suite_rejects_bad_strategy_params(tmp_path: Path):
+    path = tmp_path / "params.yaml"
+    path.write_text("name: params\nstrategies: [oprl-uniform]\nstrategy_params: {nonsense: 1}\n"
+                    "experiments:\n  - env: star-mdp\n    budget: 4\n")
+    with pytest.raises(AssertionError, match=r"params\.yaml.*oprl-uniform.*nonsense"):
+        check_suite(path)

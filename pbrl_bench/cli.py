@@ -38,6 +38,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--address", help="an existing Ray cluster (default: RAY_ADDRESS, else local)")
     p.add_argument("--workers", help="CPUs of the local Ray (default: all)")
     p.add_argument("--epsilon", type=float, default=20.0, help="gap of the leaderboard (default 20)")
+    p.add_argument("--resume", action="store_true", help="finish an interrupted run in --output")
 
     p = sub.add_parser("datasets", help="offline datasets")
     dsub = p.add_subparsers(dest="action", required=True, parser_class=_Parser)
@@ -46,9 +47,11 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("variant", nargs="?", default="paper")
     b.add_argument("--seed", type=int, default=0)
 
-    p = sub.add_parser("leaderboard", help="(re)print the N_p-to-ε table of a run folder")
+    p = sub.add_parser("leaderboard", help="(re)print the N_p-to-ε table of run folders")
     p.add_argument("dirs", nargs="+", type=Path)
     p.add_argument("--epsilon", type=float, default=20.0)
+    p.add_argument("--budgets", default="", help="comma-separated N_p for the score-at-budget columns")
+    p.add_argument("--out", type=Path, help="write OUT.md, OUT.csv and OUT-*.png (e.g. leaderboards/NAME)")
     return parser
 
 
@@ -81,7 +84,7 @@ def _list(args) -> int:
 def _run(args) -> int:
     from pbrl_bench import leaderboard, suite
     from pbrl_bench.config import check_positive_int
-    from pbrl_bench.runner import run_trials
+    from pbrl_bench.runner import finished_trials, run_trials, write_run_record
 
     chosen = suite.get_suite(args.suite)
     seeds = None if args.seeds is None else check_positive_int("--seeds", args.seeds)
@@ -89,8 +92,15 @@ def _run(args) -> int:
     workers = None if args.workers is None else check_positive_int("--workers", args.workers)
     trials = suite.expand(chosen, envs=args.env, strategies=args.strategy, seeds=seeds, budget=budget)
     output = args.output or Path("runs") / chosen.name
+    if args.resume:
+        missing = {t.trial_id for t in trials} - finished_trials(output)
+        if not missing:
+            print(f"nothing to resume: all {len(trials)} trials in {output} already finished")
+            return 0
+        print(f"resuming {output}: {len(missing)} of {len(trials)} trials to run")
     log.info("suite %s: %d trials into %s", chosen.name, len(trials), output)
-    result = run_trials(trials, output, address=args.address, workers=workers)
+    result = run_trials(trials, output, address=args.address, workers=workers, resume=args.resume)
+    write_run_record(output, sys.argv[1:], result.wall_time_s, len(trials))
     board = leaderboard.to_markdown(result.curves, args.epsilon)
     (Path(output) / "leaderboard.md").write_text(board)
     print(board)
@@ -120,13 +130,39 @@ def _leaderboard(args) -> int:
 
     from pbrl_bench import leaderboard
 
-    frames = []
+    frames, records = [], []
     for folder in args.dirs:
         path = folder / "curves.csv"
         if not path.exists():
             raise PbrlBenchError(f"{folder}: no curves.csv (is it a pbrl-bench run folder?)")
         frames.append(pd.read_csv(path))
-    print(leaderboard.to_markdown(pd.concat(frames, ignore_index=True), args.epsilon))
+        if (folder / "run.json").exists():
+            records.append(json.loads((folder / "run.json").read_text()))
+    try:
+        budgets = tuple(int(b) for b in args.budgets.split(",") if b.strip())
+    except ValueError:
+        raise PbrlBenchError(f"--budgets must be comma-separated integers, got {args.budgets!r}") from None
+    curves = pd.concat(frames, ignore_index=True)
+    board = leaderboard.to_markdown(curves, args.epsilon, budgets)
+    print(board)
+    if args.out:
+        from pbrl_bench.plots import plot_curves, plot_sweeps
+
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        pngs = plot_curves(curves, args.out) + plot_sweeps(curves, args.out, args.epsilon)
+        header = [f"# {args.out.name}", "", "Produced by:", ""]
+        for record in records:
+            header.append(
+                f"- `{record['command']}` at commit `{record['commit']}`, "
+                f"{record['trials']} trials, wall time {record['wall_time_s']:.0f} s"
+            )
+        header.append(
+            f"- `pbrl-bench leaderboard {' '.join(map(str, args.dirs))} --epsilon {args.epsilon:g}"
+            + (f" --budgets {args.budgets}" if budgets else "") + f" --out {args.out}`"
+        )
+        plots = [f"![{p.stem}]({p.name})" for p in pngs]
+        args.out.with_suffix(".md").write_text("\n".join([*header, "", board, *plots, ""]))
+        leaderboard.summary(curves, args.epsilon, budgets).to_csv(args.out.with_suffix(".csv"), index=False)
     return 0
 
 

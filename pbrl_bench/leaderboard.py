@@ -26,7 +26,7 @@ def first_reaching(curve: pd.DataFrame, threshold: float) -> float:
     return float(hits.min()) if len(hits) else float("nan")
 
 
-def per_seed(curves: pd.DataFrame, epsilon: float) -> pd.DataFrame:
+def per_seed(curves: pd.DataFrame, epsilon: float, budgets: tuple[int, ...] = ()) -> pd.DataFrame:
     """One row per (strategy trial, seed): N_p to ``100 − ε``, N_p to within ε of
     ``pi-star-offline`` of the same (env, dataset, seed), and the final score."""
     refs = curves[curves["strategy"].isin(REFERENCE_ROWS)]
@@ -43,9 +43,17 @@ def per_seed(curves: pd.DataFrame, epsilon: float) -> pd.DataFrame:
             np_to_offline=first_reaching(curve, off - epsilon) if np.isfinite(off) else np.nan,
             final_score=float(curve["score"].iloc[-1]),
             budget=int(curve["n_prefs"].max()),
+            **{f"score@{b}": score_at(curve, b) for b in budgets},
         )
         rows.append(record)
     return pd.DataFrame(rows)
+
+
+def score_at(curve: pd.DataFrame, budget: int) -> float:
+    """Score at the last checkpoint with ``n_prefs ≤ budget`` (NaN past the trial's budget)."""
+    if curve["n_prefs"].max() < budget:
+        return float("nan")
+    return float(curve.loc[curve["n_prefs"] <= budget].sort_values("n_prefs")["score"].iloc[-1])
 
 
 def _np_cell(values: pd.Series) -> str:
@@ -61,9 +69,9 @@ def _score_cell(values: pd.Series) -> str:
     return f"{mean:.1f} ± {half:.1f}"
 
 
-def summary(curves: pd.DataFrame, epsilon: float = 20.0) -> pd.DataFrame:
+def summary(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int, ...] = ()) -> pd.DataFrame:
     """The leaderboard as a frame: one row per (env, dataset, strategy, labeller, learner)."""
-    seeds = per_seed(curves, epsilon)
+    seeds = per_seed(curves, epsilon, budgets)
     rows = []
     for key, group in seeds.groupby(GROUP, sort=True):
         record = dict(zip(GROUP, key))
@@ -74,13 +82,15 @@ def summary(curves: pd.DataFrame, epsilon: float = 20.0) -> pd.DataFrame:
             np_to_eps=_np_cell(group["np_to_eps"]),
             np_to_offline=_np_cell(group["np_to_offline"]),
             final_score=_score_cell(group["final_score"]),
+            **{f"score@{b}": _score_cell(group[f"score@{b}"]) for b in budgets},
         )
         rows.append(record)
     refs = curves[curves["strategy"].isin(REFERENCE_ROWS)]
     for key, group in refs.groupby(GROUP, sort=True):
         record = dict(zip(GROUP, key))
         record.update(online=False, seeds=group["seed"].nunique(), budget=0, np_to_eps="",
-                      np_to_offline="", final_score=_score_cell(group["score"]))
+                      np_to_offline="", final_score=_score_cell(group["score"]),
+                      **{f"score@{b}": "" for b in budgets})
         rows.append(record)
     frame = pd.DataFrame(rows)
     if frame.empty:
@@ -89,36 +99,42 @@ def summary(curves: pd.DataFrame, epsilon: float = 20.0) -> pd.DataFrame:
     return frame.sort_values(["env", "dataset", "_ref", "online", "strategy"]).drop(columns="_ref")
 
 
-def to_markdown(curves: pd.DataFrame, epsilon: float = 20.0) -> str:
-    """Markdown leaderboard: per (env, dataset), strategies then reference rows.
+def to_markdown(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int, ...] = ()) -> str:
+    """Markdown leaderboard: per (env, dataset), strategies (offline, then online) and references.
 
-    Online strategies are marked *(online)*; ``✗ (k/n)`` means most seeds never
-    reached the target within the budget.
+    Online strategies are marked *(online)*; ``✗ (k/n)`` means at most half of
+    the seeds reached the target within the budget. ``budgets`` adds the score
+    at those fixed ``N_p`` (paper Table 4 form).
     """
-    table = summary(curves, epsilon)
+    table = summary(curves, epsilon, budgets)
     if table.empty:
         return "No finished trials.\n"
     lines = []
     for (env, dataset), group in table.groupby(["env", "dataset"], sort=True):
         refs = group[group["strategy"].isin(REFERENCE_ROWS)]
-        gap = refs.loc[refs["strategy"] == "pi-star-offline", "final_score"]
+        offline = curves[(curves["env"] == env) & (curves["dataset"] == dataset)
+                         & (curves["strategy"] == "pi-star-offline")]["score"]
+        gap = f"{100 - offline.mean():.1f}" if len(offline) else "n/a"
         lines += [
             f"## {env} — dataset `{dataset}`",
             "",
-            f"`N_p` to reach a score of {100 - epsilon:g} (ε = {epsilon:g}), mean ± 95% CI over the "
-            "seeds that reached it (reached/seeds); `✗` when most seeds never did. "
-            f"`N_p` to within ε of `pi-star-offline` (score {gap.iloc[0] if len(gap) else 'n/a'}).",
+            f"`N_p` to reach a score of {100 - epsilon:g} (ε = {epsilon:g}): mean ± 95% CI over the "
+            "seeds that reached it (reached/seeds); `✗` when at most half did. "
+            f"`π*_offline` gap ε_T = {gap}; the next column is `N_p` to come within ε of "
+            "`pi-star-offline`'s score of the same seed.",
             "",
-            "| strategy | labeller | learner | N_p to ε | N_p to π*_offline − ε | final score | budget |",
-            "|---|---|---|---|---|---|---|",
+            "| strategy | labeller | learner | N_p to ε | N_p to π*_offline − ε | "
+            + "".join(f"score @ {b} | " for b in budgets) + "final score | budget |",
+            "|---|---|---|---|---|" + "---|" * len(budgets) + "---|---|",
         ]
-        for _, row in group.iterrows():
+        for _, row in pd.concat([group.drop(refs.index), refs]).iterrows():
             name = f"{row.strategy} *(online)*" if row.online else row.strategy
             if row.strategy in REFERENCE_ROWS:
                 name = f"*{row.strategy}* (reference)"
+            at = "".join(f"{row[f'score@{b}']} | " for b in budgets)
             lines.append(
                 f"| {name} | {row.labeller} | {row.learner} | {row.np_to_eps} | "
-                f"{row.np_to_offline} | {row.final_score} | {row.budget or ''} |"
+                f"{row.np_to_offline} | {at}{row.final_score} | {row.budget or ''} |"
             )
         lines.append("")
     return "\n".join(lines)

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import logging
 import os
+import subprocess
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,6 +22,8 @@ from pbrl_bench.loop import CURVE_COLUMNS
 
 log = logging.getLogger(__name__)
 EXPERIMENT = "tune"
+DONE = "DONE"
+"""Marker a trial writes after its outputs; a restored trial that has it only replays them."""
 
 
 @dataclass(frozen=True)
@@ -40,7 +44,14 @@ def _trainable(param: dict) -> None:
     def report(row: dict) -> None:
         tune.report({k: v for k, v in row.items() if isinstance(v, (int, float))})
 
-    run_trial(trial["config"], trial_dir=tune.get_context().get_trial_dir(), report=report)
+    trial_dir = Path(tune.get_context().get_trial_dir())
+    done = trial_dir / DONE
+    if done.exists():
+        for row in pd.read_csv(trial_dir / "curve.csv").to_dict("records"):
+            report(row)
+        return
+    run_trial(trial["config"], trial_dir=trial_dir, report=report)
+    done.touch()
 
 
 def _trial_dirname(trial) -> str:
@@ -59,12 +70,14 @@ def run_trials(
     address: str | None = None,
     workers: int | None = None,
     progress: bool = True,
+    resume: bool = False,
 ) -> RunSummary:
     """Run ``trials`` with Ray Tune into ``output`` and write ``curves.csv`` and ``trials.csv``.
 
     address: an existing Ray cluster (else ``RAY_ADDRESS``, else a local Ray with
     ``workers`` CPUs, default all). A trial that raises is recorded as failed; the
-    others run to the end.
+    others run to the end. ``resume`` restores the Tune experiment in ``output``
+    (after a kill) and runs only the trials without finished outputs.
     """
     start = time.perf_counter()
     output = Path(output).resolve()
@@ -83,18 +96,25 @@ def run_trials(
     by_id = {t.trial_id: t for t in trials}
     space = {"trial": tune.grid_search([{"id": i, "config": t.to_dict()} for i, t in by_id.items()])}
     callbacks = [_ProgressCallback(len(by_id))] if progress else []
-    tuner = tune.Tuner(
-        tune.with_resources(_trainable, {"cpu": 1}),
-        param_space=space,
-        tune_config=tune.TuneConfig(trial_dirname_creator=_trial_dirname),
-        run_config=tune.RunConfig(
-            name=EXPERIMENT,
-            storage_path=str(output),
-            verbose=0,
-            callbacks=callbacks,
-            failure_config=tune.FailureConfig(max_failures=0, fail_fast=False),
-        ),
-    )
+    trainable = tune.with_resources(_trainable, {"cpu": 1})
+    experiment = output / EXPERIMENT
+    if resume and tune.Tuner.can_restore(experiment):
+        tuner = tune.Tuner.restore(
+            str(experiment), trainable=trainable, resume_unfinished=True, resume_errored=True
+        )
+    else:
+        tuner = tune.Tuner(
+            trainable,
+            param_space=space,
+            tune_config=tune.TuneConfig(trial_dirname_creator=_trial_dirname),
+            run_config=tune.RunConfig(
+                name=EXPERIMENT,
+                storage_path=str(output),
+                verbose=0,
+                callbacks=callbacks,
+                failure_config=tune.FailureConfig(max_failures=0, fail_fast=False),
+            ),
+        )
     results = tuner.fit()
     summary = collect(output, results)
     return RunSummary(summary[0], summary[1], time.perf_counter() - start)
@@ -106,6 +126,39 @@ def _forwarded_env() -> dict[str, str]:
     return {k: os.environ[k] for k in keys if k in os.environ}
 
 
+def provenance() -> dict[str, str]:
+    """The source commit of the installed harness (with ``-dirty`` for local changes)."""
+    src = Path(__file__).resolve().parent
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=src, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"], cwd=src,
+            capture_output=True, text=True, check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return {"commit": "unknown"}
+    return {"commit": commit + ("-dirty" if dirty else "")}
+
+
+def write_run_record(output: Path, command: list[str], wall_time_s: float, n_trials: int) -> None:
+    """``run.json``: the command, commit, wall time and trial count of a run folder."""
+    record = {
+        "command": " ".join(["pbrl-bench", *command]),
+        **provenance(),
+        "wall_time_s": round(wall_time_s, 1),
+        "trials": n_trials,
+        "finished_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
+    (Path(output) / "run.json").write_text(json.dumps(record, indent=2) + "\n")
+
+
+def finished_trials(output: Path) -> set[str]:
+    """Ids of the trials in a run folder whose outputs are complete."""
+    return {p.parent.name for p in (Path(output) / EXPERIMENT).glob(f"*/{DONE}")}
+
+
 def collect(output: Path, results) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Gather the finished trials' curves and every trial's status into the output folder."""
     curves, statuses = [], []
@@ -114,10 +167,13 @@ def collect(output: Path, results) -> tuple[pd.DataFrame, pd.DataFrame]:
         path = Path(result.path)
         curve_file = path / "curve.csv"
         error = None if result.error is None else str(result.error).strip().splitlines()[-1]
-        ok = error is None and curve_file.exists()
+        ok = error is None and (path / DONE).exists()
+        config = trial["config"]
         statuses.append(
-            {"trial_id": trial["id"], "status": "finished" if ok else "failed", "error": error or "",
-             "path": str(path.relative_to(output))}
+            {"trial_id": trial["id"], "env": config["env"], "dataset": config["dataset"],
+             "strategy": config["strategy"], "seed": config["seed"],
+             "status": "finished" if ok else "failed", "error": error or "",
+             "time_s": (result.metrics or {}).get("time_total_s"), "path": str(path.relative_to(output))}
         )
         if ok:
             curves.append(pd.read_csv(curve_file).assign(trial_id=trial["id"]))

@@ -13,6 +13,7 @@ from pbrl_bench.learner import PolicyLearner
 from pbrl_bench.models.reward import RewardEnsemble
 from pbrl_bench.objective import Objective
 from pbrl_bench.policy import Policy
+from pbrl_bench.rollout import rollout_env
 from pbrl_bench.trajectories import PreferencePairs, Trajectories
 
 
@@ -107,8 +108,6 @@ class OnlineContext(ElicitationContext):
 
     def rollout(self, policy: Policy, n: int) -> Trajectories:
         """``n`` episodes of ``policy`` in the true environment (source ``"rollout"``)."""
-        from pbrl_bench.rollout import rollout_env
-
         return rollout_env(self.env, policy, n, self.model.horizon, self.rng)
 
     def add_experience(self, trajectories: Trajectories) -> None:

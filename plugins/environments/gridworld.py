@@ -98,7 +98,8 @@ class Gridworld(TabularEnvironment):
         return eps_optimal, 150
 
     def describe(self, obs) -> str:
-        return "cell (%d, %d)" % divmod(int(obs), SIZE)
+        row, col = divmod(int(obs), SIZE)
+        return f"cell ({row}, {col})"
 
 
 register_gym(GYM_ID, "pbrl_bench_plugins.environments.gridworld:make_gym_env")

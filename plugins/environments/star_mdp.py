@@ -9,6 +9,11 @@ Datasets:
         (s3, s1, s2): a0 at s0; a3 at s1 until s3 was visited this episode, then
         a0; a2 at s3; a0 elsewhere. s4 is never seen, (s1, a2) never tried.
     ``size-N``: the same behaviour for N episodes (paper Fig. 3a).
+    ``mix-Q``: 40 episodes, each drawn from the optimal policy with probability Q
+        and from the ``paper`` behaviour otherwise (paper Fig. 3b: Q = 1 is the
+        fully optimal dataset; small Q a large density-ratio coefficient
+        ``sup d^{π*}(s,a) / d^{π_β}(s,a)``, computed exactly by
+        :meth:`StarMDP.dataset_coordinate`).
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from pbrl_bench import PbrlBenchError
-from pbrl_bench.tabular import TabularMDP
+from pbrl_bench.tabular import TabularMDP, backward_induction
 from pbrl_bench.tabular_env import TabularEnvironment, register_gym
 
 N_STATES, N_ACTIONS = 5, 4
@@ -40,15 +45,49 @@ def star_mdp() -> TabularMDP:
     return TabularMDP(P, R, init, StarMDP.horizon)
 
 
+def paper_action(state: int, seen_s3: bool) -> int:
+    """The ``paper`` behaviour's action in ``state``, given whether s3 was visited."""
+    if state == 1:
+        return 0 if seen_s3 else 3
+    return 2 if state == 3 else 0
+
+
 def paper_behaviour(observations: list[int], t: int, rng: np.random.Generator) -> int:
-    s = observations[-1]
-    if s == 0:
-        return 0
-    if s == 1:
-        return 0 if 3 in observations else 3
-    if s == 3:
-        return 2
-    return 0
+    return paper_action(observations[-1], 3 in observations)
+
+
+def paper_occupancy(mdp: TabularMDP) -> np.ndarray:
+    """(S, A) expected visits of the ``paper`` behaviour, exact.
+
+    The behaviour depends on (state, whether s3 was visited), a Markov chain on
+    that augmented state.
+    """
+    dist = np.zeros((N_STATES, 2))
+    dist[0, 0] = 1.0
+    visits = np.zeros((N_STATES, N_ACTIONS))
+    for _ in range(mdp.horizon):
+        nxt = np.zeros_like(dist)
+        for s in range(N_STATES):
+            for seen in (0, 1):
+                if dist[s, seen] == 0:
+                    continue
+                a = paper_action(s, bool(seen))
+                visits[s, a] += dist[s, seen]
+                for t, p in enumerate(mdp.P[s, a]):
+                    nxt[t, int(seen or t == 3)] += dist[s, seen] * p
+        dist = nxt
+    return visits
+
+
+def policy_occupancy(mdp: TabularMDP, actions: np.ndarray) -> np.ndarray:
+    """(S, A) expected visits of a deterministic time-dependent policy ``actions`` (H, S)."""
+    dist, visits = mdp.init.copy(), np.zeros((N_STATES, N_ACTIONS))
+    for t in range(mdp.horizon):
+        step = np.zeros((N_STATES, N_ACTIONS))
+        step[np.arange(N_STATES), actions[t]] = dist
+        visits += step
+        dist = np.einsum("sa,sat->t", step, mdp.P)
+    return visits
 
 
 def make_gym_env():
@@ -63,7 +102,7 @@ class StarMDP(TabularEnvironment):
     r_max = 10.0
     feature_dim = N_STATES
     gym_id = GYM_ID
-    dataset_variants = ("paper", "size-*")
+    dataset_variants = ("paper", "size-*", "mix-*")
     defaults = {
         "batch_size": 4, "lambda_T": 0.5, "lambda_R": 0.1,
         "transition_model": "linear", "reward_model": "linear",
@@ -72,13 +111,51 @@ class StarMDP(TabularEnvironment):
     def build_mdp(self) -> TabularMDP:
         return star_mdp()
 
+    def _optimal_actions(self) -> np.ndarray:
+        mdp = self.tabular_mdp()
+        return backward_induction(mdp.P, mdp.expected_reward(), mdp.horizon)[0]
+
+    def _mix_fraction(self, variant: str) -> float:
+        try:
+            q = float(variant.removeprefix("mix-"))
+        except ValueError:
+            q = -1.0
+        if not 0.0 <= q <= 1.0:
+            raise PbrlBenchError(f"star-mdp dataset {variant!r}: expected mix-Q with 0 ≤ Q ≤ 1")
+        return q
+
     def behaviour(self, variant: str):
         if variant == "paper":
             return paper_behaviour, 40
+        if variant.startswith("mix-"):
+            q, optimal = self._mix_fraction(variant), self._optimal_actions()
+            episode = {"optimal": False}
+
+            def mixture(observations: list[int], t: int, rng: np.random.Generator) -> int:
+                if t == 0:
+                    episode["optimal"] = bool(rng.random() < q)
+                if episode["optimal"]:
+                    return int(optimal[t, observations[-1]])
+                return paper_behaviour(observations, t, rng)
+
+            return mixture, 40
         size = variant.removeprefix("size-")
         if not size.isdigit() or int(size) < 1:
             raise PbrlBenchError(f"star-mdp dataset {variant!r}: expected size-N with N ≥ 1 episodes")
         return paper_behaviour, int(size)
+
+    def dataset_coordinate(self, variant: str) -> tuple[str, float] | None:
+        """The x-axis of the Fig. 3 sweeps: episodes (``size-N``) or density ratio (``mix-Q``)."""
+        if variant.startswith("size-"):
+            return "offline episodes", float(variant.removeprefix("size-"))
+        if not variant.startswith("mix-"):
+            return None
+        q, mdp = self._mix_fraction(variant), self.tabular_mdp()
+        optimal = policy_occupancy(mdp, self._optimal_actions())
+        behaviour = q * optimal + (1 - q) * paper_occupancy(mdp)
+        covered = optimal > 0
+        with np.errstate(divide="ignore"):
+            return "density-ratio coefficient", float((optimal[covered] / behaviour[covered]).max())
 
 
 register_gym(GYM_ID, "pbrl_bench_plugins.environments.star_mdp:make_gym_env")

@@ -40,6 +40,7 @@ def per_seed(curves: pd.DataFrame, epsilon: float, budgets: tuple[int, ...] = ()
         record.update(
             online=bool(curve["online"].iloc[0]),
             np_to_eps=first_reaching(curve, 100 - epsilon),
+            np_to_stay=first_staying(curve, 100 - epsilon),
             np_to_offline=first_reaching(curve, off - epsilon) if np.isfinite(off) else np.nan,
             final_score=float(curve["score"].iloc[-1]),
             budget=int(curve["n_prefs"].max()),
@@ -47,6 +48,13 @@ def per_seed(curves: pd.DataFrame, epsilon: float, budgets: tuple[int, ...] = ()
         )
         rows.append(record)
     return pd.DataFrame(rows)
+
+
+def first_staying(curve: pd.DataFrame, threshold: float) -> float:
+    """Smallest checkpoint from which the score stays ≥ threshold to the end of the budget."""
+    below = curve.loc[curve["score"] < threshold, "n_prefs"]
+    after = curve.loc[curve["n_prefs"] > below.max(), "n_prefs"] if len(below) else curve["n_prefs"]
+    return float(after.min()) if len(after) else float("nan")
 
 
 def score_at(curve: pd.DataFrame, budget: int) -> float:
@@ -80,6 +88,7 @@ def summary(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int, ...
             seeds=len(group),
             budget=int(group["budget"].max()),
             np_to_eps=_np_cell(group["np_to_eps"]),
+            np_to_stay=_np_cell(group["np_to_stay"]),
             np_to_offline=_np_cell(group["np_to_offline"]),
             final_score=_score_cell(group["final_score"]),
             **{f"score@{b}": _score_cell(group[f"score@{b}"]) for b in budgets},
@@ -89,7 +98,7 @@ def summary(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int, ...
     for key, group in refs.groupby(GROUP, sort=True):
         record = dict(zip(GROUP, key))
         record.update(online=False, seeds=group["seed"].nunique(), budget=0, np_to_eps="",
-                      np_to_offline="", final_score=_score_cell(group["score"]),
+                      np_to_stay="", np_to_offline="", final_score=_score_cell(group["score"]),
                       **{f"score@{b}": "" for b in budgets})
         rows.append(record)
     frame = pd.DataFrame(rows)
@@ -120,12 +129,13 @@ def to_markdown(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int,
             "",
             f"`N_p` to reach a score of {100 - epsilon:g} (ε = {epsilon:g}): mean ± 95% CI over the "
             "seeds that reached it (reached/seeds); `✗` when at most half did. "
+            "*Stays*: from that `N_p` on the score never falls below the target again. "
             f"`π*_offline` gap ε_T = {gap}; the next column is `N_p` to come within ε of "
             "`pi-star-offline`'s score of the same seed.",
             "",
-            "| strategy | labeller | learner | N_p to ε | N_p to π*_offline − ε | "
+            "| strategy | labeller | learner | N_p to ε | N_p to ε, stays | N_p to π*_offline − ε | "
             + "".join(f"score @ {b} | " for b in budgets) + "final score | budget |",
-            "|---|---|---|---|---|" + "---|" * len(budgets) + "---|---|",
+            "|---|---|---|---|---|---|" + "---|" * len(budgets) + "---|---|",
         ]
         for _, row in pd.concat([group.drop(refs.index), refs]).iterrows():
             name = f"{row.strategy} *(online)*" if row.online else row.strategy
@@ -133,7 +143,7 @@ def to_markdown(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int,
                 name = f"*{row.strategy}* (reference)"
             at = "".join(f"{row[f'score@{b}']} | " for b in budgets)
             lines.append(
-                f"| {name} | {row.labeller} | {row.learner} | {row.np_to_eps} | "
+                f"| {name} | {row.labeller} | {row.learner} | {row.np_to_eps} | {row.np_to_stay} | "
                 f"{row.np_to_offline} | {at}{row.final_score} | {row.budget or ''} |"
             )
         lines.append("")

@@ -80,6 +80,8 @@ def run_trials(
     (after a kill) and runs only the trials without finished outputs.
     """
     start = time.perf_counter()
+    os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")  # the legacy reporter honours verbose=0
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     output = Path(output).resolve()
     output.mkdir(parents=True, exist_ok=True)
     prepare_datasets(trials)

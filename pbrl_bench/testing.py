@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import copy
 import math
+import tempfile
 from collections.abc import Callable, Iterator
 from numbers import Real
 from pathlib import Path
@@ -315,24 +316,27 @@ def check_strategy(
     ``PreferencePairs`` of exactly ``n_pairs``, the context must be an
     ``OnlineContext`` iff the strategy is online, the curve must have
     non-decreasing ``n_prefs`` ending at ``budget`` and finite scores, and the
-    two curves must be identical. Returns the curve.
+    two trials must ask the same queries and give identical curves (so a
+    strategy must draw its randomness from ``context.rng`` only). Returns the curve.
     """
     label = f"strategy {getattr(factory, '__qualname__', factory)!r}"
     online = getattr(factory, "online", None)
     _require(isinstance(online, bool), f"{label}: class attribute online must be a bool, "
              f"got {online!r}")
-    curves = []
+    curves, queries = [], []
     for _ in range(2):
         calls: list[tuple[Any, int, Any]] = []
-        with _registered("strategy", _recording(factory, calls)) as name:
+        with _registered("strategy", _recording(factory, calls)) as name, \
+                tempfile.TemporaryDirectory(prefix="pbrl-bench-check-") as trial_dir:
             config = TrialConfig(env=env_name, strategy=name, budget=budget, seed=seed,
                                  batch_size=batch_size)
             try:
-                curve = run_trial(config)
+                curve = run_trial(config, trial_dir=trial_dir)
             except Exception as exc:
                 _check_select_calls(label, online, calls)
                 raise _fail(f"{label}: a {budget}-query trial on {env_name} raised "
                             f"{type(exc).__name__}: {exc}") from exc
+            queries.append((Path(trial_dir) / "queries.jsonl").read_text().splitlines())
         _check_select_calls(label, online, calls)
         curves.append(curve)
     curve = curves[0]
@@ -345,10 +349,15 @@ def check_strategy(
              f"{label}: the curve has non-finite scores")
     _require((curve["online"] == online).all(),
              f"{label}: the curve's online column is not {online}")
+    _require(len(queries[0]) == budget, f"{label}: the oracle logged {len(queries[0])} "
+             f"queries, not {budget}")
+    differ = [i + 1 for i, (a, b) in enumerate(zip(*queries, strict=True)) if a != b]
+    _require(not differ, f"{label}: two trials with seed {seed} asked different queries "
+             f"(first at query {differ[0] if differ else 0}); use context.rng for randomness")
     cols = ["n_prefs", "score", "value", "stderr"]
     _require(curves[0][cols].equals(curves[1][cols]),
-             f"{label}: two trials with seed {seed} gave different curves:\n"
-             f"{curves[0][cols].to_string()}\nvs\n{curves[1][cols].to_string()}")
+             f"{label}: two trials with seed {seed} gave different curves: "
+             f"scores {curves[0]['score'].tolist()} vs {curves[1]['score'].tolist()}")
     return curve
 
 

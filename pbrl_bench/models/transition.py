@@ -34,7 +34,10 @@ class TabularTransitionEnsemble:
         ``"counts"``: maximum likelihood counts plus one pseudo-count spread by a
             member-specific Dirichlet(1) prior, so unseen (s, a) disagree across members.
     Untrained (s, a) keep their random initialisation: members disagree there,
-    which is what makes ``u_T`` large out of distribution.
+    which is what makes ``u_T`` large out of distribution. Training evaluates
+    only the (s, a) rows present in the data (the others add nothing to the
+    loss); the full table is predicted once after training, ``chunk`` rows at a
+    time, so memory and time per step scale with the data, not with S·A.
 
     Fitted attributes: ``P_`` (E, S, A, S), ``mean_`` (S, A, S), ``disagreement_``
     (S, A) max pairwise L1 distance, ``init_`` (S,) empirical start distribution,
@@ -52,26 +55,31 @@ class TabularTransitionEnsemble:
         lr: float = 1e-2,
         bootstrap: float = 0.9,
         seed: int = 0,
+        chunk: int = 1024,
     ):
         if kind not in TRANSITION_KINDS:
             raise ValueError(f"transition model must be one of {TRANSITION_KINDS}, got {kind!r}")
         self.n_states, self.n_actions = n_states, n_actions
         self.kind, self.n_members, self.hidden = kind, n_members, hidden
         self.steps, self.lr, self.bootstrap, self.seed = steps, lr, bootstrap, seed
+        self.chunk = chunk
 
     def fit(self, data: Trajectories) -> TabularTransitionEnsemble:
         rng = np.random.default_rng(self.seed)
         S, A, E = self.n_states, self.n_actions, self.n_members
         sas = transition_counts(data, S, A)
         weights = bootstrap_weights(len(sas), E, self.bootstrap, rng)
-        counts = np.zeros((E, S, A, S), np.float32)
+        # Only the R distinct (s, a) of the data carry counts: rows (R,) of s·A + a.
+        rows, row_of = np.unique(sas[:, 0] * A + sas[:, 1], return_inverse=True)
+        counts = np.zeros((E, len(rows), S), np.float32)
         for e in range(E):
-            np.add.at(counts[e], (sas[:, 0], sas[:, 1], sas[:, 2]), weights[e])
+            np.add.at(counts[e], (row_of, sas[:, 2]), weights[e])
         if self.kind == "counts":
-            prior = rng.dirichlet(np.ones(S), size=(E, S, A)).astype(np.float32)
-            self.P_ = (counts + prior) / (counts.sum(-1, keepdims=True) + 1.0)
+            P = rng.dirichlet(np.ones(S), size=(E, S * A)).astype(np.float32)
+            P[:, rows] = (counts + P[:, rows]) / (counts.sum(-1, keepdims=True) + 1.0)
         else:
-            self.P_ = self._fit_classifier(counts, rng)
+            P = self._fit_classifier(rows, counts, rng)
+        self.P_ = P.reshape(E, S, A, S)
         self.mean_ = self.P_.mean(axis=0)
         self.disagreement_ = max_pairwise(self.P_, reduce_axis=-1)
         first = data.observations[:, 0].astype(int)
@@ -81,23 +89,24 @@ class TabularTransitionEnsemble:
         self.terminal_[data.observations[ended, data.lengths[ended]].astype(int)] = True
         return self
 
-    def _fit_classifier(self, counts: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    def _fit_classifier(self, rows: np.ndarray, counts: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Train on the observed rows (R,) with counts (E, R, S); return P (E, S·A, S).
+
+        Unobserved rows add nothing to the loss, so training on the observed
+        rows alone is the full-table fit; the whole table is predicted once at
+        the end, ``chunk`` rows at a time.
+        """
         S, A, E = self.n_states, self.n_actions, self.n_members
         gen = torch.Generator().manual_seed(int(rng.integers(2**31)))
-        target = torch.from_numpy(counts.reshape(E, S * A, S))
+        target = torch.from_numpy(counts)
+        observed = torch.from_numpy(rows)
         if self.kind == "linear":
-            logits = torch.randn(E, S * A, S, generator=gen).requires_grad_()
+            table = torch.randn(E, S * A, S, generator=gen)
+            logits = table[:, observed].requires_grad_()
             params, predict = [logits], lambda: logits
         else:
             net = EnsembleMLP(E, S + A, S, (self.hidden, self.hidden), gen)
-            inputs = torch.cat(
-                [
-                    torch.eye(S).repeat_interleave(A, dim=0),
-                    torch.eye(A).repeat(S, 1),
-                ],
-                dim=1,
-            )
-            params, predict = list(net.parameters()), lambda: net(inputs)
+            params, predict = list(net.parameters()), lambda: one_hot_forward(net, observed, S, A)
         total = target.sum(dim=(1, 2)).clamp(min=1.0)
 
         def loss() -> torch.Tensor:
@@ -105,5 +114,25 @@ class TabularTransitionEnsemble:
             return (-(target * log_p).sum(dim=(1, 2)) / total).sum()
 
         train(params, loss, self.steps, self.lr)
+        P = np.empty((E, S * A, S), np.float32)
         with torch.no_grad():
-            return torch.softmax(predict(), dim=-1).reshape(E, S, A, S).numpy()
+            if self.kind == "linear":
+                table[:, observed] = logits
+            for start in range(0, S * A, self.chunk):
+                index = torch.arange(start, min(start + self.chunk, S * A))
+                chunk = table[:, index] if self.kind == "linear" else one_hot_forward(net, index, S, A)
+                P[:, start : start + len(index)] = torch.softmax(chunk, dim=-1).numpy()
+        return P
+
+
+def one_hot_forward(net: EnsembleMLP, rows: torch.Tensor, n_states: int, n_actions: int) -> torch.Tensor:
+    """``net(one-hot(s) ⊕ one-hot(a))`` for rows (N,) of ``s·A + a`` -> logits (E, N, S).
+
+    The first layer of a one-hot input is a sum of two weight rows, so the
+    (N, S + A) inputs are never built.
+    """
+    first_w, first_b = net.weights[0], net.biases[0]
+    x = first_w[:, rows // n_actions] + first_w[:, n_states + rows % n_actions] + first_b
+    for w, b in zip(net.weights[1:], net.biases[1:]):
+        x = torch.baddbmm(b, torch.relu(x), w)
+    return x

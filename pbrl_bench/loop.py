@@ -184,8 +184,9 @@ def _elicit(config: TrialConfig, env: Environment, emit: Reporter) -> list[dict[
         n_pairs = min(settings.batch_size, oracle.remaining)
         pairs = strategy.select(context, n_pairs)
         if not isinstance(pairs, PreferencePairs) or len(pairs) != n_pairs:
+            got = f"{len(pairs)} pairs" if isinstance(pairs, PreferencePairs) else type(pairs).__name__
             raise PbrlBenchError(
-                f"strategy {config.strategy!r} returned {len(pairs)} pairs; {n_pairs} were asked"
+                f"strategy {config.strategy!r} returned {got}; {n_pairs} PreferencePairs were asked"
             )
         labels.append(oracle.label(pairs, round_index))
         firsts.append(pairs.first)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import importlib.metadata
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -37,9 +38,10 @@ class PluginInfo:
 
 
 def _distribution_of(pm: pluggy.PluginManager, plugin: object) -> tuple[str, str]:
-    for plugin_object, dist in pm.list_plugin_distinfo():
-        if plugin_object is plugin:
-            return dist.metadata["name"], dist.version
+    name = pm.get_name(plugin) or ""
+    if "::" in name:
+        dist, version = name.split("::")[0].rsplit("==", 1)
+        return dist, version
     return getattr(plugin, "__name__", repr(plugin)), "unknown"
 
 
@@ -67,10 +69,22 @@ def build_registry(pm: pluggy.PluginManager) -> dict[str, dict[str, PluginInfo]]
 
 
 def plugin_manager() -> pluggy.PluginManager:
-    """A fresh manager with every installed ``pbrl_bench`` entry point loaded."""
+    """A fresh manager with every installed ``pbrl_bench`` entry point loaded.
+
+    Each entry point is registered as ``DIST==VERSION::ENTRY_POINT``, so two
+    distributions may both name an entry point ``strategies`` (pluggy's own
+    ``load_setuptools_entrypoints`` would keep only one of them).
+    """
     pm = pluggy.PluginManager(PROJECT)
     pm.add_hookspecs(hookspecs)
-    pm.load_setuptools_entrypoints(PROJECT)
+    seen = set()
+    for dist in importlib.metadata.distributions():
+        for ep in dist.entry_points:
+            key = (dist.metadata["name"], ep.name)
+            if ep.group != PROJECT or key in seen:
+                continue
+            seen.add(key)
+            pm.register(ep.load(), name=f"{dist.metadata['name']}=={dist.version}::{ep.name}")
     return pm
 
 

@@ -36,6 +36,7 @@ from pbrl_bench.config import TrialConfig
 from pbrl_bench.datasets import check_variant, episodes_to_trajectories
 from pbrl_bench.environment import Environment
 from pbrl_bench.errors import PbrlBenchError
+from pbrl_bench.evaluation import evaluate, reference_values
 from pbrl_bench.labeller import Labeller
 from pbrl_bench.learner import PolicyLearner
 from pbrl_bench.loop import run_trial
@@ -44,7 +45,7 @@ from pbrl_bench.models.transition import TabularTransitionEnsemble
 from pbrl_bench.objective import Objective
 from pbrl_bench.policy import Policy, TabularPolicy
 from pbrl_bench.strategy import ElicitationContext, OnlineContext
-from pbrl_bench.tabular import TabularMDP, backward_induction, greedy_probs, policy_value
+from pbrl_bench.tabular import TabularMDP, policy_value
 from pbrl_bench.trajectories import PreferencePairs, Trajectories
 
 __all__ = ["check_environment", "check_labeller", "check_learner", "check_strategy", "check_suite"]
@@ -80,10 +81,10 @@ def check_environment(env: Environment) -> None:
     _check_env_attributes(env, label)
     _check_env_make(env, label)
     _check_env_features(env, label)
-    _check_env_episodes(env, label)
+    episodes = _check_env_episodes(env, label)
     mdp = env.tabular_mdp()
     if mdp is not None:
-        _check_tabular_mdp(env, mdp, label)
+        _check_tabular_mdp(env, mdp, label, episodes)
 
 
 def _check_env_attributes(env: Environment, label: str) -> None:
@@ -191,7 +192,7 @@ def _concrete_variant(env: Environment) -> str:
                 "name at least one concrete variant")
 
 
-def _check_env_episodes(env: Environment, label: str) -> None:
+def _check_env_episodes(env: Environment, label: str) -> list[Any]:
     variant = _concrete_variant(env)
     runs = [env.generate_episodes(variant, seed=0) for _ in range(2)]
     _require(len(runs[0]) > 0, f"{label}: generate_episodes({variant!r}, 0) returned no episodes")
@@ -207,9 +208,10 @@ def _check_env_episodes(env: Environment, label: str) -> None:
                  f"{label}: episode {i} of {variant!r} has {len(obs)} observations and "
                  f"{len(actions)} actions; expected len(actions)+1 observations, "
                  f"1 <= len(actions) <= horizon={env.horizon}")
+    return runs[0]
 
 
-def _check_tabular_mdp(env: Environment, mdp: TabularMDP, label: str) -> None:
+def _check_tabular_mdp(env: Environment, mdp: TabularMDP, label: str, episodes: list[Any]) -> None:
     P = np.asarray(mdp.P)
     _require(P.ndim == 3 and P.shape[0] == P.shape[2],
              f"{label}: tabular_mdp().P must have shape (S, A, S), got {P.shape}")
@@ -232,7 +234,7 @@ def _check_tabular_mdp(env: Environment, mdp: TabularMDP, label: str) -> None:
         _require(not isinstance(space, gym.spaces.Discrete) or space.n == n,
                  f"{label}: tabular_mdp() has {n} {what} but the space has {space}")
     # The exact MDP must pay what env.reward() pays along the generated episodes.
-    for i, episode in enumerate(env.generate_episodes(_concrete_variant(env), seed=0)[:20]):
+    for i, episode in enumerate(episodes[:20]):
         obs, actions = np.asarray(episode.observations), np.asarray(episode.actions)
         table = mdp.R[obs[:-1], actions] if mdp.R.ndim == 2 else mdp.R[obs[:-1], actions, obs[1:]]
         paid = np.asarray(env.reward(obs[:-1], actions, obs[1:]))
@@ -415,23 +417,31 @@ def _true_model(env: Environment, mdp: TabularMDP) -> TabularModel:
     return TabularModel(ensemble, env.horizon, env.r_max, env.features, env.feature_of)
 
 
-def check_learner(factory: Callable[..., PolicyLearner], env_name: str = "star-mdp") -> None:
-    """Check a policy-learner factory (called with no arguments) on a tabular environment.
+def check_learner(
+    factory: Callable[..., PolicyLearner],
+    env_name: str = "star-mdp",
+    params: dict[str, Any] | None = None,
+    tolerance: float = 0.0,
+) -> float:
+    """Check a policy-learner factory, built as ``factory(**params)``, on a tabular environment.
 
     ``optimize`` must return a :class:`~pbrl_bench.Policy` in the learned
     tabular model of a small dataset of ``env_name`` (and accept that policy
     back as ``warm_start``), whose actions lie in the action space. Given the
-    *true* MDP as the model and the true reward table as the objective, a
-    learner returning a :class:`~pbrl_bench.TabularPolicy` must attain the
-    optimal value exactly (backward induction). A learner returning another
-    kind of policy (an approximate, e.g. SB3, learner) skips that exactness
-    check; it still has to accept a tabular model.
+    *true* MDP as the model and the true reward table as the objective, the
+    policy must score at least ``100 - tolerance`` on the 0-100 scale
+    (``random`` = 0, ``pi-star`` = 100) in the true environment: exact learners
+    keep ``tolerance=0`` and must attain the optimal value of backward
+    induction (to 1e-9); approximate learners (e.g. SB3 PPO) pass the slack
+    they can promise with ``params`` such a check can afford. A
+    :class:`~pbrl_bench.TabularPolicy` is valued exactly; any other policy by
+    Monte Carlo (2000 episodes, three standard errors of slack). Returns that score.
     """
     label = f"learner {getattr(factory, '__qualname__', factory)!r}"
     env: Environment = registry.get("environment", env_name).factory()
     mdp = env.tabular_mdp()
     _require(mdp is not None, f"check_learner needs a tabular environment; {env_name!r} is not")
-    learner = factory()
+    learner = factory(**(params or {}))
     episodes = env.generate_episodes(_concrete_variant(env), seed=0)
     offline = episodes_to_trajectories(episodes, env.horizon)
     ensemble = TabularTransitionEnsemble(mdp.n_states, mdp.n_actions, kind="counts", seed=0)
@@ -454,14 +464,19 @@ def check_learner(factory: Callable[..., PolicyLearner], env_name: str = "star-m
     policy = learner.optimize(truth, Objective(table=mdp.expected_reward()), seed=0)
     _require(isinstance(policy, Policy), f"{label}: optimize() returned "
              f"{type(policy).__name__}, not a pbrl_bench.Policy")
-    if not isinstance(policy, TabularPolicy):
-        return
-    actions, _ = backward_induction(mdp.P, mdp.expected_reward(), mdp.horizon, mdp.terminal)
-    best = policy_value(mdp, greedy_probs(actions, mdp.n_actions))
-    got = policy_value(mdp, policy.probs)
-    _require(np.isclose(got, best, rtol=1e-9, atol=1e-9),
+    refs = reference_values(env)
+    if isinstance(policy, TabularPolicy):
+        value, slack = policy_value(mdp, policy.probs), 1e-9 * max(1.0, abs(refs.optimal))
+    else:
+        result = evaluate(env, policy, np.random.default_rng(0), episodes=2000)
+        value, slack = result.value, 3 * result.stderr
+    score = refs.score(value)
+    needed = 100.0 - tolerance - 100.0 * slack / (refs.optimal - refs.random)
+    _require(score >= needed,
              f"{label}: in the true {env_name} MDP with the true reward the policy is worth "
-             f"{got:.6g}, the optimum is {best:.6g}")
+             f"{value:.6g} (score {score:.1f}), the optimum is {refs.optimal:.6g} "
+             f"(score 100; tolerance {tolerance:g})")
+    return score
 
 
 # --------------------------------------------------------------------------- suites

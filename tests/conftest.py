@@ -8,6 +8,9 @@ import sys
 from pathlib import Path
 
 import pytest
+import torch
+
+torch.set_num_threads(1)  # tiny models: threads only contend on a 2-core machine (as in trials)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -42,6 +45,12 @@ def _run_cli(*args: str, env: dict[str, str] | None = None, timeout: float = 600
 
 @pytest.fixture
 def run_cli():
-    """``run_cli(*args, env=None)``: ``python -m pbrl_bench.cli ARGS`` in a subprocess with
-    the session's environment (plus ``env``); returns the ``CompletedProcess``."""
+    """``run_cli(*args, env=None, cwd=None)``: ``python -m pbrl_bench.cli ARGS`` in a
+    subprocess with the session's environment (plus ``env``); returns the ``CompletedProcess``."""
+    return _run_cli
+
+
+@pytest.fixture(scope="module")
+def run_cli_module():
+    """:func:`run_cli` for module-scoped fixtures."""
     return _run_cli

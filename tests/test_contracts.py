@@ -50,10 +50,29 @@ def test_labeller_contract(name):
     check_labeller(LABELLERS[name])
 
 
-@pytest.mark.parametrize("env_name", ["star-mdp", "gridworld"])
-@pytest.mark.parametrize("name", sorted(LEARNERS))
-def test_learner_contract(name, env_name):
-    check_learner(LEARNERS[name], env_name=env_name)
+# Approximate learners: the settings their fast contract check runs with and the score
+# slack they promise; on Gridworld they need their default (expensive) training, so slow.
+APPROXIMATE = {"sb3-ppo": dict(params={"total_timesteps": 4000, "warm_timesteps": 256},
+                               tolerance=20.0)}
+
+
+def learner_cases():
+    for name in sorted(LEARNERS):
+        if name not in APPROXIMATE:
+            yield from (pytest.param(name, env, {}, id=f"{name}-{env}")
+                        for env in ("star-mdp", "gridworld"))
+            continue
+        yield pytest.param(name, "star-mdp", APPROXIMATE[name], id=f"{name}-star-mdp")
+        slow = dict(tolerance=50.0)
+        yield pytest.param(name, "gridworld", slow, id=f"{name}-gridworld",
+                           marks=pytest.mark.slow)
+
+
+@pytest.mark.parametrize("name, env_name, settings", list(learner_cases()))
+def test_learner_contract(name, env_name, settings):
+    score = check_learner(LEARNERS[name], env_name=env_name, **settings)
+    if not settings:
+        assert score == pytest.approx(100.0)
 
 
 @pytest.mark.parametrize("name", sorted(SUITES))
@@ -85,6 +104,22 @@ class OnlineNotBool(Uniform):
 class RaisesInSelect(Uniform):
     def select(self, context, n_pairs):
         raise RuntimeError("boom in select")
+
+
+class GlobalRandom(Uniform):
+    """Draws from an unseeded generator instead of ``context.rng``."""
+
+    def select(self, context, n_pairs):
+        rng = np.random.default_rng()
+        index = np.stack([rng.choice(len(context.offline), 2, replace=False)
+                          for _ in range(n_pairs)])
+        return pbrl_bench.PreferencePairs(context.offline.take(index[:, 0]),
+                                          context.offline.take(index[:, 1]))
+
+
+def test_check_strategy_rejects_a_strategy_not_using_context_rng():
+    with pytest.raises(AssertionError, match="asked different queries"):
+        check_strategy(GlobalRandom, env_name="gridworld")
 
 
 def test_check_strategy_rejects_wrong_number_of_pairs():
@@ -226,3 +261,13 @@ def test_check_suite_rejects_bad_strategy_params(tmp_path: Path):
                     "experiments:\n  - env: star-mdp\n    budget: 4\n")
     with pytest.raises(AssertionError, match=r"params\.yaml.*oprl-uniform.*nonsense"):
         check_suite(path)
+
+
+def test_the_example_third_party_strategy_passes(monkeypatch):
+    example = Path(__file__).resolve().parents[1] / "examples" / "diverse-pairs-strategy"
+    monkeypatch.syspath_prepend(str(example))
+    from pbrl_bench_example_strategy import DiversePairs, pbrl_bench_strategies
+
+    assert pbrl_bench_strategies() == {"example/diverse-pairs": DiversePairs}
+    check_strategy(DiversePairs)
+    check_strategy(DiversePairs, env_name="gridworld", budget=5)

@@ -1,0 +1,163 @@
+"""Bad input gets a clear one-line error (exit 2) naming the bad field and close matches."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from pbrl_bench import SuiteError, cli
+from pbrl_bench.suite import load_suite
+
+FIRST_PARTY = {  # at least these (more may be added)
+    "environment": {"star-mdp", "gridworld"},
+    "strategy": {
+        "oprl-uniform", "oprl-uncertainty", "sim-oprl", "sim-oprl/no-output-pessimism",
+        "sim-oprl/no-rollout-pessimism", "sim-oprl/no-optimism", "pbop",
+    },
+    "labeller": {"bradley-terry", "deterministic"},
+    "learner": {"tabular-dp"},
+    "suite": {"smoke", "paper-tabular"},
+}
+
+
+def fails_with_one_line(capsys, argv: list[str]) -> str:
+    """Run the CLI in-process; it must exit 2 with exactly one line on stderr."""
+    try:
+        status = cli.main(argv)
+    except SystemExit as exc:  # argparse usage errors
+        status = exc.code
+    captured = capsys.readouterr()
+    assert status == 2, (status, captured.err)
+    lines = captured.err.splitlines()
+    assert len(lines) == 1, captured.err
+    assert lines[0].startswith("pbrl-bench: error: ")
+    return lines[0]
+
+
+@pytest.mark.parametrize(
+    "argv, bad, close",
+    [
+        (["run", "--suite", "smoke", "--env", "star"], "'star'", "star-mdp"),
+        (["run", "--suite", "smoke", "--env", "gridwrld"], "'gridwrld'", "gridworld"),
+        (["run", "--suite", "smoke", "--strategy", "sim-opr"], "'sim-opr'", "sim-oprl"),
+        (["run", "--suite", "smok"], "'smok'", "smoke"),
+        (["run", "--suite", "paper-tabula"], "'paper-tabula'", "paper-tabular"),
+        (["datasets", "build", "star"], "'star'", "star-mdp"),
+    ],
+)
+def test_unknown_names(capsys, argv, bad, close):
+    line = fails_with_one_line(capsys, argv)
+    assert "unknown" in line and bad in line
+    assert f"did you mean: {close}" in line
+
+
+@pytest.mark.parametrize("value", ["0", "-3", "2.5", "abc", ""])
+def test_bad_budget(capsys, value):
+    line = fails_with_one_line(capsys, ["run", "--suite", "smoke", f"--budget={value}"])
+    assert "--budget" in line and "positive integer" in line
+    assert value in line
+
+
+@pytest.mark.parametrize("flag", ["--seeds", "--workers"])
+def test_bad_seeds_and_workers(capsys, flag):
+    line = fails_with_one_line(capsys, ["run", "--suite", "smoke", f"{flag}=0"])
+    assert flag in line and "positive integer" in line
+
+
+def test_unknown_subcommand_and_missing_suite(capsys):
+    assert "invalid choice" in fails_with_one_line(capsys, ["bogus"])
+    assert "--suite" in fails_with_one_line(capsys, ["run"])
+
+
+def test_leaderboard_of_a_folder_without_results(capsys, tmp_path):
+    line = fails_with_one_line(capsys, ["leaderboard", str(tmp_path)])
+    assert str(tmp_path) in line and "curves.csv" in line
+
+
+def test_a_real_process_prints_one_line(run_cli):
+    """The same, in a real process: nothing else (warnings, tracebacks) leaks to stderr."""
+    result = run_cli("run", "--suite", "smoke", "--strategy", "oprl-unifrom", "--budget", "4")
+    assert result.returncode == 2
+    assert result.stderr.splitlines() == [result.stderr.strip()]
+    assert "did you mean: oprl-uniform" in result.stderr
+    result = run_cli("run", "--suite", "smoke", "--budget", "-3")
+    assert result.returncode == 2 and len(result.stderr.splitlines()) == 1
+    assert "--budget" in result.stderr
+
+
+# ------------------------------------------------------------------ suite files
+
+GOOD = """\
+name: mine
+seeds: 1
+strategies: [oprl-uniform]
+experiments:
+  - env: star-mdp
+    budget: 4
+"""
+
+
+@pytest.mark.parametrize(
+    "text, field",
+    [
+        (GOOD.replace("seeds: 1", "seedz: 1"), "seedz"),
+        (GOOD.replace("    budget: 4", "    budget: 4\n    budgett: 3"), "budgett"),
+        (GOOD.replace("  - env: star-mdp\n    budget: 4", "  - budget: 4"), "env"),
+        (GOOD.replace("budget: 4", "budget: 0"), "budget"),
+        (GOOD.replace("budget: 4", "budget: many"), "budget"),
+        (GOOD.replace("seeds: 1", "seeds: -1"), "seeds"),
+        (GOOD.replace("name: mine\n", ""), "name"),
+        (GOOD.replace("strategies: [oprl-uniform]", "strategies: oprl-uniform"), "strategies"),
+        (GOOD.replace("experiments:\n", "experiments: 3\n").split("  - env")[0], "experiments"),
+        (GOOD.replace("strategies: [oprl-uniform]", "strategies: [oprl-uniform"), "line"),
+        ("- just\n- a list\n", "top level"),
+    ],
+)
+def test_malformed_suite_names_the_file_and_the_field(tmp_path: Path, text, field):
+    path = tmp_path / "mine.yaml"
+    path.write_text(text)
+    with pytest.raises(SuiteError) as info:
+        load_suite(path)
+    message = str(info.value)
+    assert str(path) in message and field in message
+    assert "\n" not in message
+
+
+def test_a_good_suite_loads(tmp_path: Path):
+    path = tmp_path / "mine.yaml"
+    path.write_text(GOOD)
+    suite = load_suite(path)
+    assert suite.name == "mine" and suite.seeds == 1
+    assert suite.experiments[0]["env"] == "star-mdp" and suite.experiments[0]["budget"] == 4
+
+
+# ------------------------------------------------------------------------ list
+
+
+def test_list_json_names_every_first_party_plugin(capsys):
+    assert cli.main(["list", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    for row in rows:
+        assert {"kind", "name", "distribution", "version"} <= set(row)
+        assert ("online" in row) == (row["kind"] == "strategy")
+    mine = [row for row in rows if row["distribution"] == "pbrl-bench"]
+    for kind, names in FIRST_PARTY.items():
+        assert names <= {row["name"] for row in mine if row["kind"] == kind}, kind
+    assert all(row["version"] == "0.1.0" for row in mine)
+    online = {row["name"] for row in mine if row["kind"] == "strategy" and row["online"]}
+    assert online == {"pbop"}
+
+
+def test_list_kind_filter_and_table(capsys, monkeypatch):
+    monkeypatch.setenv("COLUMNS", "200")  # rich would abbreviate long names otherwise
+    assert cli.main(["list", "--kind", "learner", "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert {row["kind"] for row in rows} == {"learner"}
+    assert cli.main(["list"]) == 0
+    table = capsys.readouterr().out
+    for names in FIRST_PARTY.values():
+        for name in names:
+            assert name in table
+    assert "pbrl-bench" in table

@@ -1,0 +1,59 @@
+"""End to end: the whole ``smoke`` suite through Ray Tune, then ``pbrl-bench leaderboard``."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from pbrl_bench.config import REFERENCE_ROWS
+from pbrl_bench.suite import expand, get_suite
+
+pytestmark = pytest.mark.slow
+
+REQUIRED = ["env", "dataset", "strategy", "labeller", "learner", "seed", "n_prefs", "score"]
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory, run_cli_module):
+    out = tmp_path_factory.mktemp("smoke") / "run"
+    result = run_cli_module("run", "--suite", "smoke", "--output", out,
+                            env={"RAY_USAGE_STATS_ENABLED": "0"}, cwd=out.parent)
+    return out, result
+
+
+def test_smoke_suite_completes_with_every_curve(smoke_run):
+    out, result = smoke_run
+    assert result.returncode == 0, result.stderr[-3000:]
+    trials = expand(get_suite("smoke"))
+    status = pd.read_csv(out / "trials.csv")
+    assert len(status) == len(trials) and (status["status"] == "finished").all()
+    curves = pd.read_csv(out / "curves.csv")
+    assert set(REQUIRED) <= set(curves.columns)
+    assert curves["score"].notna().all()
+    expected = {(t.env, t.strategy, t.seed) for t in trials if t.kind == "elicitation"}
+    expected |= {(t.env, ref, t.seed) for t in trials if t.kind == "references"
+                 for ref in REFERENCE_ROWS}
+    assert set(curves[["env", "strategy", "seed"]].itertuples(index=False, name=None)) == expected
+    for trial in trials:
+        if trial.kind == "elicitation":
+            rows = curves[(curves["env"] == trial.env) & (curves["strategy"] == trial.strategy)
+                          & (curves["seed"] == trial.seed)]
+            assert rows["n_prefs"].iloc[0] == 0 and rows["n_prefs"].max() == trial.budget
+    refs = curves[curves["strategy"] == "pi-star"]
+    assert (refs["score"] - 100).abs().max() < 1e-6
+
+
+def test_leaderboard_names_every_strategy_and_is_reprinted(smoke_run, run_cli_module):
+    out, _ = smoke_run
+    board = (out / "leaderboard.md").read_text()
+    for trial in expand(get_suite("smoke")):
+        if trial.kind == "elicitation":
+            assert f"| {trial.strategy} " in board, trial.strategy
+    for ref in REFERENCE_ROWS:
+        assert f"| *{ref}* (reference) " in board, ref
+    assert "pbop *(online)*" in board
+    for env in ("star-mdp", "gridworld"):
+        assert f"## {env}" in board
+    again = run_cli_module("leaderboard", out)
+    assert again.returncode == 0, again.stderr
+    assert again.stdout.strip() == board.strip()

@@ -1,0 +1,106 @@
+"""A third party's plugin, installed as its own distribution, works end to end (through Ray);
+a plugin that raises fails its own trial only."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+pytestmark = pytest.mark.slow
+
+REPO = Path(__file__).resolve().parents[1]
+EXAMPLE = REPO / "examples" / "diverse-pairs-strategy"
+BROKEN = REPO / "tests" / "fixtures" / "broken_strategy"
+CLASHING = REPO / "tests" / "fixtures" / "clashing_entry_point"
+BROKEN_MESSAGE = "broken-strategy fixture: select() always fails"
+
+
+def pip_install(source: Path, target: Path, scratch: Path) -> None:
+    """``pip install --no-deps --no-build-isolation --target TARGET`` of a copy of ``source``
+    (building in place would leave build/ and *.egg-info in the repository)."""
+    copy = scratch / source.name
+    shutil.copytree(source, copy, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
+    subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
+         "--no-index", "--target", str(target), str(copy)],
+        check=True, capture_output=True, text=True, timeout=300,
+    )
+
+
+def with_path(target: Path) -> dict[str, str]:
+    path = os.pathsep.join(p for p in (str(target), os.environ.get("PYTHONPATH", "")) if p)
+    return {"PYTHONPATH": path, "RAY_USAGE_STATS_ENABLED": "0"}
+
+
+@pytest.fixture(scope="module")
+def plugins(tmp_path_factory) -> Path:
+    """A folder holding the example package and the broken fixture, as ``pip --target`` makes."""
+    target = tmp_path_factory.mktemp("site")
+    scratch = tmp_path_factory.mktemp("build")
+    for source in (EXAMPLE, BROKEN):
+        pip_install(source, target, scratch)
+    return target
+
+
+def listing(run_cli, env: dict[str, str], cwd: Path) -> list[dict]:
+    result = run_cli("list", "--json", env=env, cwd=cwd)
+    assert result.returncode == 0, result.stderr
+    return json.loads(result.stdout)
+
+
+def test_installed_plugins_are_listed_with_their_distribution(plugins, run_cli, tmp_path):
+    rows = {(row["kind"], row["name"]): row for row in listing(run_cli, with_path(plugins), tmp_path)}
+    example = rows["strategy", "example/diverse-pairs"]
+    assert example["distribution"] == "pbrl-bench-example-strategy"
+    assert example["version"] == "0.1.0" and example["online"] is False
+    assert rows["strategy", "fixture/broken"]["distribution"] == "pbrl-bench-broken-strategy"
+    assert rows["strategy", "sim-oprl"]["distribution"] == "pbrl-bench"  # first party still there
+
+
+def test_the_example_strategy_runs_in_a_suite(plugins, run_cli, tmp_path):
+    out = tmp_path / "run"
+    result = run_cli("run", "--suite", "smoke", "--env", "star-mdp",
+                     "--strategy", "example/diverse-pairs", "--seeds", "1", "--budget", "8",
+                     "--output", out, env=with_path(plugins), cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    curves = pd.read_csv(out / "curves.csv")
+    mine = curves[curves["strategy"] == "example/diverse-pairs"]
+    assert mine["n_prefs"].tolist() == [0, 4, 8]
+    assert mine["score"].notna().all() and (~mine["online"]).all()
+    assert set(curves["strategy"]) == {"example/diverse-pairs", "pi-star", "pi-star-offline", "random"}
+    assert "example/diverse-pairs" in (out / "leaderboard.md").read_text()
+
+
+def test_a_raising_plugin_fails_only_its_own_trial(plugins, run_cli, tmp_path):
+    out = tmp_path / "run"
+    result = run_cli("run", "--suite", "smoke", "--env", "star-mdp",
+                     "--strategy", "fixture/broken", "--strategy", "oprl-uniform",
+                     "--seeds", "1", "--budget", "8", "--output", out,
+                     env=with_path(plugins), cwd=tmp_path)
+    assert result.returncode == 1, result.stderr[-3000:]  # completed, with failed trials
+    trials = pd.read_csv(out / "trials.csv").fillna("")
+    status = dict(zip(trials["trial_id"], trials["status"], strict=True))
+    broken = trials[trials["trial_id"].str.contains("fixture~broken")]
+    assert len(broken) == 1 and broken["status"].item() == "failed"
+    assert BROKEN_MESSAGE in broken["error"].item()
+    others = {k: v for k, v in status.items() if "fixture~broken" not in k}
+    assert len(others) == 2 and set(others.values()) == {"finished"}  # oprl-uniform + references
+    curves = pd.read_csv(out / "curves.csv")
+    assert curves.loc[curves["strategy"] == "oprl-uniform", "n_prefs"].tolist() == [0, 4, 8]
+    assert "fixture/broken" not in set(curves["strategy"])
+    assert BROKEN_MESSAGE in result.stderr
+
+
+def test_a_plugin_reusing_a_first_party_entry_point_name(run_cli, tmp_path):
+    target = tmp_path / "site"
+    pip_install(CLASHING, target, tmp_path)
+    names = {row["name"] for row in listing(run_cli, with_path(target), tmp_path)}
+    assert "fixture/clash" in names
+    assert {"sim-oprl", "oprl-uniform", "pbop"} <= names

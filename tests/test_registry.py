@@ -48,8 +48,9 @@ def test_distinct_names_from_two_plugins_coexist():
 
 def test_first_party_plugins_load_through_entry_points():
     pm = registry.plugin_manager()
-    dists = {dist.metadata["name"] for _, dist in pm.list_plugin_distinfo()}
-    assert "pbrl-bench" in dists
+    names = {name for name, _ in pm.list_name_plugin()}
+    first_party = {n.split("::")[1] for n in names if n.startswith("pbrl-bench==")}
+    assert first_party == {"environments", "strategies", "labellers", "learners", "suites"}
     for kind in registry.KINDS:
         infos = registry.registry()[kind].values()
         assert infos and any(info.distribution == "pbrl-bench" for info in infos), kind

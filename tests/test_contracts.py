@@ -65,7 +65,7 @@ def learner_cases():
         yield pytest.param(name, "star-mdp", APPROXIMATE[name], id=f"{name}-star-mdp")
         slow = dict(tolerance=50.0)
         yield pytest.param(name, "gridworld", slow, id=f"{name}-gridworld",
-                           marks=pytest.mark.slow)
+                           marks=pytest.mark.heavy)
 
 
 @pytest.mark.parametrize("name, env_name, settings", list(learner_cases()))

@@ -73,6 +73,8 @@ def _np_cell(values: pd.Series) -> str:
 
 
 def _score_cell(values: pd.Series) -> str:
+    if values.isna().all():
+        return "–"
     mean, half = mean_ci(values)
     return f"{mean:.1f} ± {half:.1f}"
 

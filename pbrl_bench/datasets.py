@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import os
+import shutil
 import warnings
 from pathlib import Path
 
@@ -14,6 +15,8 @@ from pbrl_bench.errors import PbrlBenchError
 from pbrl_bench.trajectories import Trajectories
 
 log = logging.getLogger(__name__)
+COMPLETE = "pbrl-bench-complete"
+"""Marker written once a dataset is fully built; a folder without it is rebuilt."""
 
 
 def data_dir() -> Path:
@@ -24,8 +27,11 @@ def data_dir() -> Path:
 
 
 def dataset_id(env_name: str, variant: str, seed: int) -> str:
-    """Minari id of one generated dataset, e.g. ``pbrl-bench/star-mdp-paper-seed0-v0``."""
-    return f"pbrl-bench/{env_name}-{variant}-seed{seed}-v0"
+    """Minari id of one generated dataset, e.g. ``pbrl-bench/star-mdp-paper-seed0-v0``.
+
+    Minari ids allow no ``.``, so ``mix-0.25`` is stored as ``mix-0p25``.
+    """
+    return f"pbrl-bench/{env_name}-{variant.replace('.', 'p')}-seed{seed}-v0"
 
 
 def check_variant(env: Environment, variant: str) -> None:
@@ -50,15 +56,17 @@ def ensure_dataset(env: Environment, variant: str, seed: int):
     check_variant(env, variant)
     minari = _minari()
     ds_id = dataset_id(env.name, variant, seed)
-    if ds_id in minari.list_local_datasets():
+    folder = data_dir() / ds_id
+    if (folder / COMPLETE).exists():
         return minari.load_dataset(ds_id)
+    shutil.rmtree(folder, ignore_errors=True)  # what an interrupted build left
     log.info("building dataset %s in %s", ds_id, data_dir())
     episodes = env.generate_episodes(variant, seed)
     gym_env = env.make()
     try:
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", category=UserWarning, module="minari")
-            return minari.create_dataset_from_buffers(
+            dataset = minari.create_dataset_from_buffers(
                 dataset_id=ds_id,
                 buffer=episodes,
                 env=gym_env,
@@ -70,6 +78,8 @@ def ensure_dataset(env: Environment, variant: str, seed: int):
             )
     finally:
         gym_env.close()
+    (folder / COMPLETE).touch()
+    return dataset
 
 
 def load_offline(env: Environment, variant: str, seed: int) -> Trajectories:

@@ -61,8 +61,15 @@ def plot_curves(curves: pd.DataFrame, path: Path, title: str = "") -> list[Path]
     return written
 
 
+SWEEP_METRICS = {
+    "np_to_eps": "$N_p$ to reach 100 − ε",
+    "np_to_offline": "$N_p$ to within ε of $\\pi^*_{offline}$",
+}
+
+
 def sweep_points(curves: pd.DataFrame, epsilon: float) -> pd.DataFrame:
-    """Per (env, sweep axis, x, strategy): N_p to ε mean, 95% half-width, reached/seeds.
+    """Per (env, sweep axis, x, strategy, metric): mean, 95% half-width and reached/seeds of
+    ``np_to_eps`` and ``np_to_offline`` (see :func:`pbrl_bench.leaderboard.per_seed`).
 
     x comes from the environment's ``dataset_coordinate(variant)`` (datasets without
     one, e.g. ``paper``, are left out).
@@ -77,20 +84,23 @@ def sweep_points(curves: pd.DataFrame, epsilon: float) -> pd.DataFrame:
         coordinate = getattr(env, "dataset_coordinate", lambda variant: None)(dataset)
         if coordinate is None:
             continue
-        mean, half = mean_ci(group["np_to_eps"])
-        rows.append({
-            "env": env_name, "axis": coordinate[0], "x": coordinate[1], "dataset": dataset,
-            "strategy": strategy, "np_mean": mean, "np_half": half,
-            "reached": int(group["np_to_eps"].notna().sum()), "seeds": len(group),
-            "budget": int(group["budget"].max()),
-        })
+        for metric in SWEEP_METRICS:
+            mean, half = mean_ci(group[metric])
+            rows.append({
+                "env": env_name, "axis": coordinate[0], "x": coordinate[1], "dataset": dataset,
+                "strategy": strategy, "metric": metric, "np_mean": mean, "np_half": half,
+                "reached": int(group[metric].notna().sum()), "seeds": len(group),
+                "budget": int(group["budget"].max()),
+            })
     return pd.DataFrame(rows)
 
 
 def plot_sweeps(curves: pd.DataFrame, path: Path, epsilon: float) -> list[Path]:
-    """One PNG per (env, sweep axis): N_p to ε against the dataset coordinate (paper Fig. 3).
+    """One PNG per (env, sweep axis), paper Fig. 3 form: left, N_p to reach 100 − ε; right,
+    N_p to come within ε of ``pi-star-offline``; both against the dataset coordinate.
 
-    Points where at most half of the seeds reached the target are drawn as ✗ at the budget.
+    Points where at most half of the seeds reached the target are drawn as ✗ at the budget;
+    an infinite coordinate (no coverage of π*) is drawn at twice the largest finite one.
     """
     import matplotlib
 
@@ -102,28 +112,31 @@ def plot_sweeps(curves: pd.DataFrame, path: Path, epsilon: float) -> list[Path]:
     if points.empty:
         return written
     for (env, axis), group in points.groupby(["env", "axis"], sort=True):
-        fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=120)
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4.2), dpi=120, sharey=True)
         finite = np.isfinite(group["x"])
         x_inf = group.loc[finite, "x"].max() * 2 if finite.any() else 1.0
-        for strategy, line in group.groupby("strategy", sort=True):
-            line = line.assign(x=line["x"].where(np.isfinite(line["x"]), x_inf)).sort_values("x")
-            ok = line["reached"] * 2 > line["seeds"]
-            (handle,) = ax.plot(line.loc[ok, "x"], line.loc[ok, "np_mean"], "o-", label=strategy)
-            ax.fill_between(
-                line.loc[ok, "x"], (line["np_mean"] - line["np_half"])[ok],
-                (line["np_mean"] + line["np_half"])[ok], color=handle.get_color(), alpha=0.2, linewidth=0,
-            )
-            ax.plot(line.loc[~ok, "x"], line.loc[~ok, "budget"], "x", color=handle.get_color(),
-                    markersize=9, markeredgewidth=2)
-        ax.set_xscale("log")
-        if not finite.all():
-            ax.annotate("∞", (x_inf, 0), xytext=(0, -14), textcoords="offset points", ha="center",
-                        xycoords=("data", "axes fraction"))
-        ax.set_xlabel(axis)
-        ax.set_ylabel(f"$N_p$ to reach ε = {epsilon:g} (✗: not reached)")
-        ax.set_title(f"{env}: preferences needed vs {axis}")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        for ax, (metric, label) in zip(axes, SWEEP_METRICS.items()):
+            for strategy, line in group[group["metric"] == metric].groupby("strategy", sort=True):
+                line = line.assign(x=line["x"].where(np.isfinite(line["x"]), x_inf)).sort_values("x")
+                ok = line["reached"] * 2 > line["seeds"]
+                (handle,) = ax.plot(line.loc[ok, "x"], line.loc[ok, "np_mean"], "o-", label=strategy)
+                ax.fill_between(
+                    line.loc[ok, "x"], (line["np_mean"] - line["np_half"])[ok],
+                    (line["np_mean"] + line["np_half"])[ok], color=handle.get_color(), alpha=0.2,
+                    linewidth=0,
+                )
+                ax.plot(line.loc[~ok, "x"], line.loc[~ok, "budget"], "x", color=handle.get_color(),
+                        markersize=9, markeredgewidth=2, label=f"{strategy}: not reached")
+            ax.set_xscale("log")
+            if not finite.all():
+                ax.annotate("∞", (x_inf, 0), xytext=(0, -14), textcoords="offset points", ha="center",
+                            xycoords=("data", "axes fraction"))
+            ax.set_xlabel(axis)
+            ax.set_title(f"{label} (ε = {epsilon:g})", fontsize=10)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7)
+        axes[0].set_ylabel("preferences queried $N_p$ (✗: not reached within the budget)")
+        fig.suptitle(f"{env}: preferences needed vs {axis}")
         fig.tight_layout()
         out = path.with_name(f"{path.name}-{env}-{axis.replace(' ', '-')}.png")
         fig.savefig(out)

@@ -1,0 +1,78 @@
+"""Aggregation of curves into leaderboards and plots, on hand-made curves."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from pbrl_bench import leaderboard
+from pbrl_bench.cli import main
+
+
+def _curve(strategy: str, seed: int, scores: list[float], online: bool = False) -> pd.DataFrame:
+    return pd.DataFrame({
+        "env": "star-mdp", "dataset": "paper", "strategy": strategy, "labeller": "bradley-terry",
+        "learner": "tabular-dp", "seed": seed, "online": online,
+        "n_prefs": [4 * i for i in range(len(scores))], "score": scores,
+        "value": scores, "stderr": 0.0,
+    })
+
+
+def _refs(seed: int, offline: float) -> pd.DataFrame:
+    rows = [("pi-star", 100.0), ("pi-star-offline", offline), ("random", 0.0)]
+    return pd.concat([_curve(name, seed, [score]) for name, score in rows])
+
+
+@pytest.fixture
+def curves() -> pd.DataFrame:
+    return pd.concat([
+        _curve("a", 0, [0, 85, 10, 90, 95]),   # first reaches 80 at 4, stays from 12
+        _curve("a", 1, [0, 0, 81, 82, 83]),    # 8 and 8
+        _curve("b", 0, [0, 10, 20, 30, 40]),   # never
+        _curve("b", 1, [0, 90, 90, 90, 90]),   # 4: only 1 of 2 seeds -> ✗
+        _curve("c", 0, [0, 0, 0, 0, 100], online=True),
+        _curve("c", 1, [0, 0, 0, 100, 100], online=True),
+        _refs(0, 50.0), _refs(1, 50.0),
+    ], ignore_index=True)
+
+
+def test_per_seed_targets(curves):
+    seeds = leaderboard.per_seed(curves, epsilon=20, budgets=(8,)).set_index(["strategy", "seed"])
+    assert seeds.loc[("a", 0), "np_to_eps"] == 4 and seeds.loc[("a", 0), "np_to_stay"] == 12
+    assert seeds.loc[("a", 1), "np_to_eps"] == 8 and seeds.loc[("a", 1), "np_to_stay"] == 8
+    assert pd.isna(seeds.loc[("b", 0), "np_to_eps"]) and pd.isna(seeds.loc[("b", 0), "np_to_stay"])
+    assert seeds.loc[("b", 0), "np_to_offline"] == 12  # score 30 is within 20 of 50
+    assert seeds.loc[("a", 0), "score@8"] == 10 and seeds.loc[("c", 1), "final_score"] == 100
+
+
+def test_summary_cells(curves):
+    table = leaderboard.summary(curves, epsilon=20).set_index("strategy")
+    assert table.loc["a", "np_to_eps"] == "6 ± 4 (2/2)"  # mean 6, 1.96·sd/√2 = 3.92
+    assert table.loc["b", "np_to_eps"] == "✗ (1/2)"
+    assert bool(table.loc["c", "online"]) and table.loc["c", "np_to_eps"] == "14 ± 4 (2/2)"
+    assert table.loc["pi-star-offline", "final_score"] == "50.0 ± 0.0"
+
+
+def test_markdown_lists_online_after_offline_and_references_last(curves):
+    text = leaderboard.to_markdown(curves, epsilon=20)
+    order = [text.index(f"| {name}") for name in ("a |", "b |", "c *(online)*", "*pi-star* (reference)")]
+    assert order == sorted(order)
+    assert "ε_T = 50.0" in text
+
+
+def test_leaderboard_command_writes_files(curves, tmp_path, capsys):
+    run = tmp_path / "run"
+    run.mkdir()
+    curves.to_csv(run / "curves.csv", index=False)
+    out = tmp_path / "boards" / "demo"
+    assert main(["leaderboard", str(run), "--budgets", "8", "--out", str(out)]) == 0
+    assert "| a |" in capsys.readouterr().out
+    assert (tmp_path / "boards" / "demo.md").read_text().count("![") == 1
+    assert (tmp_path / "boards" / "demo-star-mdp-paper.png").stat().st_size > 10_000
+    assert "score@8" in pd.read_csv(tmp_path / "boards" / "demo.csv").columns
+
+
+def test_leaderboard_of_a_folder_without_curves_is_one_line(tmp_path, capsys):
+    assert main(["leaderboard", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no curves.csv" in err[0]

@@ -13,6 +13,17 @@ from pbrl_bench.leaderboard import Z_95
 _REFERENCE_STYLE = {"pi-star": ("black", "-"), "pi-star-offline": ("dimgray", "--"), "random": ("silver", ":")}
 
 
+def _save(fig, path: Path, suffix: str) -> Path:
+    """Write ``fig`` to ``<path>-<suffix>.png`` and close it."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    out = path.with_name(f"{path.name}-{suffix}.png")
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
 def _band(curves: pd.DataFrame) -> pd.DataFrame:
     """Mean score and 95% half-width per n_prefs over seeds."""
     grouped = curves.groupby("n_prefs")["score"]
@@ -53,11 +64,7 @@ def plot_curves(curves: pd.DataFrame, path: Path, title: str = "") -> list[Path]
         ax.set_title(title or f"{env} — dataset {dataset}")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="best")
-        fig.tight_layout()
-        out = path.with_name(f"{path.name}-{env}-{dataset}.png")
-        fig.savefig(out)
-        plt.close(fig)
-        written.append(out)
+        written.append(_save(fig, path, f"{env}-{dataset}"))
     return written
 
 
@@ -137,9 +144,5 @@ def plot_sweeps(curves: pd.DataFrame, path: Path, epsilon: float) -> list[Path]:
             ax.legend(fontsize=7)
         axes[0].set_ylabel("preferences queried $N_p$ (✗: not reached within the budget)")
         fig.suptitle(f"{env}: preferences needed vs {axis}")
-        fig.tight_layout()
-        out = path.with_name(f"{path.name}-{env}-{axis.replace(' ', '-')}.png")
-        fig.savefig(out)
-        plt.close(fig)
-        written.append(out)
+        written.append(_save(fig, path, f"{env}-{axis.replace(' ', '-')}"))
     return written

@@ -52,7 +52,6 @@ class RewardEnsemble:
         layers = () if kind == "linear" else (hidden, hidden)
         self.net_ = EnsembleMLP(n_members, feature_dim, 1, layers, gen, bias=kind != "linear")
         self._init_state = {k: v.clone() for k, v in self.net_.state_dict().items()}
-        self.n_preferences_ = 0
 
     def fit(
         self,
@@ -66,7 +65,6 @@ class RewardEnsemble:
         """first, second: (N, H, F) step features; masks (N, H); labels (N,) 1 = first preferred."""
         self.net_.load_state_dict(self._init_state)
         n = len(labels)
-        self.n_preferences_ = n
         if n == 0:
             return self
         weights = torch.from_numpy(bootstrap_weights(n, self.n_members, self.bootstrap, rng))

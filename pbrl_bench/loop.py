@@ -16,7 +16,7 @@ import yaml
 
 from pbrl_bench import registry
 from pbrl_bench.config import TrialConfig
-from pbrl_bench.datasets import load_offline
+from pbrl_bench.datasets import data_dir, load_offline
 from pbrl_bench.environment import Environment
 from pbrl_bench.errors import PbrlBenchError
 from pbrl_bench.evaluation import ReferenceValues, evaluate, optimal_policy, random_policy, reference_values
@@ -35,6 +35,11 @@ CURVE_COLUMNS = [
 ]
 _FALLBACK = {"batch_size": 4, "lambda_T": 0.5, "lambda_R": 0.1, "transition_model": "mlp", "reward_model": "mlp"}
 Reporter = Callable[[dict[str, Any]], None]
+TransitionFit = Callable[[Trajectories, TabularModel | None], TabularModel]
+TRANSITION_STEPS = 500
+"""Full-batch Adam steps of a transition fit from scratch."""
+REFIT_STEPS = 200
+"""Steps of a warm-started refit on grown data (PbOP; ALGORITHMS.md: a few hundred)."""
 
 
 @dataclass(frozen=True)
@@ -63,16 +68,26 @@ def _seeds(seed: int) -> dict[str, np.random.Generator | int]:
     return {role: np.random.default_rng(child) for role, child in zip(roles, children)}
 
 
-def _fit_transitions(env: Environment, settings: Settings, seed: int) -> Callable[[Trajectories], TabularModel]:
-    """A fit function ``data -> TabularModel`` (PbOP calls it again on growing data)."""
+def _fit_transitions(env: Environment, settings: Settings, seed: int) -> TransitionFit:
+    """A fit function ``(data, previous) -> TabularModel``.
+
+    The first fit (``previous`` None) trains ``TRANSITION_STEPS`` steps and is
+    cached beside the datasets; PbOP's refits on growing data continue from
+    the previous model for ``REFIT_STEPS`` steps.
+    """
     spaces = env.observation_space, env.action_space
     if not all(hasattr(space, "n") for space in spaces):
         raise PbrlBenchError(f"{env.name}: only enumerable (Discrete) spaces have a learned model yet")
 
-    def fit(data: Trajectories) -> TabularModel:
+    def fit(data: Trajectories, previous: TabularModel | None = None) -> TabularModel:
+        steps = TRANSITION_STEPS if previous is None else REFIT_STEPS
         ensemble = TabularTransitionEnsemble(
-            int(spaces[0].n), int(spaces[1].n), kind=settings.transition_model, seed=seed
-        ).fit(data)
+            int(spaces[0].n), int(spaces[1].n), kind=settings.transition_model, steps=steps, seed=seed
+        )
+        if previous is None:
+            ensemble.fit(data, cache_dir=data_dir() / "models")
+        else:
+            ensemble.fit(data, warm_start=previous.ensemble)
         return TabularModel(ensemble, env.horizon, env.r_max, env.features, env.feature_of)
 
     return fit

@@ -97,10 +97,11 @@ class OnlineContext(ElicitationContext):
     """The context of an ``online`` strategy: adds the true environment.
 
     env: a true ``gymnasium.Env``; ``rollout`` runs policies in it and
-    ``add_experience`` refits the transition model on the new transitions.
+    ``add_experience`` refits the transition model on the new transitions
+    (``refit(data, previous_model)``, which may warm-start from the previous model).
     """
 
-    def __init__(self, *args, env: gym.Env, refit: Callable[[Trajectories], Any], **kwargs):
+    def __init__(self, *args, env: gym.Env, refit: Callable[[Trajectories, Any], Any], **kwargs):
         super().__init__(*args, **kwargs)
         self.env = env
         self._refit = refit
@@ -113,7 +114,8 @@ class OnlineContext(ElicitationContext):
     def add_experience(self, trajectories: Trajectories) -> None:
         """Add true-environment transitions and refit the transition model on all data."""
         self.experience.append(trajectories)
-        self.model = self._refit(Trajectories.concatenate([self.offline, *self.experience], "offline"))
+        data = Trajectories.concatenate([self.offline, *self.experience], "offline")
+        self.model = self._refit(data, self.model)
 
 
 class ElicitationStrategy(ABC):

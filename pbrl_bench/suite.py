@@ -117,6 +117,9 @@ def expand(
     strategies: run exactly these (installed) strategies instead of the suite's.
     seeds, budget: override the suite's seed count and every experiment's budget.
     Every plugin name is checked against the registry before anything runs.
+    Trials are ordered strategy-major (all seeds' references first), so the
+    trials running side by side are mostly different seeds and the later ones
+    of a seed reuse its cached transition fit.
     """
     if seeds is not None:
         seeds = check_positive_int("--seeds", seeds)
@@ -140,9 +143,11 @@ def expand(
         names = strategies or experiment["strategies"]
         for name in names:
             registry.get("strategy", name)
-        for seed in range(seeds or suite.seeds):
-            trials.append(TrialConfig(strategy="references", kind="references", seed=seed, **fields))
-            trials.extend(TrialConfig(strategy=name, seed=seed, **fields) for name in names)
+        n_seeds = seeds or suite.seeds
+        trials.extend(
+            TrialConfig(strategy="references", kind="references", seed=seed, **fields) for seed in range(n_seeds)
+        )
+        trials.extend(TrialConfig(strategy=name, seed=seed, **fields) for name in names for seed in range(n_seeds))
     return trials
 
 

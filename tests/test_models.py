@@ -73,6 +73,29 @@ def test_transition_fit_is_deterministic_given_its_seed(star_data):
     assert not np.array_equal(a, c)
 
 
+@pytest.mark.parametrize("kind", ["linear", "mlp"])
+def test_a_cached_fit_is_the_fit(kind, star_data, tmp_path):
+    fresh = TabularTransitionEnsemble(5, 4, kind=kind, seed=3).fit(star_data)
+    stored = TabularTransitionEnsemble(5, 4, kind=kind, seed=3).fit(star_data, cache_dir=tmp_path)
+    assert len(list(tmp_path.glob("*.pt"))) == 1
+    reused = TabularTransitionEnsemble(5, 4, kind=kind, seed=3).fit(star_data, cache_dir=tmp_path)
+    np.testing.assert_array_equal(fresh.P_, stored.P_)
+    np.testing.assert_array_equal(fresh.P_, reused.P_)
+    other = TabularTransitionEnsemble(5, 4, kind=kind, seed=4).fit(star_data, cache_dir=tmp_path)
+    assert len(list(tmp_path.glob("*.pt"))) == 2 and not np.array_equal(other.P_, fresh.P_)
+
+
+def test_a_warm_started_refit_continues_from_the_previous_parameters(star_data):
+    previous = TabularTransitionEnsemble(5, 4, kind="mlp", seed=3).fit(star_data)
+    unchanged = TabularTransitionEnsemble(5, 4, kind="mlp", steps=0, seed=9).fit(star_data, warm_start=previous)
+    np.testing.assert_array_equal(unchanged.P_, previous.P_)
+    cold = TabularTransitionEnsemble(5, 4, kind="mlp", steps=20, seed=9).fit(star_data)
+    warm = TabularTransitionEnsemble(5, 4, kind="mlp", steps=20, seed=9).fit(star_data, warm_start=previous)
+    for s, a in VISITED:  # 20 steps from scratch are not enough; from the previous fit they are
+        assert np.abs(warm.mean_[s, a] - TRUE_P[s, a]).sum() < 0.15
+    assert max(np.abs(cold.mean_[s, a] - TRUE_P[s, a]).sum() for s, a in VISITED) > 0.15
+
+
 W = np.array([0.0, 1.0, 3.0, -2.0, 5.0])  # a known linear reward on one-hot states
 
 

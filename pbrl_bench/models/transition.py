@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
+import os
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -36,12 +40,20 @@ class TabularTransitionEnsemble:
     Untrained (s, a) keep their random initialisation: members disagree there,
     which is what makes ``u_T`` large out of distribution. Training evaluates
     only the (s, a) rows present in the data (the others add nothing to the
-    loss); the full table is predicted once after training, ``chunk`` rows at a
-    time, so memory and time per step scale with the data, not with S·A.
+    loss) against sparse targets; the full table is predicted once after
+    training, ``chunk`` rows at a time, so memory and time per step scale with
+    the data, not with S·A.
+
+    ``fit(data, warm_start=previous)`` starts the classifiers from a previous
+    fit's parameters (PbOP's refits on growing data; pass a smaller ``steps``).
+    ``fit(data, cache_dir=folder)`` stores the trained parameters under a hash
+    of the data and the hyper-parameters and reuses them when the same fit is
+    asked again (every strategy of a seed fits the same offline model).
 
     Fitted attributes: ``P_`` (E, S, A, S), ``mean_`` (S, A, S), ``disagreement_``
     (S, A) max pairwise L1 distance, ``init_`` (S,) empirical start distribution,
-    ``terminal_`` (S,) states where an offline episode ended early.
+    ``terminal_`` (S,) states where an offline episode ended early, ``params_``
+    the trained tensors of a classifier (empty for ``counts``).
     """
 
     def __init__(
@@ -64,75 +76,162 @@ class TabularTransitionEnsemble:
         self.steps, self.lr, self.bootstrap, self.seed = steps, lr, bootstrap, seed
         self.chunk = chunk
 
-    def fit(self, data: Trajectories) -> TabularTransitionEnsemble:
+    @property
+    def hyperparameters(self) -> dict:
+        """Everything besides the data that determines a fit (cache keys)."""
+        keys = ("n_states", "n_actions", "kind", "n_members", "hidden", "steps", "lr", "bootstrap", "seed")
+        return {key: getattr(self, key) for key in keys}
+
+    def fit(
+        self,
+        data: Trajectories,
+        warm_start: TabularTransitionEnsemble | None = None,
+        cache_dir: Path | None = None,
+    ) -> TabularTransitionEnsemble:
         rng = np.random.default_rng(self.seed)
         S, A, E = self.n_states, self.n_actions, self.n_members
         sas = transition_counts(data, S, A)
         weights = bootstrap_weights(len(sas), E, self.bootstrap, rng)
-        # Only the R distinct (s, a) of the data carry counts: rows (R,) of s·A + a.
-        rows, row_of = np.unique(sas[:, 0] * A + sas[:, 1], return_inverse=True)
-        counts = np.zeros((E, len(rows), S), np.float32)
-        for e in range(E):
-            np.add.at(counts[e], (row_of, sas[:, 2]), weights[e])
         if self.kind == "counts":
+            rows, row_of = np.unique(sas[:, 0] * A + sas[:, 1], return_inverse=True)
+            counts = np.zeros((E, len(rows), S), np.float32)
+            for e in range(E):
+                np.add.at(counts[e], (row_of, sas[:, 2]), weights[e])
             P = rng.dirichlet(np.ones(S), size=(E, S * A)).astype(np.float32)
             P[:, rows] = (counts + P[:, rows]) / (counts.sum(-1, keepdims=True) + 1.0)
+            self.params_: list[torch.Tensor] = []
+            self._set_table(P)
+        elif warm_start is not None:
+            self.load(self._train(sas, weights, rng, warm_start.params_))
         else:
-            P = self._fit_classifier(rows, counts, rng)
+            path = None if cache_dir is None else Path(cache_dir) / f"{self._fit_key(data)}.pt"
+            if path is not None and path.exists():
+                self.load(torch.load(path))
+            else:
+                self.load(self._train(sas, weights, rng, None))
+                if path is not None:
+                    _save_atomically(self.params_, path)
+        self._set_data_statistics(data)
+        return self
+
+    def _fit_key(self, data: Trajectories) -> str:
+        digest = hashlib.sha1(json.dumps(self.hyperparameters, sort_keys=True).encode())
+        for array in (data.observations, data.actions, data.lengths):
+            digest.update(np.ascontiguousarray(array, dtype=np.int64).tobytes())
+        return f"transitions-{self.kind}-{digest.hexdigest()[:16]}"
+
+    def load(self, params: list[torch.Tensor]) -> TabularTransitionEnsemble:
+        """Set the classifier's parameters and predict the table from them.
+
+        ``fit`` finishes with this; a cached fit restores a model with it
+        (then ``_set_data_statistics`` still needs the data).
+        """
+        self.params_ = [p.detach().clone() for p in params]
+        self._set_table(self._predict(self.params_))
+        return self
+
+    def _set_table(self, P: np.ndarray) -> None:
+        S, A, E = self.n_states, self.n_actions, self.n_members
         self.P_ = P.reshape(E, S, A, S)
         self.mean_ = self.P_.mean(axis=0)
         self.disagreement_ = max_pairwise(self.P_, reduce_axis=-1)
+
+    def _set_data_statistics(self, data: Trajectories) -> None:
+        S = self.n_states
         first = data.observations[:, 0].astype(int)
         self.init_ = np.bincount(first, minlength=S) / len(first)
         ended = data.lengths < data.horizon
         self.terminal_ = np.zeros(S, bool)
         self.terminal_[data.observations[ended, data.lengths[ended]].astype(int)] = True
-        return self
 
-    def _fit_classifier(self, rows: np.ndarray, counts: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Train on the observed rows (R,) with counts (E, R, S); return P (E, S·A, S).
-
-        Unobserved rows add nothing to the loss, so training on the observed
-        rows alone is the full-table fit; the whole table is predicted once at
-        the end, ``chunk`` rows at a time.
-        """
+    def _initial_params(self, rng: np.random.Generator) -> list[torch.Tensor]:
         S, A, E = self.n_states, self.n_actions, self.n_members
         gen = torch.Generator().manual_seed(int(rng.integers(2**31)))
-        target = torch.from_numpy(counts)
-        observed = torch.from_numpy(rows)
         if self.kind == "linear":
-            table = torch.randn(E, S * A, S, generator=gen)
-            logits = table[:, observed].requires_grad_()
-            params, predict = [logits], lambda: logits
+            return [torch.randn(E, S * A, S, generator=gen)]
+        net = EnsembleMLP(E, S + A, S, (self.hidden, self.hidden), gen)
+        return [p.detach() for p in (*net.weights, *net.biases)]
+
+    def _logits(self, params: list[torch.Tensor], rows: torch.Tensor) -> torch.Tensor:
+        """Logits (E, N, S) of rows (N,) of ``s·A + a``."""
+        if self.kind == "linear":
+            return params[0][:, rows]
+        half = len(params) // 2
+        return one_hot_forward(params[:half], params[half:], rows, self.n_states, self.n_actions)
+
+    def _train(
+        self,
+        sas: np.ndarray,
+        weights: np.ndarray,
+        rng: np.random.Generator,
+        init: list[torch.Tensor] | None,
+    ) -> list[torch.Tensor]:
+        """Fit on transitions (M, 3) with bootstrap multiplicities (E, M); return the parameters.
+
+        Only the R distinct (s, a) rows of the data enter the loss; the targets
+        are the K distinct (row, s') pairs with per-member weights (E, K), so
+        the cross-entropy is ``Σ_r n_r·logsumexp(logits_r) − Σ_k w_k·logit_k``.
+        """
+        A = self.n_actions
+        start = self._initial_params(rng) if init is None else init
+        pairs, pair_of = np.unique(np.stack([sas[:, 0] * A + sas[:, 1], sas[:, 2]], 1), axis=0,
+                                   return_inverse=True)
+        rows, row_of_pair = np.unique(pairs[:, 0], return_inverse=True)
+        pair_w = np.stack([np.bincount(pair_of.ravel(), w, len(pairs)) for w in weights])
+        row_w = np.stack([np.bincount(row_of_pair, w, len(rows)) for w in pair_w])
+        pair_w, row_w = torch.from_numpy(pair_w).float(), torch.from_numpy(row_w).float()
+        observed = torch.from_numpy(rows)
+        pair_row, pair_next = torch.from_numpy(row_of_pair), torch.from_numpy(pairs[:, 1])
+        total = row_w.sum(dim=1).clamp(min=1.0)
+        if self.kind == "linear":
+            table = start[0].clone()
+            trained = [table[:, observed].clone().requires_grad_()]
+            logits_of = lambda: trained[0]  # noqa: E731
         else:
-            net = EnsembleMLP(E, S + A, S, (self.hidden, self.hidden), gen)
-            params, predict = list(net.parameters()), lambda: one_hot_forward(net, observed, S, A)
-        total = target.sum(dim=(1, 2)).clamp(min=1.0)
+            trained = [p.clone().requires_grad_() for p in start]
+            logits_of = lambda: self._logits(trained, observed)  # noqa: E731
 
         def loss() -> torch.Tensor:
-            log_p = torch.log_softmax(predict(), dim=-1)
-            return (-(target * log_p).sum(dim=(1, 2)) / total).sum()
+            logits = logits_of()
+            picked = logits[:, pair_row, pair_next]
+            nll = (row_w * torch.logsumexp(logits, dim=-1)).sum(1) - (pair_w * picked).sum(1)
+            return (nll / total).sum()
 
-        train(params, loss, self.steps, self.lr)
+        train(trained, loss, self.steps, self.lr)
+        if self.kind == "linear":
+            table[:, observed] = trained[0].detach()
+            return [table]
+        return [p.detach() for p in trained]
+
+    def _predict(self, params: list[torch.Tensor]) -> np.ndarray:
+        """P (E, S·A, S) of every row, ``chunk`` rows at a time."""
+        S, A, E = self.n_states, self.n_actions, self.n_members
         P = np.empty((E, S * A, S), np.float32)
         with torch.no_grad():
-            if self.kind == "linear":
-                table[:, observed] = logits
             for start in range(0, S * A, self.chunk):
                 index = torch.arange(start, min(start + self.chunk, S * A))
-                chunk = table[:, index] if self.kind == "linear" else one_hot_forward(net, index, S, A)
-                P[:, start : start + len(index)] = torch.softmax(chunk, dim=-1).numpy()
+                P[:, start : start + len(index)] = torch.softmax(self._logits(params, index), -1).numpy()
         return P
 
 
-def one_hot_forward(net: EnsembleMLP, rows: torch.Tensor, n_states: int, n_actions: int) -> torch.Tensor:
-    """``net(one-hot(s) ⊕ one-hot(a))`` for rows (N,) of ``s·A + a`` -> logits (E, N, S).
+def _save_atomically(params: list[torch.Tensor], path: Path) -> None:
+    """Write to a temporary name and rename, so concurrent trials never read half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(f"{path.name}.{os.getpid()}.partial")
+    torch.save(params, partial)
+    os.replace(partial, path)
 
-    The first layer of a one-hot input is a sum of two weight rows, so the
-    (N, S + A) inputs are never built.
+
+def one_hot_forward(
+    weights: list[torch.Tensor], biases: list[torch.Tensor], rows: torch.Tensor, n_states: int, n_actions: int
+) -> torch.Tensor:
+    """An ensemble MLP on ``one-hot(s) ⊕ one-hot(a)`` for rows (N,) of ``s·A + a`` -> (E, N, out).
+
+    weights[i]: (E, in, out), biases[i]: (E, 1, out). The first layer of a
+    one-hot input is a sum of two weight rows, so the (N, S + A) inputs are never built.
     """
-    first_w, first_b = net.weights[0], net.biases[0]
+    first_w, first_b = weights[0], biases[0]
     x = first_w[:, rows // n_actions] + first_w[:, n_states + rows % n_actions] + first_b
-    for w, b in zip(net.weights[1:], net.biases[1:]):
+    for w, b in zip(weights[1:], biases[1:]):
         x = torch.baddbmm(b, torch.relu(x), w)
     return x

@@ -89,14 +89,18 @@ def load_offline(env: Environment, variant: str, seed: int) -> Trajectories:
     never copied into what plugins receive.
     """
     dataset = ensure_dataset(env, variant, seed)
-    return episodes_to_trajectories(dataset.iterate_episodes(), env.horizon)
+    return episodes_to_trajectories(dataset.iterate_episodes(), env.horizon, env.observation_key)
 
 
-def episodes_to_trajectories(episodes, horizon: int) -> Trajectories:
-    """Minari episodes (anything with ``observations`` and ``actions``) -> padded batch."""
+def episodes_to_trajectories(episodes, horizon: int, observation_key: str | None = None) -> Trajectories:
+    """Minari episodes (anything with ``observations`` and ``actions``) -> padded batch.
+
+    observation_key: for ``Dict`` observations, the entry to keep.
+    """
     observations, actions, lengths = [], [], []
     for episode in episodes:
-        obs = np.asarray(episode.observations)
+        obs = episode.observations
+        obs = np.asarray(obs[observation_key] if observation_key is not None else obs)
         act = np.asarray(episode.actions)
         n = min(len(act), horizon)
         obs, act = obs[: n + 1], act[:n]

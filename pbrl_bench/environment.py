@@ -8,6 +8,7 @@ from typing import Any, ClassVar, Literal
 import gymnasium as gym
 import numpy as np
 
+from pbrl_bench.policy import Policy
 from pbrl_bench.tabular import TabularMDP
 
 
@@ -28,6 +29,11 @@ class Environment(ABC):
         dataset_variants: names accepted by :meth:`generate_episodes`.
         defaults: trial settings this environment prefers (``batch_size``,
             ``lambda_T``, ``lambda_R``, ``transition_model``, ``reward_model``, ...).
+        observation_key: for a ``make()`` env with ``Dict`` observations (all of
+            which the datasets record), the key models, policies and rollouts use;
+            ``observation_space`` is then that key's space.
+        time_dependent_reward: ``reward`` takes the decision index ``t`` of each step.
+        evaluation_episodes: Monte-Carlo episodes per evaluation (envs without ``tabular_mdp``).
     """
 
     name: ClassVar[str]
@@ -37,6 +43,9 @@ class Environment(ABC):
     feature_of: ClassVar[Literal["state-action", "next-state"]] = "state-action"
     dataset_variants: ClassVar[tuple[str, ...]] = ("paper",)
     defaults: ClassVar[dict[str, Any]] = {}
+    observation_key: ClassVar[str | None] = None
+    time_dependent_reward: ClassVar[bool] = False
+    evaluation_episodes: ClassVar[int] = 1000
 
     @property
     @abstractmethod
@@ -63,11 +72,24 @@ class Environment(ABC):
 
     @abstractmethod
     def reward(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
-        """True reward of each step, shape (...)."""
+        """True reward of each step, shape (...). With ``time_dependent_reward`` it is
+        called as ``reward(obs, actions, next_obs, t=t)``, ``t`` (...) the decision index."""
 
     def tabular_mdp(self) -> TabularMDP | None:
         """The exact MDP with the true reward, or ``None`` when states are not enumerable."""
         return None
+
+    def optimal_policy(self) -> Policy | None:
+        """``pi-star`` of an environment without ``tabular_mdp`` (tabular ones get exact DP)."""
+        return None
+
+    def make_for_models(self) -> gym.Env:
+        """``make()`` with observations reduced to ``observation_key`` (rollouts, evaluation)."""
+        env = self.make()
+        if self.observation_key is None:
+            return env
+        key = self.observation_key
+        return gym.wrappers.TransformObservation(env, lambda obs: obs[key], self.observation_space)
 
     def describe(self, obs: Any) -> str:
         """A human-readable rendering of one observation (query logs, human labellers)."""

@@ -9,7 +9,7 @@ import numpy as np
 from pbrl_bench.environment import Environment
 from pbrl_bench.oracle import true_returns
 from pbrl_bench.policy import Policy, TabularPolicy, UniformRandomPolicy
-from pbrl_bench.rollout import rollout_env
+from pbrl_bench.rollout import rollout_lockstep
 from pbrl_bench.tabular import backward_induction, greedy_probs, policy_value
 
 
@@ -33,18 +33,32 @@ class ReferenceValues:
         return 100.0 * (value - self.random) / (self.optimal - self.random)
 
 
-def optimal_policy(env: Environment) -> TabularPolicy:
-    """``pi-star``: exact DP in the true tabular MDP with the true reward."""
+REFERENCE_SEED = 20250101
+"""Seed of the Monte-Carlo reference values (the same in every trial)."""
+PARALLEL_EPISODES = 100
+"""Episodes run side by side in a Monte-Carlo evaluation."""
+
+
+def optimal_policy(env: Environment) -> Policy:
+    """``pi-star``: exact DP in the true tabular MDP with the true reward, else the env's own."""
     mdp = env.tabular_mdp()
+    if mdp is None:
+        policy = env.optimal_policy()
+        if policy is None:
+            raise NotImplementedError(f"{env.name} has neither an exact model nor an optimal_policy()")
+        return policy
     actions, _ = backward_induction(mdp.P, mdp.expected_reward(), mdp.horizon, mdp.terminal)
     return TabularPolicy(greedy_probs(actions, mdp.n_actions))
 
 
 def reference_values(env: Environment) -> ReferenceValues:
-    """Exact reference values of a tabular environment."""
+    """Values of the uniform and the optimal policy: exact for tabular envs, else
+    Monte-Carlo over ``env.evaluation_episodes`` with ``REFERENCE_SEED``."""
     mdp = env.tabular_mdp()
     if mdp is None:
-        raise NotImplementedError(f"{env.name} has no exact model; give it reference values")
+        rng = np.random.default_rng(REFERENCE_SEED)
+        optimal = evaluate(env, optimal_policy(env), rng)
+        return ReferenceValues(random=evaluate(env, random_policy(env), rng).value, optimal=optimal.value)
     uniform = TabularPolicy.uniform(mdp.horizon, mdp.n_states, mdp.n_actions)
     return ReferenceValues(
         random=policy_value(mdp, uniform.probs), optimal=policy_value(mdp, optimal_policy(env).probs)
@@ -52,17 +66,20 @@ def reference_values(env: Environment) -> ReferenceValues:
 
 
 def evaluate(
-    env: Environment, policy: Policy, rng: np.random.Generator, episodes: int = 1000
+    env: Environment, policy: Policy, rng: np.random.Generator, episodes: int | None = None
 ) -> Evaluation:
-    """True value of ``policy``: exact for tabular envs, else a Monte-Carlo mean over ``episodes``."""
+    """True value of ``policy``: exact for tabular envs, else a Monte-Carlo mean over
+    ``episodes`` (default ``env.evaluation_episodes``) with its standard error."""
     mdp = env.tabular_mdp()
     if mdp is not None and isinstance(policy, TabularPolicy):
         return Evaluation(policy_value(mdp, policy.probs))
-    gym_env = env.make()
+    episodes = episodes or env.evaluation_episodes
+    envs = [env.make_for_models() for _ in range(min(PARALLEL_EPISODES, episodes))]
     try:
-        returns = true_returns(env, rollout_env(gym_env, policy, episodes, env.horizon, rng))
+        returns = true_returns(env, rollout_lockstep(envs, policy, episodes, env.horizon, rng))
     finally:
-        gym_env.close()
+        for gym_env in envs:
+            gym_env.close()
     return Evaluation(float(returns.mean()), float(returns.std(ddof=1) / np.sqrt(len(returns))))
 
 

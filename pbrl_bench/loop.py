@@ -20,6 +20,8 @@ from pbrl_bench.datasets import data_dir, load_offline
 from pbrl_bench.environment import Environment
 from pbrl_bench.errors import PbrlBenchError
 from pbrl_bench.evaluation import ReferenceValues, evaluate, optimal_policy, random_policy, reference_values
+from pbrl_bench.models.factored import FactoredTransitionEnsemble
+from pbrl_bench.models.factored_model import FactoredModel
 from pbrl_bench.models.reward import RewardEnsemble
 from pbrl_bench.models.tabular_model import TabularModel
 from pbrl_bench.models.transition import TabularTransitionEnsemble
@@ -35,11 +37,15 @@ CURVE_COLUMNS = [
 ]
 _FALLBACK = {"batch_size": 4, "lambda_T": 0.5, "lambda_R": 0.1, "transition_model": "mlp", "reward_model": "mlp"}
 Reporter = Callable[[dict[str, Any]], None]
-TransitionFit = Callable[[Trajectories, TabularModel | None], TabularModel]
+TransitionFit = Callable[[Trajectories, Any], Any]
 TRANSITION_STEPS = 500
-"""Full-batch Adam steps of a transition fit from scratch."""
+"""Full-batch Adam steps of a tabular transition fit from scratch."""
 REFIT_STEPS = 200
 """Steps of a warm-started refit on grown data (PbOP; ALGORITHMS.md: a few hundred)."""
+FACTORED_STEPS = 3000
+"""Minibatch Adam steps of a factored transition fit from scratch (1024 transitions per member)."""
+FACTORED_REFIT_STEPS = 500
+"""Minibatch steps of a warm-started factored refit."""
 
 
 @dataclass(frozen=True)
@@ -69,28 +75,58 @@ def _seeds(seed: int) -> dict[str, np.random.Generator | int]:
 
 
 def _fit_transitions(env: Environment, settings: Settings, seed: int) -> TransitionFit:
-    """A fit function ``(data, previous) -> TabularModel``.
+    """A fit function ``(data, previous) -> learned model``.
 
-    The first fit (``previous`` None) trains ``TRANSITION_STEPS`` steps and is
-    cached beside the datasets; PbOP's refits on growing data continue from
-    the previous model for ``REFIT_STEPS`` steps.
+    Discrete observations get a ``TabularModel``, MultiDiscrete ones a
+    ``FactoredModel``. The first fit (``previous`` None) is cached beside the
+    datasets; PbOP's refits on growing data continue from the previous model
+    for fewer steps (``REFIT_STEPS``).
     """
-    spaces = env.observation_space, env.action_space
-    if not all(hasattr(space, "n") for space in spaces):
-        raise PbrlBenchError(f"{env.name}: only enumerable (Discrete) spaces have a learned model yet")
+    obs_space, act_space = env.observation_space, env.action_space
+    if not hasattr(act_space, "n") or not (hasattr(obs_space, "n") or hasattr(obs_space, "nvec")):
+        raise PbrlBenchError(
+            f"{env.name}: learned models need Discrete actions and Discrete or MultiDiscrete observations"
+        )
+    cache = data_dir() / "models"
 
-    def fit(data: Trajectories, previous: TabularModel | None = None) -> TabularModel:
+    def fit_tabular(data: Trajectories, previous: TabularModel | None = None) -> TabularModel:
         steps = TRANSITION_STEPS if previous is None else REFIT_STEPS
         ensemble = TabularTransitionEnsemble(
-            int(spaces[0].n), int(spaces[1].n), kind=settings.transition_model, steps=steps, seed=seed
+            int(obs_space.n), int(act_space.n), kind=settings.transition_model, steps=steps, seed=seed
         )
         if previous is None:
-            ensemble.fit(data, cache_dir=data_dir() / "models")
+            ensemble.fit(data, cache_dir=cache)
         else:
             ensemble.fit(data, warm_start=previous.ensemble)
         return TabularModel(ensemble, env.horizon, env.r_max, env.features, env.feature_of)
 
-    return fit
+    def fit_factored(data: Trajectories, previous: FactoredModel | None = None) -> FactoredModel:
+        steps = FACTORED_STEPS if previous is None else FACTORED_REFIT_STEPS
+        ensemble = FactoredTransitionEnsemble(
+            obs_space.nvec, int(act_space.n), joint=env.defaults.get("joint_factors", ()), steps=steps, seed=seed
+        )
+        if previous is None:
+            ensemble.fit(data, cache_dir=cache)
+        else:
+            ensemble.fit(data, warm_start=previous.ensemble)
+        return FactoredModel(ensemble, data, env.horizon, env.r_max, env.features, env.feature_of)
+
+    return fit_tabular if hasattr(obs_space, "n") else fit_factored
+
+
+def _true_reward(env: Environment, model: TabularModel | FactoredModel):
+    """The true reward as a learned model's ``base``: an (S, A) table under ``T_hat``
+    for tabular models, a step function ``(obs, actions, next_obs, t)`` otherwise."""
+    mdp = env.tabular_mdp()
+    if mdp is not None:
+        return mdp.expected_reward(model.P)
+
+    def base(obs, actions, next_obs, t):
+        if env.time_dependent_reward:
+            return env.reward(obs, actions, next_obs, t=t)
+        return env.reward(obs, actions, next_obs)
+
+    return base
 
 
 def _row(config: TrialConfig, strategy: str, online: bool, n_prefs: int, value: float,
@@ -147,9 +183,9 @@ def _references(config: TrialConfig, env: Environment, emit: Reporter) -> None:
     offline = load_offline(env, config.dataset, config.seed)
     model = _fit_transitions(env, settings, int(rngs["transitions"].integers(2**31)))(offline)
     learner = registry.get("learner", config.learner).factory(**config.learner_params)
-    true_r = env.tabular_mdp().expected_reward(model.P)
     offline_policy = learner.optimize(
-        model, model.objective(base=true_r, transition_coef=-settings.lambda_T), seed=config.seed
+        model, model.objective(base=_true_reward(env, model), transition_coef=-settings.lambda_T),
+        seed=config.seed,
     )
     for name, policy in (
         ("pi-star", optimal_policy(env)),
@@ -180,7 +216,7 @@ def _elicit(config: TrialConfig, env: Environment, emit: Reporter) -> list[dict[
     kwargs = dict(featurize=lambda o, a, n: env.features(o, a, n), lambda_T=settings.lambda_T,
                   lambda_R=settings.lambda_R, rng=rngs["strategy"])
     if strategy.online:
-        context: ElicitationContext = OnlineContext(*args, env=env.make(), refit=fit, **kwargs)
+        context: ElicitationContext = OnlineContext(*args, env=env.make_for_models(), refit=fit, **kwargs)
     else:
         context = ElicitationContext(*args, **kwargs)
 

@@ -15,7 +15,12 @@ from pbrl_bench.trajectories import PreferencePairs, Trajectories
 def true_returns(env: Environment, trajectories: Trajectories) -> np.ndarray:
     """(N,) sum of the true step rewards over the decisions taken."""
     obs = trajectories.observations
-    steps = env.reward(obs[:, :-1], trajectories.actions, obs[:, 1:])
+    step_args = (obs[:, :-1], trajectories.actions, obs[:, 1:])
+    if env.time_dependent_reward:
+        t = np.broadcast_to(np.arange(trajectories.horizon), trajectories.mask.shape)
+        steps = env.reward(*step_args, t=t)
+    else:
+        steps = env.reward(*step_args)
     return (steps * trajectories.mask).sum(axis=1)
 
 

@@ -29,3 +29,36 @@ def rollout_env(env, policy: Policy, n: int, horizon: int, rng: np.random.Genera
         actions.append(np.asarray(ep_act))
         lengths.append(length)
     return Trajectories(np.stack(observations), np.stack(actions), np.asarray(lengths), "rollout")
+
+
+def rollout_lockstep(envs: list, policy: Policy, n: int, horizon: int, rng: np.random.Generator) -> Trajectories:
+    """``n`` episodes, ``len(envs)`` at a time side by side, one ``policy.act`` call per decision
+    for all running episodes (cheap batched policies); seeds of ``reset`` come from ``rng``."""
+    observations, actions, lengths = [], [], []
+    for start in range(0, n, len(envs)):
+        batch = envs[: min(len(envs), n - start)]
+        first = [env.reset(seed=int(rng.integers(2**31)))[0] for env in batch]
+        obs = np.zeros((len(batch), horizon + 1, *np.shape(first[0])), np.asarray(first[0]).dtype)
+        obs[:, 0] = first
+        acts = None
+        length = np.full(len(batch), horizon)
+        alive = np.ones(len(batch), bool)
+        for t in range(horizon):
+            running = np.flatnonzero(alive)
+            chosen = np.asarray(policy.act(obs[running, t], t, rng))
+            if acts is None:
+                acts = np.zeros((len(batch), horizon, *chosen.shape[1:]), chosen.dtype)
+            acts[running, t] = chosen
+            obs[:, t + 1] = obs[:, t]
+            for i, action in zip(running, chosen):
+                step_obs, _, terminated, truncated, _ = batch[i].step(action)
+                obs[i, t + 1] = step_obs
+                if terminated or truncated:
+                    length[i], alive[i] = t + 1, False
+            if not alive.any():
+                obs[:, t + 2 :] = obs[:, t + 1 : t + 2]
+                break
+        observations.append(obs)
+        actions.append(acts)
+        lengths.append(length)
+    return Trajectories(np.concatenate(observations), np.concatenate(actions), np.concatenate(lengths), "rollout")

@@ -68,10 +68,11 @@ def _require(condition: Any, message: str) -> None:
 def check_environment(env: Environment) -> None:
     """Check an :class:`~pbrl_bench.Environment` instance.
 
-    Checks the class attributes; that ``make()`` is a ``gymnasium.Env`` with
-    the plugin's spaces that replays exactly for a reset seed and a fixed
-    action sequence; the shapes of ``features`` ``(N, H, F)`` and ``reward``
-    ``(N, H)`` on batched inputs; that ``generate_episodes`` is deterministic
+    Checks the class attributes; that ``make_for_models()`` (``make()``
+    reduced to ``observation_key``) is a ``gymnasium.Env`` with the plugin's
+    spaces that replays exactly for a reset seed and a fixed action sequence;
+    the shapes of ``features`` ``(N, H, F)`` and ``reward`` ``(N, H)`` on
+    batched inputs; that ``generate_episodes`` is deterministic
     for a seed and its episodes have ``len(observations) == len(actions) + 1
     <= horizon + 1``; and, when ``tabular_mdp()`` is not ``None``, that the
     exact MDP is a proper distribution consistent with the spaces, the horizon,
@@ -133,12 +134,18 @@ def _replay(gym_env: gym.Env, action_space: gym.Space, horizon: int, seed: int) 
 
 
 def _check_env_make(env: Environment, label: str) -> None:
-    first, second = env.make(), env.make()
+    raw = env.make()
+    _require(isinstance(raw, gym.Env), f"{label}: make() returned {type(raw).__name__}, not a gymnasium.Env")
+    if env.observation_key is not None:
+        _require(isinstance(raw.observation_space, gym.spaces.Dict)
+                 and env.observation_key in raw.observation_space.spaces,
+                 f"{label}: observation_key {env.observation_key!r} is not a key of make()'s Dict "
+                 f"observation space {raw.observation_space}")
+    raw.close()
+    first, second = env.make_for_models(), env.make_for_models()
     try:
-        _require(isinstance(first, gym.Env), f"{label}: make() returned {type(first).__name__}, "
-                 "not a gymnasium.Env")
         _require(first.observation_space == env.observation_space,
-                 f"{label}: make().observation_space {first.observation_space} differs from "
+                 f"{label}: make_for_models().observation_space {first.observation_space} differs from "
                  f"env.observation_space {env.observation_space}")
         _require(first.action_space == env.action_space,
                  f"{label}: make().action_space {first.action_space} differs from "
@@ -177,7 +184,10 @@ def _check_env_features(env: Environment, label: str) -> None:
     _require(np.issubdtype(features.dtype, np.floating),
              f"{label}: features() must be a float array, got dtype {features.dtype}")
     _require(np.isfinite(features).all(), f"{label}: features() returned non-finite values")
-    rewards = np.asarray(env.reward(obs, actions, next_obs))
+    if env.time_dependent_reward:
+        rewards = np.asarray(env.reward(obs, actions, next_obs, t=np.broadcast_to(np.arange(h), (n, h))))
+    else:
+        rewards = np.asarray(env.reward(obs, actions, next_obs))
     _require(rewards.shape == (n, h),
              f"{label}: reward() of ({n}, {h}) inputs has shape {rewards.shape}, expected {(n, h)}")
     _require(np.isfinite(rewards).all(), f"{label}: reward() returned non-finite values")
@@ -198,10 +208,11 @@ def _check_env_episodes(env: Environment, label: str) -> list[Any]:
     _require(len(runs[0]) > 0, f"{label}: generate_episodes({variant!r}, 0) returned no episodes")
     _require(len(runs[0]) == len(runs[1]),
              f"{label}: generate_episodes({variant!r}, 0) is not deterministic (episode counts)")
+    key = env.observation_key
     for i, (a, b) in enumerate(zip(*runs, strict=True)):
-        obs, actions = np.asarray(a.observations), np.asarray(a.actions)
-        _require(np.array_equal(obs, np.asarray(b.observations))
-                 and np.array_equal(actions, np.asarray(b.actions)),
+        obs, actions = np.asarray(a.observations if key is None else a.observations[key]), np.asarray(a.actions)
+        other = np.asarray(b.observations if key is None else b.observations[key])
+        _require(np.array_equal(obs, other) and np.array_equal(actions, np.asarray(b.actions)),
                  f"{label}: generate_episodes({variant!r}, 0) is not deterministic "
                  f"(episode {i} differs between two calls)")
         _require(1 <= len(actions) <= env.horizon and len(obs) == len(actions) + 1,

@@ -27,7 +27,8 @@ class RewardEnsemble:
     (anchored ensembles: MAP under a Gaussian prior centred on each member's
     own initialisation). The anchor keeps the maximum-likelihood rewards
     finite when the labels separate the data, and keeps the members apart
-    where no preference says anything.
+    where no preference says anything. ``n_fits`` counts the fits (caches of
+    reward tables are keyed on it).
     """
 
     def __init__(
@@ -52,6 +53,7 @@ class RewardEnsemble:
         layers = () if kind == "linear" else (hidden, hidden)
         self.net_ = EnsembleMLP(n_members, feature_dim, 1, layers, gen, bias=kind != "linear")
         self._init_state = {k: v.clone() for k, v in self.net_.state_dict().items()}
+        self.n_fits = 0
 
     def fit(
         self,
@@ -63,6 +65,7 @@ class RewardEnsemble:
         rng: np.random.Generator,
     ) -> RewardEnsemble:
         """first, second: (N, H, F) step features; masks (N, H); labels (N,) 1 = first preferred."""
+        self.n_fits += 1
         self.net_.load_state_dict(self._init_state)
         n = len(labels)
         if n == 0:

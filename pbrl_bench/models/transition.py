@@ -110,7 +110,7 @@ class TabularTransitionEnsemble:
             else:
                 self.load(self._train(sas, weights, rng, None))
                 if path is not None:
-                    _save_atomically(self.params_, path)
+                    save_atomically(self.params_, path)
         self._set_data_statistics(data)
         return self
 
@@ -214,7 +214,7 @@ class TabularTransitionEnsemble:
         return P
 
 
-def _save_atomically(params: list[torch.Tensor], path: Path) -> None:
+def save_atomically(params: list[torch.Tensor], path: Path) -> None:
     """Write to a temporary name and rename, so concurrent trials never read half a file."""
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = path.with_name(f"{path.name}.{os.getpid()}.partial")

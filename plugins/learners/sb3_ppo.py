@@ -1,6 +1,9 @@
-"""``sb3-ppo``: stable-baselines3 PPO trained inside the learned tabular model.
+"""``sb3-ppo``: stable-baselines3 PPO trained inside the learned model.
 
-The training env (:class:`LearnedTabularEnv`) samples ``s_0 ~ init_``, pays
+Factored models (MiniGrid) are stepped by :class:`FactoredModelVecEnv`, all
+episodes in one batch, and give a :class:`SB3FactoredPolicy`.
+
+For tabular models the training env (:class:`LearnedTabularEnv`) samples ``s_0 ~ init_``, pays
 ``objective.table[s, a]``, samples ``s' ~ T_hat(· | s, a)`` and ends on a
 state of ``terminal_`` or after ``horizon`` decisions. Observations are the
 one-hot state followed by the normalised decision index ``t / H``, so the
@@ -25,6 +28,7 @@ import numpy as np
 import torch
 
 from pbrl_bench import Objective, PbrlBenchError, Policy, PolicyLearner, TabularPolicy
+from pbrl_bench_plugins.learners.factored_vec_env import FactoredModelVecEnv, SB3FactoredPolicy
 
 
 class LearnedTabularEnv(gym.Env):
@@ -85,6 +89,7 @@ class SB3PPO(PolicyLearner):
     total_timesteps: environment steps of a fresh training run.
     warm_timesteps: steps when continuing from a ``warm_start`` policy (default: total_timesteps).
     deterministic: read off the greedy action (True) or the network's action probabilities.
+    n_envs: batched episodes per step in a factored model (``n_steps`` is then split across them).
     ppo_kwargs: passed to ``stable_baselines3.PPO``. Defaults: ``gamma=1`` (the undiscounted
         finite-horizon return the harness evaluates) and ``n_steps=512`` (more updates per
         run than SB3's 2048: 98 vs 62 on Gridworld's true model at 20k timesteps).
@@ -93,8 +98,8 @@ class SB3PPO(PolicyLearner):
     name = "sb3-ppo"
 
     def __init__(self, total_timesteps: int = 20_000, warm_timesteps: int | None = None,
-                 deterministic: bool = True, **ppo_kwargs: Any):
-        self.total_timesteps = total_timesteps
+                 deterministic: bool = True, n_envs: int = 16, **ppo_kwargs: Any):
+        self.total_timesteps, self.n_envs = total_timesteps, n_envs
         self.warm_timesteps = total_timesteps if warm_timesteps is None else warm_timesteps
         self.deterministic = deterministic
         self.ppo_kwargs = {"gamma": 1.0, "n_steps": 512, **ppo_kwargs}
@@ -103,9 +108,11 @@ class SB3PPO(PolicyLearner):
                  seed: int = 0) -> Policy:
         from stable_baselines3 import PPO
 
-        if not hasattr(model, "ensemble") or objective.table is None:
-            raise PbrlBenchError("sb3-ppo needs a tabular learned model and an (S, A) objective table")
         torch.set_num_threads(1)
+        if hasattr(model, "start_states") and objective.fn is not None:
+            return self._optimize_factored(model, objective, warm_start, seed)
+        if not hasattr(model, "ensemble") or objective.table is None:
+            raise PbrlBenchError("sb3-ppo needs a learned model (tabular or factored) and its objective")
         env = LearnedTabularEnv(model.P, model.ensemble.init_, model.ensemble.terminal_,
                                 np.asarray(objective.table, dtype=np.float64), model.horizon)
         agent = warm_start.agent if isinstance(warm_start, PPOPolicy) else None
@@ -117,6 +124,22 @@ class SB3PPO(PolicyLearner):
             agent = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **self.ppo_kwargs)
             agent.learn(self.total_timesteps)
         return PPOPolicy(self.read_off(agent, env), agent)
+
+    def _optimize_factored(self, model, objective: Objective, warm_start: Policy | None, seed: int) -> Policy:
+        """PPO in ``n_envs`` batched episodes of a factored learned model."""
+        from stable_baselines3 import PPO
+
+        env = FactoredModelVecEnv(model, objective, self.n_envs, seed)
+        agent = warm_start.agent if isinstance(warm_start, SB3FactoredPolicy) else None
+        if agent is not None and agent.observation_space == env.observation_space:
+            agent.set_env(env)
+            agent.set_random_seed(seed)
+            agent.learn(self.warm_timesteps, reset_num_timesteps=False)
+        else:
+            kwargs = {**self.ppo_kwargs, "n_steps": max(1, self.ppo_kwargs["n_steps"] // self.n_envs)}
+            agent = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **kwargs)
+            agent.learn(self.total_timesteps)
+        return SB3FactoredPolicy(agent, model.ensemble.nvec, model.horizon)
 
     def read_off(self, agent, env: LearnedTabularEnv) -> np.ndarray:
         """(H, S, A) action probabilities of ``agent`` at every decision and state."""

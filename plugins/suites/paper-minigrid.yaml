@@ -11,4 +11,4 @@ strategies:
 experiments:
   - env: minigrid-fourrooms
     dataset: d4rl
-    budget: 120
+    budget: 100

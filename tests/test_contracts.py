@@ -27,11 +27,11 @@ SUITES = pbrl_bench.suites()
 
 
 def test_first_party_plugins_are_registered():
-    assert {"star-mdp", "gridworld"} <= set(ENVIRONMENTS)
+    assert {"star-mdp", "gridworld", "sepsis", "minigrid-fourrooms"} <= set(ENVIRONMENTS)
     assert {"oprl-uniform", "oprl-uncertainty", "sim-oprl", "pbop"} <= set(STRATEGIES)
     assert {"bradley-terry", "deterministic"} <= set(LABELLERS)
-    assert "tabular-dp" in LEARNERS
-    assert {"smoke", "paper-tabular"} <= set(SUITES)
+    assert {"tabular-dp", "sb3-ppo", "factored-dp"} <= set(LEARNERS)
+    assert {"smoke", "paper-tabular", "paper-sepsis", "paper-minigrid"} <= set(SUITES)
 
 
 @pytest.mark.parametrize("name", sorted(ENVIRONMENTS))
@@ -56,8 +56,11 @@ APPROXIMATE = {"sb3-ppo": dict(params={"total_timesteps": 4000, "warm_timesteps"
                                tolerance=20.0)}
 
 
+FACTORED_ONLY = {"factored-dp"}  # checked in the true MiniGrid model by test_minigrid
+
+
 def learner_cases():
-    for name in sorted(LEARNERS):
+    for name in sorted(set(LEARNERS) - FACTORED_ONLY):
         if name not in APPROXIMATE:
             yield from (pytest.param(name, env, {}, id=f"{name}-{env}")
                         for env in ("star-mdp", "gridworld"))

@@ -1,0 +1,216 @@
+"""MiniGrid-FourRooms: dynamics, pi-star, datasets, the factored model and its learners."""
+
+from __future__ import annotations
+
+from collections import deque
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import pbrl_bench
+from pbrl_bench import PbrlBenchError, Trajectories
+from pbrl_bench.datasets import ensure_dataset, load_offline
+from pbrl_bench.evaluation import evaluate, reference_values
+from pbrl_bench.loop import run_trial
+from pbrl_bench.models.factored import FactoredTransitionEnsemble
+from pbrl_bench.models.factored_model import FactoredModel
+from pbrl_bench_plugins.environments.minigrid_fourrooms import (
+    D4RL_TRANSITIONS,
+    EXPERT_EPISODES,
+    NVEC,
+    ShortestPathPolicy,
+    free_cells,
+    step_compact,
+)
+
+ENV = pbrl_bench.environments()["minigrid-fourrooms"]
+LEARNERS = pbrl_bench.learners()
+
+
+def true_step(env: gym.Env, state: np.ndarray, action: int) -> tuple[np.ndarray, bool]:
+    """minigrid's own step from an arbitrary compact state (the goal stays where reset put it)."""
+    inner = env.unwrapped
+    inner.agent_pos, inner.agent_dir, inner.step_count = (int(state[0]), int(state[1])), int(state[2]), 0
+    obs, _, terminated, _, _ = env.step(action)
+    return np.asarray(obs), terminated
+
+
+@pytest.fixture(scope="module")
+def expert():
+    return load_offline(ENV, "expert", 0)
+
+
+def test_compact_dynamics_are_minigrids():
+    env, rng = ENV.make_for_models(), np.random.default_rng(0)
+    cells = np.argwhere(free_cells())
+    for seed in range(20):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(30):
+            x, y = cells[rng.integers(len(cells))]
+            if (x, y) == tuple(obs[3:]):
+                continue
+            state = np.array([x, y, rng.integers(4), *obs[3:]])
+            action = int(rng.integers(3))
+            expected, _ = true_step(env, state, action)
+            np.testing.assert_array_equal(step_compact(state[None], np.array([action]), free_cells())[0], expected)
+
+
+def bfs_steps(env: gym.Env, start: np.ndarray) -> int:
+    """Fewest actions from ``start`` to the goal, by breadth-first search over minigrid's own steps."""
+    seen = {tuple(start[:3])}
+    queue = deque([(start, 0)])
+    while queue:
+        state, depth = queue.popleft()
+        for action in range(3):
+            nxt, done = true_step(env, state, action)
+            if done:
+                return depth + 1
+            if tuple(nxt[:3]) not in seen:
+                seen.add(tuple(nxt[:3]))
+                queue.append((nxt, depth + 1))
+    raise AssertionError("goal unreachable")
+
+
+def test_pi_star_takes_a_shortest_path():
+    search, play = ENV.make_for_models(), ENV.make_for_models()
+    policy, rng = ShortestPathPolicy(), np.random.default_rng(0)
+    for seed in range(15):
+        start, _ = search.reset(seed=seed)
+        shortest = bfs_steps(search, start)
+        obs, _ = play.reset(seed=seed)
+        for t in range(ENV.horizon):
+            obs, reward, terminated, truncated, _ = play.step(int(policy.act(obs[None], t, rng)[0]))
+            if terminated or truncated:
+                break
+        assert terminated and t + 1 == shortest, (seed, t + 1, shortest)
+        assert reward == pytest.approx(1 - 0.9 * shortest / ENV.horizon)
+
+
+def test_reference_values_have_small_standard_errors():
+    refs = reference_values(ENV)
+    assert refs.optimal > 0.8 and 0.0 <= refs.random < 0.1
+    result = evaluate(ENV, ShortestPathPolicy(), np.random.default_rng(1))
+    assert 100 * result.stderr / (refs.optimal - refs.random) < 2.0  # standard error under 2 score points
+    assert refs.score(result.value) == pytest.approx(100, abs=3)
+
+
+def test_expert_dataset(expert):
+    dataset = ensure_dataset(ENV, "expert", 0)
+    spaces = dataset.observation_space.spaces
+    assert spaces["image"].shape == (7, 7, 3) and spaces["state"] == gym.spaces.MultiDiscrete(NVEC)
+    assert dataset.action_space == gym.spaces.Discrete(3)
+    assert dataset.total_episodes == len(expert) == EXPERT_EPISODES
+    assert expert.observations.shape == (EXPERT_EPISODES, ENV.horizon + 1, 5)
+    assert (1 <= expert.lengths).all() and (expert.lengths <= ENV.horizon).all()
+    stored = [float(np.sum(e.rewards)) for e in dataset.iterate_episodes(range(20))]
+    assert max(stored) > 0  # the dataset holds the true rewards ...
+    assert not any("reward" in field for field in vars(expert))  # ... the harness's batch holds none
+
+
+def test_d4rl_dataset_size():
+    data = load_offline(ENV, "d4rl", 0)
+    transitions = int(data.lengths.sum())
+    assert D4RL_TRANSITIONS <= transitions < D4RL_TRANSITIONS + ENV.horizon
+    assert (data.lengths < ENV.horizon).mean() < 0.5  # it steers to random cells, not to the goal
+
+
+def test_generation_is_deterministic_given_the_seed():
+    a, b, c = (ENV.generate_episodes("expert", seed) for seed in (3, 3, 4))
+    for key in ("image", "state"):
+        assert all(np.array_equal(x.observations[key], y.observations[key]) for x, y in zip(a, b))
+    assert not all(np.array_equal(x.observations["state"], y.observations["state"]) for x, y in zip(a, c))
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("models")
+
+
+@pytest.fixture(scope="module")
+def fitted(expert, cache):
+    return FactoredTransitionEnsemble(NVEC, 3, joint=((0, 1),), steps=1500, seed=0).fit(expert, cache_dir=cache)
+
+
+def test_factored_model_predicts_held_out_transitions(fitted):
+    accuracy = fitted.accuracy(load_offline(ENV, "expert", 1))
+    assert accuracy["next_obs"] > 0.97 and accuracy["end"] > 0.9
+
+
+def test_factored_fit_is_deterministic_and_cached(fitted, expert, cache):
+    again = FactoredTransitionEnsemble(NVEC, 3, joint=((0, 1),), steps=1500, seed=0).fit(expert)
+    cached = FactoredTransitionEnsemble(NVEC, 3, joint=((0, 1),), steps=1500, seed=0).fit(expert, cache_dir=cache)
+    assert len(list(cache.glob("*.pt"))) == 1
+    for p, q, r in zip(fitted.params_, again.params_, cached.params_):
+        np.testing.assert_array_equal(p.numpy(), q.numpy())
+        np.testing.assert_array_equal(p.numpy(), r.numpy())
+
+
+def test_u_t_is_larger_off_the_data(fitted, expert):
+    seen = expert.observations[:, :-1][expert.mask][:500]
+    seen_actions = expert.actions[expert.mask][:500]
+    u_seen = fitted.disagreement(seen, seen_actions)
+    goal_on_agent = seen.copy()
+    goal_on_agent[:, 3:] = seen[:, :2]  # a decision taken standing on the goal never happens
+    assert np.median(fitted.disagreement(goal_on_agent, seen_actions)) > 5 * np.median(u_seen)
+
+
+def test_factored_model_rejects_jumps():
+    obs = np.zeros((1, 2, 5), np.int64)
+    obs[0, 1, 0] = 5
+    jump = Trajectories(obs, np.zeros((1, 1), np.int64), np.array([1]), "offline")
+    with pytest.raises(PbrlBenchError, match="factor 0 moves from 0 to 5 in one step"):
+        FactoredTransitionEnsemble(NVEC, 3).fit(jump)
+
+
+class TrueDynamics(FactoredTransitionEnsemble):
+    """The exact MiniGrid dynamics in the factored-ensemble interface (two agreeing members)."""
+
+    def predict(self, obs, actions):
+        nxt = step_compact(obs, np.asarray(actions), free_cells())
+        moves = np.eye(3)[(nxt - obs + 1) % self.nvec]
+        ends = ((nxt[:, 0] == nxt[:, 3]) & (nxt[:, 1] == nxt[:, 4])).astype(float)
+        return np.stack([moves, moves]), np.stack([ends, ends])
+
+
+def true_model(expert) -> FactoredModel:
+    dynamics = TrueDynamics(NVEC, 3, n_members=2)
+    dynamics.init_ = expert.observations[:, 0]
+    return FactoredModel(dynamics, expert, ENV.horizon, ENV.r_max, ENV.features, ENV.feature_of)
+
+
+def true_reward(obs, actions, next_obs, t):
+    return ENV.reward(obs, actions, next_obs, t=t)
+
+
+def test_factored_dp_is_optimal_in_the_true_model(expert):
+    model = true_model(expert)
+    policy = LEARNERS["factored-dp"]().optimize(model, model.objective(base=true_reward))
+    refs = reference_values(ENV)
+    result = evaluate(ENV, policy, np.random.default_rng(2))
+    three_se = 3 * 100 * result.stderr / (refs.optimal - refs.random)
+    assert refs.score(result.value) == pytest.approx(100, abs=three_se)
+
+
+def test_factored_dp_refuses_a_tabular_model():
+    with pytest.raises(PbrlBenchError, match="factored learned model"):
+        LEARNERS["factored-dp"]().optimize(object(), pbrl_bench.Objective(table=np.zeros((2, 2))))
+
+
+def test_ppo_trains_in_the_learned_model_and_warm_starts(expert):
+    model = true_model(expert)
+    learner = LEARNERS["sb3-ppo"](total_timesteps=512, warm_timesteps=256, n_envs=8, n_steps=256)
+    first = learner.optimize(model, model.objective(base=true_reward), seed=0)
+    steps = first.agent.num_timesteps
+    second = learner.optimize(model, model.objective(base=true_reward), warm_start=first, seed=1)
+    assert second.agent is first.agent and second.agent.num_timesteps > steps
+    actions = second.act(expert.observations[:5, 0], 0, np.random.default_rng(0))
+    assert actions.shape == (5,) and set(actions.tolist()) <= {0, 1, 2}
+
+
+def test_a_short_trial_is_reproducible():
+    config = dict(env="minigrid-fourrooms", dataset="expert", strategy="sim-oprl", seed=0, budget=10,
+                  learner="factored-dp")
+    first, second = run_trial(config), run_trial(config)
+    assert list(first["n_prefs"]) == [0, 10] and np.isfinite(first["score"]).all()
+    assert first.equals(second)

@@ -30,7 +30,12 @@ def main(folders: list[str]) -> None:
         .reset_index()
     )
     print()
-    print("| " + " | ".join(table.columns) + " |")
+    print_markdown(table)
+
+
+def print_markdown(table: pd.DataFrame) -> None:
+    """Print a data frame as a markdown table."""
+    print("| " + " | ".join(map(str, table.columns)) + " |")
     print("|" + "---|" * len(table.columns))
     for row in table.itertuples(index=False):
         print("| " + " | ".join(str(v) for v in row) + " |")

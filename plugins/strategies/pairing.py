@@ -38,9 +38,14 @@ def distinct_content_pairs(pool: Trajectories, candidates: np.ndarray) -> np.nda
 def most_uncertain(
     context: ElicitationContext, pool: Trajectories, candidates: np.ndarray, n_pairs: int
 ) -> np.ndarray:
-    """The ``n_pairs`` rows of ``candidates`` (K, 2) with the largest u_P (ties: first)."""
-    returns = context.predicted_returns(pool)
-    u = RewardEnsemble.preference_uncertainty(returns[:, candidates[:, 0]], returns[:, candidates[:, 1]])
+    """The ``n_pairs`` rows of ``candidates`` (K, 2) with the largest u_P (ties: first).
+
+    Only the pool rows that appear in ``candidates`` are featurised and scored.
+    """
+    rows, position = np.unique(candidates, return_inverse=True)
+    position = position.reshape(candidates.shape)
+    returns = context.predicted_returns(pool.take(rows))
+    u = RewardEnsemble.preference_uncertainty(returns[:, position[:, 0]], returns[:, position[:, 1]])
     order = np.argsort(-u, kind="stable")
     return candidates[order[:n_pairs]]
 

@@ -129,13 +129,23 @@ def _leaderboard(args) -> int:
     import pandas as pd
 
     from pbrl_bench import leaderboard
+    from pbrl_bench.runner import EXPERIMENT, finished_trials
 
-    frames, records = [], []
+    frames, records, notes = [], [], []
     for folder in args.dirs:
         path = folder / "curves.csv"
-        if not path.exists():
+        if path.exists():
+            frames.append(pd.read_csv(path))
+        elif (folder / EXPERIMENT).is_dir():  # a run still going or interrupted: its finished trials
+            done = sorted(finished_trials(folder))
+            total = sum(1 for p in (folder / EXPERIMENT).iterdir() if p.is_dir())
+            if not done:
+                raise PbrlBenchError(f"{folder}: no finished trial yet")
+            frames += [pd.read_csv(folder / EXPERIMENT / trial / "curve.csv") for trial in done]
+            notes.append(f"- `{folder}` is incomplete: {len(done)} of its {total} started trials had "
+                         "finished when this was written.")
+        else:
             raise PbrlBenchError(f"{folder}: no curves.csv (is it a pbrl-bench run folder?)")
-        frames.append(pd.read_csv(path))
         if (folder / "run.json").exists():
             records.append(json.loads((folder / "run.json").read_text()))
     try:
@@ -160,6 +170,7 @@ def _leaderboard(args) -> int:
             f"- `pbrl-bench leaderboard {' '.join(map(str, args.dirs))} --epsilon {args.epsilon:g}"
             + (f" --budgets {args.budgets}" if budgets else "") + f" --out {args.out}`"
         )
+        header += notes
         plots = [f"![{p.stem}]({p.name})" for p in pngs]
         args.out.with_suffix(".md").write_text("\n".join([*header, "", board, *plots, ""]))
         leaderboard.summary(curves, args.epsilon, budgets).to_csv(args.out.with_suffix(".csv"), index=False)

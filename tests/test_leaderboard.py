@@ -76,3 +76,18 @@ def test_leaderboard_of_a_folder_without_curves_is_one_line(tmp_path, capsys):
     assert main(["leaderboard", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no curves.csv" in err[0]
+
+
+def test_leaderboard_of_an_unfinished_run_uses_its_finished_trials(curves, tmp_path, capsys):
+    run = tmp_path / "run"
+    for (strategy, seed), curve in curves.groupby(["strategy", "seed"]):
+        trial = run / "tune" / f"{strategy}_seed{seed}"
+        trial.mkdir(parents=True)
+        curve.to_csv(trial / "curve.csv", index=False)
+        if strategy != "b":  # b's trials are still running: no DONE marker
+            (trial / "DONE").touch()
+    out = tmp_path / "boards" / "partial"
+    assert main(["leaderboard", str(run), "--out", str(out)]) == 0
+    table = capsys.readouterr().out
+    assert "| a |" in table and "| b |" not in table
+    assert "incomplete: 10 of its 12 started trials" in out.with_suffix(".md").read_text()

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
-import json
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -12,7 +10,7 @@ import torch
 
 from pbrl_bench.errors import PbrlBenchError
 from pbrl_bench.models.ensemble import EnsembleMLP, max_pairwise
-from pbrl_bench.models.transition import save_atomically
+from pbrl_bench.models.transition import fit_key, save_atomically
 from pbrl_bench.trajectories import Trajectories
 
 N_MOVES = 3
@@ -109,7 +107,7 @@ class FactoredTransitionEnsemble:
         self.init_ = data.observations[:, 0].copy()
         path = None
         if cache_dir is not None and warm_start is None:
-            path = Path(cache_dir) / f"{self._fit_key(data)}.pt"
+            path = Path(cache_dir) / f"{fit_key('factored-transitions', self.hyperparameters, data)}.pt"
             if path.exists():
                 self.params_ = torch.load(path)
                 return self
@@ -140,12 +138,6 @@ class FactoredTransitionEnsemble:
         if path is not None:
             save_atomically(self.params_, path)
         return self
-
-    def _fit_key(self, data: Trajectories) -> str:
-        digest = hashlib.sha1(json.dumps(self.hyperparameters, sort_keys=True).encode())
-        for array in (data.observations, data.actions, data.lengths):
-            digest.update(np.ascontiguousarray(array, dtype=np.int64).tobytes())
-        return f"factored-transitions-{digest.hexdigest()[:16]}"
 
     def _forward(self, params: list[torch.Tensor], obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """obs (E, N, F) or (N, F) long, actions (E, N) or (N,) -> logits (E, N, 3F + 1)."""

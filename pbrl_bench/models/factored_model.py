@@ -29,6 +29,13 @@ class ObjectiveTerms:
     base: TrueReward | None = None
     rewards: RewardEnsemble | None = None
 
+    def learned(self, members: np.ndarray) -> np.ndarray:
+        """Member rewards (E, ...) -> ``R_member`` (or the mean) ``− lambda_R·u_R``, shape (...)."""
+        value = members.mean(axis=0) if self.member is None else members[self.member]
+        if self.lambda_R:
+            value = value - self.lambda_R * RewardEnsemble.reward_uncertainty(members)
+        return value
+
 
 @dataclass(frozen=True)
 class StateGrid:
@@ -97,10 +104,7 @@ class FactoredModel:
             if base is not None:
                 value = np.asarray(base(obs, actions, next_obs, t), dtype=float)
             else:
-                members = rewards.step_rewards(self.featurize(obs, actions, next_obs))
-                value = members.mean(axis=0) if member is None else members[member]
-                if lambda_R:
-                    value = value - lambda_R * RewardEnsemble.reward_uncertainty(members)
+                value = terms.learned(rewards.step_rewards(self.featurize(obs, actions, next_obs)))
             if transition_coef:
                 value = value + transition_coef * self.u_T(obs, actions)
             return value
@@ -147,18 +151,11 @@ class FactoredModel:
 
             return nxt, end, reward_at
         if self.feature_of == "next-state":
-            members = self._state_rewards(terms.rewards, padded)
-            per_state = members.mean(axis=0) if terms.member is None else members[terms.member]
-            if terms.lambda_R:
-                per_state = per_state - terms.lambda_R * RewardEnsemble.reward_uncertainty(members)
-            table = per_state[nxt]
+            table = terms.learned(self._state_rewards(terms.rewards, padded))[nxt]
         else:
             s_rows, a_rows = np.repeat(states, A, axis=0), np.tile(np.arange(A), S)
             members = terms.rewards.step_rewards(self.featurize(s_rows, a_rows, padded[nxt.ravel()]))
-            flat = members.mean(axis=0) if terms.member is None else members[terms.member]
-            if terms.lambda_R:
-                flat = flat - terms.lambda_R * RewardEnsemble.reward_uncertainty(members)
-            table = flat.reshape(S, A)
+            table = terms.learned(members).reshape(S, A)
         table = np.where(outside, 0.0, table) + penalty
         return nxt, end, lambda t: table
 

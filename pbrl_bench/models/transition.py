@@ -104,7 +104,8 @@ class TabularTransitionEnsemble:
         elif warm_start is not None:
             self.load(self._train(sas, weights, rng, warm_start.params_))
         else:
-            path = None if cache_dir is None else Path(cache_dir) / f"{self._fit_key(data)}.pt"
+            key = fit_key(f"transitions-{self.kind}", self.hyperparameters, data)
+            path = None if cache_dir is None else Path(cache_dir) / f"{key}.pt"
             if path is not None and path.exists():
                 self.load(torch.load(path))
             else:
@@ -113,12 +114,6 @@ class TabularTransitionEnsemble:
                     save_atomically(self.params_, path)
         self._set_data_statistics(data)
         return self
-
-    def _fit_key(self, data: Trajectories) -> str:
-        digest = hashlib.sha1(json.dumps(self.hyperparameters, sort_keys=True).encode())
-        for array in (data.observations, data.actions, data.lengths):
-            digest.update(np.ascontiguousarray(array, dtype=np.int64).tobytes())
-        return f"transitions-{self.kind}-{digest.hexdigest()[:16]}"
 
     def load(self, params: list[torch.Tensor]) -> TabularTransitionEnsemble:
         """Set the classifier's parameters and predict the table from them.
@@ -212,6 +207,14 @@ class TabularTransitionEnsemble:
                 index = torch.arange(start, min(start + self.chunk, S * A))
                 P[:, start : start + len(index)] = torch.softmax(self._logits(params, index), -1).numpy()
         return P
+
+
+def fit_key(prefix: str, hyperparameters: dict, data: Trajectories) -> str:
+    """Cache name of a fit: ``prefix`` and a hash of the hyper-parameters and the data arrays."""
+    digest = hashlib.sha1(json.dumps(hyperparameters, sort_keys=True).encode())
+    for array in (data.observations, data.actions, data.lengths):
+        digest.update(np.ascontiguousarray(array, dtype=np.int64).tobytes())
+    return f"{prefix}-{digest.hexdigest()[:16]}"
 
 
 def save_atomically(params: list[torch.Tensor], path: Path) -> None:

@@ -106,8 +106,6 @@ class SB3PPO(PolicyLearner):
 
     def optimize(self, model, objective: Objective, warm_start: Policy | None = None,
                  seed: int = 0) -> Policy:
-        from stable_baselines3 import PPO
-
         torch.set_num_threads(1)
         if hasattr(model, "start_states") and objective.fn is not None:
             return self._optimize_factored(model, objective, warm_start, seed)
@@ -115,31 +113,30 @@ class SB3PPO(PolicyLearner):
             raise PbrlBenchError("sb3-ppo needs a learned model (tabular or factored) and its objective")
         env = LearnedTabularEnv(model.P, model.ensemble.init_, model.ensemble.terminal_,
                                 np.asarray(objective.table, dtype=np.float64), model.horizon)
-        agent = warm_start.agent if isinstance(warm_start, PPOPolicy) else None
-        if agent is not None and agent.observation_space == env.observation_space:
-            agent.set_env(env)
-            agent.set_random_seed(seed)
-            agent.learn(self.warm_timesteps, reset_num_timesteps=False)
-        else:
-            agent = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **self.ppo_kwargs)
-            agent.learn(self.total_timesteps)
+        previous = warm_start.agent if isinstance(warm_start, PPOPolicy) else None
+        agent = self._train(env, previous, self.ppo_kwargs, seed)
         return PPOPolicy(self.read_off(agent, env), agent)
 
     def _optimize_factored(self, model, objective: Objective, warm_start: Policy | None, seed: int) -> Policy:
         """PPO in ``n_envs`` batched episodes of a factored learned model."""
+        env = FactoredModelVecEnv(model, objective, self.n_envs, seed)
+        previous = warm_start.agent if isinstance(warm_start, SB3FactoredPolicy) else None
+        kwargs = {**self.ppo_kwargs, "n_steps": max(1, self.ppo_kwargs["n_steps"] // self.n_envs)}
+        agent = self._train(env, previous, kwargs, seed)
+        return SB3FactoredPolicy(agent, model.ensemble.nvec, model.horizon)
+
+    def _train(self, env, previous, ppo_kwargs: dict[str, Any], seed: int):
+        """Continue ``previous`` (an SB3 PPO) in ``env`` when its spaces fit, else train a fresh one."""
         from stable_baselines3 import PPO
 
-        env = FactoredModelVecEnv(model, objective, self.n_envs, seed)
-        agent = warm_start.agent if isinstance(warm_start, SB3FactoredPolicy) else None
-        if agent is not None and agent.observation_space == env.observation_space:
-            agent.set_env(env)
-            agent.set_random_seed(seed)
-            agent.learn(self.warm_timesteps, reset_num_timesteps=False)
-        else:
-            kwargs = {**self.ppo_kwargs, "n_steps": max(1, self.ppo_kwargs["n_steps"] // self.n_envs)}
-            agent = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **kwargs)
-            agent.learn(self.total_timesteps)
-        return SB3FactoredPolicy(agent, model.ensemble.nvec, model.horizon)
+        if previous is not None and previous.observation_space == env.observation_space:
+            previous.set_env(env)
+            previous.set_random_seed(seed)
+            previous.learn(self.warm_timesteps, reset_num_timesteps=False)
+            return previous
+        agent = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **ppo_kwargs)
+        agent.learn(self.total_timesteps)
+        return agent
 
     def read_off(self, agent, env: LearnedTabularEnv) -> np.ndarray:
         """(H, S, A) action probabilities of ``agent`` at every decision and state."""

@@ -19,12 +19,12 @@ import numpy as np
 import torch
 
 import pbrl_bench
-from pbrl_bench import registry
-from pbrl_bench.datasets import load_offline
-from pbrl_bench.evaluation import evaluate, reference_values
-from pbrl_bench.models.factored import FactoredTransitionEnsemble
-from pbrl_bench.models.factored_model import FactoredModel
+from pbrl_bench.experiment.datasets import load_offline
+from pbrl_bench.experiment.evaluation import evaluate, reference_values
+from pbrl_bench.run import registry
 from pbrl_bench_plugins.environments.minigrid_fourrooms import free_cells, step_compact
+from pbrl_bench_plugins.models.factored import FactoredTransitionEnsemble
+from pbrl_bench_plugins.models.factored_model import FactoredModel
 
 
 def true_dynamics_accuracy(model: FactoredModel) -> dict[int, float]:
@@ -54,7 +54,7 @@ def main() -> None:
     offline = load_offline(env, "d4rl", args.seed)
     start = time.perf_counter()
     ensemble = FactoredTransitionEnsemble(
-        env.observation_space.nvec, 3, joint=env.defaults["joint_factors"], seed=args.seed
+        env.observation_space.nvec, 3, joint=env.defaults["model_options"]["joint"], seed=args.seed
     ).fit(offline)
     print(f"factored transition model fit on d4rl seed {args.seed}: {time.perf_counter() - start:.1f} s; "
           f"pi-star {refs.optimal:.4f}, random {refs.random:.4f} (Monte Carlo)\n")

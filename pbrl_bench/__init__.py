@@ -1,83 +1,149 @@
 """pbrl-bench: a plugin-based benchmark harness for preference elicitation in offline RL.
 
-Public API::
+Everything a plugin needs is importable from here (plugins import nothing
+else of ``pbrl_bench`` but :mod:`pbrl_bench.testing`)::
 
     import pbrl_bench
     pbrl_bench.environments()   # {name: Environment}
     pbrl_bench.strategies()     # {name: ElicitationStrategy factory}
-    pbrl_bench.labellers(); pbrl_bench.learners(); pbrl_bench.suites()
+    pbrl_bench.labellers(); pbrl_bench.learners(); pbrl_bench.models(); pbrl_bench.suites()
     pbrl_bench.run_trial(config)  # one trial in-process -> curve (pandas DataFrame)
+
+Names are imported on first use, so ``import pbrl_bench`` is cheap.
 """
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
-from typing import Any
-
-from pbrl_bench.environment import Environment
-from pbrl_bench.errors import BudgetExceededError, PbrlBenchError, SuiteError, UnknownNameError
-from pbrl_bench.labeller import Labeller
-from pbrl_bench.learner import PolicyLearner
-from pbrl_bench.models import RewardEnsemble, TabularTransitionEnsemble
-from pbrl_bench.objective import Objective
-from pbrl_bench.oracle import Oracle
-from pbrl_bench.policy import Policy, TabularPolicy
-from pbrl_bench.registry import hookimpl
-from pbrl_bench.strategy import ElicitationContext, ElicitationStrategy, OnlineContext
-from pbrl_bench.tabular import TabularMDP
-from pbrl_bench.tabular_env import TabularEnvironment
-from pbrl_bench.trajectories import PreferencePairs, Trajectories
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
+
+_EXPORTS = {
+    "pbrl_bench.api.errors": ("BudgetExceededError", "DuplicatePluginError", "PbrlBenchError", "SuiteError",
+                              "UnknownNameError"),
+    "pbrl_bench.api.hooks": ("hookimpl",),
+    "pbrl_bench.api.trajectories": ("PreferencePairs", "Trajectories"),
+    "pbrl_bench.api.policy": ("IndexedPolicy", "Policy", "TabularPolicy", "UniformRandomPolicy"),
+    "pbrl_bench.api.objective": ("Objective", "StepReward", "TrueReward"),
+    "pbrl_bench.api.model": ("EnumerableModel", "FactoredModel", "Featurizer", "LearnedModel", "ModelFamily",
+                             "ModelSpec", "SteppableModel"),
+    "pbrl_bench.api.environment": ("Environment",),
+    "pbrl_bench.api.labeller": ("Labeller",),
+    "pbrl_bench.api.learner": ("PolicyLearner",),
+    "pbrl_bench.api.strategy": ("ElicitationContext", "ElicitationStrategy", "OnlineContext"),
+    "pbrl_bench.mdp.tabular": ("TabularEnv", "TabularMDP", "backward_induction", "greedy_probs", "policy_value"),
+    "pbrl_bench.mdp.environment": ("Behaviour", "TabularEnvironment", "collect_episodes", "register_gym"),
+    "pbrl_bench.mdp.sampling": ("inverse_cdf",),
+    "pbrl_bench.mdp.rollout": ("rollout", "rollout_gym"),
+    "pbrl_bench.models.ensemble": ("EnsembleMLP", "bootstrap_weights", "train"),
+    "pbrl_bench.models.uncertainty": ("max_pairwise", "preference_uncertainty", "reward_uncertainty"),
+    "pbrl_bench.models.reward": ("RewardEnsemble",),
+    "pbrl_bench.models.cache": ("fit_key", "save_atomically"),
+    "pbrl_bench.models.enumerable": ("TableModel",),
+}
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
+
+if TYPE_CHECKING:
+    from pbrl_bench.api.environment import Environment
+    from pbrl_bench.api.errors import (
+        BudgetExceededError,
+        DuplicatePluginError,
+        PbrlBenchError,
+        SuiteError,
+        UnknownNameError,
+    )
+    from pbrl_bench.api.hooks import hookimpl
+    from pbrl_bench.api.labeller import Labeller
+    from pbrl_bench.api.learner import PolicyLearner
+    from pbrl_bench.api.model import (
+        EnumerableModel,
+        FactoredModel,
+        Featurizer,
+        LearnedModel,
+        ModelFamily,
+        ModelSpec,
+        SteppableModel,
+    )
+    from pbrl_bench.api.objective import Objective, StepReward, TrueReward
+    from pbrl_bench.api.policy import IndexedPolicy, Policy, TabularPolicy, UniformRandomPolicy
+    from pbrl_bench.api.strategy import ElicitationContext, ElicitationStrategy, OnlineContext
+    from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
+    from pbrl_bench.mdp.environment import Behaviour, TabularEnvironment, collect_episodes, register_gym
+    from pbrl_bench.mdp.rollout import rollout, rollout_gym
+    from pbrl_bench.mdp.sampling import inverse_cdf
+    from pbrl_bench.mdp.tabular import TabularEnv, TabularMDP, backward_induction, greedy_probs, policy_value
+    from pbrl_bench.models.cache import fit_key, save_atomically
+    from pbrl_bench.models.ensemble import EnsembleMLP, bootstrap_weights, train
+    from pbrl_bench.models.enumerable import TableModel
+    from pbrl_bench.models.reward import RewardEnsemble
+    from pbrl_bench.models.uncertainty import max_pairwise, preference_uncertainty, reward_uncertainty
+
+
+def __getattr__(name: str) -> Any:
+    module = _MODULE_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module 'pbrl_bench' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
 
 
 def environments() -> dict[str, Environment]:
     """Every installed environment, instantiated: ``{name: Environment}``."""
-    from pbrl_bench import registry
+    from pbrl_bench.run import registry
 
-    return {name: factory() for name, factory in registry.factories("environment").items()}
+    return {name: registry.environment(name) for name in registry.registry()["environment"]}
 
 
-def strategies() -> dict[str, type[ElicitationStrategy]]:
+def strategies() -> dict[str, Any]:
     """``{name: factory}`` of every installed elicitation strategy."""
-    from pbrl_bench import registry
+    from pbrl_bench.run import registry
 
     return registry.factories("strategy")
 
 
-def labellers() -> dict[str, type[Labeller]]:
+def labellers() -> dict[str, Any]:
     """``{name: factory}`` of every installed labeller."""
-    from pbrl_bench import registry
+    from pbrl_bench.run import registry
 
     return registry.factories("labeller")
 
 
-def learners() -> dict[str, type[PolicyLearner]]:
-    """``{name: factory}`` of every installed policy learner."""
-    from pbrl_bench import registry
+def learners() -> dict[str, Any]:
+    """``{name: factory}`` of every installed policy learner (imports their back-ends)."""
+    from pbrl_bench.run import registry
 
     return registry.factories("learner")
 
 
+def models() -> dict[str, Any]:
+    """``{name: factory}`` of every installed model family."""
+    from pbrl_bench.run import registry
+
+    return registry.factories("model")
+
+
 def suites() -> dict[str, Path]:
     """``{name: path}`` of every installed suite file."""
-    from pbrl_bench import registry
+    from pbrl_bench.run import registry
 
     return registry.factories("suite")
 
 
-def run_trial(config: Any, trial_dir: str | Path | None = None):
-    """Run one trial in-process; ``config`` is a :class:`TrialConfig` or its dict."""
-    from pbrl_bench.loop import run_trial as _run_trial
+def run_trial(config: Any, trial_dir: str | Path | None = None, plugins: dict[str, Any] | None = None) -> Any:
+    """Run one trial in-process; ``config`` is a :class:`~pbrl_bench.experiment.config.TrialConfig` or
+    its dict. ``plugins`` ``{kind: factory}`` supplies plugin objects directly (kinds ``environment``,
+    ``strategy``, ``labeller``, ``learner``, ``model``) instead of looking the config's names up."""
+    from pbrl_bench.experiment.loop import run_trial as _run_trial
 
-    return _run_trial(config, trial_dir=trial_dir)
+    return _run_trial(config, trial_dir=trial_dir, plugins=plugins)
 
 
-__all__ = [
-    "BudgetExceededError", "ElicitationContext", "ElicitationStrategy", "Environment",
-    "Labeller", "Objective", "OnlineContext", "Oracle", "PbrlBenchError", "Policy",
-    "PolicyLearner", "PreferencePairs", "RewardEnsemble", "SuiteError", "TabularEnvironment",
-    "TabularMDP", "TabularPolicy", "TabularTransitionEnsemble", "Trajectories",
-    "UnknownNameError", "environments", "hookimpl", "labellers", "learners", "run_trial",
-    "strategies", "suites",
-]
+__all__ = sorted([*_MODULE_OF, "environments", "labellers", "learners", "models", "run_trial", "strategies",
+                  "suites", "__version__"])

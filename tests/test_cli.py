@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from pbrl_bench import SuiteError, cli
-from pbrl_bench.suite import load_suite
+from pbrl_bench.experiment.suite import load_suite
 
 FIRST_PARTY = {  # at least these (more may be added)
     "environment": {"star-mdp", "gridworld"},

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 import pbrl_bench
-from pbrl_bench.datasets import COMPLETE, data_dir, dataset_id, ensure_dataset, load_offline
+from pbrl_bench.experiment.datasets import COMPLETE, data_dir, dataset_id, ensure_dataset, load_offline
 
 
 def test_fractional_variant_names_make_valid_minari_ids():

@@ -21,7 +21,7 @@ from pbrl_bench import (
     Trajectories,
     registry,
 )
-from pbrl_bench.datasets import ensure_dataset, load_offline
+from pbrl_bench.experiment.datasets import ensure_dataset, load_offline
 
 ENVS = pbrl_bench.environments()
 STRATEGIES = pbrl_bench.strategies()

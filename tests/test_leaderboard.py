@@ -5,8 +5,8 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from pbrl_bench import leaderboard
-from pbrl_bench.cli import main
+from pbrl_bench.report import leaderboard
+from pbrl_bench.run.cli import main
 
 
 def _curve(strategy: str, seed: int, scores: list[float], online: bool = False) -> pd.DataFrame:

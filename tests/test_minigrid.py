@@ -10,11 +10,9 @@ import pytest
 
 import pbrl_bench
 from pbrl_bench import PbrlBenchError, Trajectories
-from pbrl_bench.datasets import ensure_dataset, load_offline
-from pbrl_bench.evaluation import evaluate, reference_values
-from pbrl_bench.loop import run_trial
-from pbrl_bench.models.factored import FactoredTransitionEnsemble
-from pbrl_bench.models.factored_model import FactoredModel
+from pbrl_bench.experiment.datasets import ensure_dataset, load_offline
+from pbrl_bench.experiment.evaluation import evaluate, reference_values
+from pbrl_bench.experiment.loop import run_trial
 from pbrl_bench_plugins.environments.minigrid_fourrooms import (
     D4RL_TRANSITIONS,
     EXPERT_EPISODES,
@@ -23,6 +21,8 @@ from pbrl_bench_plugins.environments.minigrid_fourrooms import (
     free_cells,
     step_compact,
 )
+from pbrl_bench_plugins.models.factored import FactoredTransitionEnsemble
+from pbrl_bench_plugins.models.factored_model import FactoredModel
 
 ENV = pbrl_bench.environments()["minigrid-fourrooms"]
 LEARNERS = pbrl_bench.learners()

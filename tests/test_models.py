@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 import pbrl_bench
-from pbrl_bench.datasets import episodes_to_trajectories
-from pbrl_bench.models import RewardEnsemble, TabularTransitionEnsemble
-from pbrl_bench.models.tabular_model import TabularModel
+from pbrl_bench import RewardEnsemble, preference_uncertainty, reward_uncertainty
+from pbrl_bench.experiment.datasets import episodes_to_trajectories
+from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble
+from pbrl_bench_plugins.models.tabular_model import TabularModel
 
 STAR = pbrl_bench.environments()["star-mdp"]
 TRUE_P = STAR.tabular_mdp().P
@@ -125,10 +126,10 @@ def test_reward_ensemble_ranks_states_like_the_true_reward(kind):
 def test_u_p_is_zero_for_identical_trajectories():
     ensemble = RewardEnsemble(5, kind="mlp", seed=0).fit(*preferences(), np.random.default_rng(1))
     f1, m1, f2, m2, _ = preferences(seed=9)
-    same = RewardEnsemble.preference_uncertainty(ensemble.returns(f1, m1), ensemble.returns(f1, m1))
+    same = preference_uncertainty(ensemble.returns(f1, m1), ensemble.returns(f1, m1))
     assert same.shape == (len(f1),)
     np.testing.assert_array_equal(same, 0.0)
-    different = RewardEnsemble.preference_uncertainty(
+    different = preference_uncertainty(
         ensemble.returns(f1, m1), ensemble.returns(f2, m2)
     )
     assert (different >= 0).all() and (different <= 1).all() and different.max() > 0
@@ -139,13 +140,13 @@ def test_u_p_is_the_max_pairwise_gap_of_member_probabilities():
     second = np.zeros((3, 1))
     p = 1 / (1 + np.exp(-first[:, 0]))
     expected = p.max() - p.min()
-    np.testing.assert_allclose(RewardEnsemble.preference_uncertainty(first, second), [expected])
+    np.testing.assert_allclose(preference_uncertainty(first, second), [expected])
 
 
 def test_untrained_reward_members_disagree_and_fit_restarts_from_init():
     ensemble = RewardEnsemble(5, kind="linear", seed=0)
     before = ensemble.step_rewards(np.eye(5, dtype=np.float32))
-    assert RewardEnsemble.reward_uncertainty(before).min() > 0
+    assert reward_uncertainty(before).min() > 0
     data = preferences()
     a = ensemble.fit(*data, np.random.default_rng(1)).step_rewards(np.eye(5, dtype=np.float32))
     b = ensemble.fit(*data, np.random.default_rng(1)).step_rewards(np.eye(5, dtype=np.float32))

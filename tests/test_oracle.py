@@ -7,7 +7,7 @@ import pytest
 
 import pbrl_bench
 from pbrl_bench import BudgetExceededError, Labeller, Oracle, PbrlBenchError, PreferencePairs
-from pbrl_bench.trajectories import Trajectories
+from pbrl_bench.api.trajectories import Trajectories
 
 STAR = pbrl_bench.environments()["star-mdp"]
 

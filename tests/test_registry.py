@@ -9,7 +9,7 @@ import pytest
 
 import pbrl_bench
 from pbrl_bench import UnknownNameError, hookspecs, registry
-from pbrl_bench.errors import DuplicatePluginError
+from pbrl_bench.api.errors import DuplicatePluginError
 
 
 def manager(*plugins) -> pluggy.PluginManager:

@@ -19,7 +19,7 @@ N_TRIALS = 2 * (7 + 1)  # seeds × (strategies + references)
 
 
 def _cli(*args: str) -> list[str]:
-    return [sys.executable, "-c", "import sys; from pbrl_bench.cli import main; sys.exit(main())", *args]
+    return [sys.executable, "-c", "import sys; from pbrl_bench.run.cli import main; sys.exit(main())", *args]
 
 
 def _done(output: Path) -> dict[str, float]:

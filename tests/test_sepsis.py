@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 
 import pbrl_bench
-from pbrl_bench.evaluation import reference_values
-from pbrl_bench.models.tabular_model import TabularModel
-from pbrl_bench.models.transition import TabularTransitionEnsemble
-from pbrl_bench.tabular import greedy_probs, policy_value
-from pbrl_bench.trajectories import Trajectories
+from pbrl_bench.api.trajectories import Trajectories
+from pbrl_bench.experiment.evaluation import reference_values
+from pbrl_bench.mdp.tabular import greedy_probs, policy_value
 from pbrl_bench_plugins.environments.sepsis import Patient, decode_action
 from pbrl_bench_plugins.learners.sb3_ppo import SB3PPO, PPOPolicy
+from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble
+from pbrl_bench_plugins.models.tabular_model import TabularModel
 
 ENV = pbrl_bench.environments()["sepsis"]
 MDP = ENV.tabular_mdp()
@@ -179,8 +179,8 @@ def test_environment_contract():
 
 
 def _small_dataset(n_episodes: int) -> Trajectories:
-    from pbrl_bench.datasets import episodes_to_trajectories
-    from pbrl_bench.tabular_env import collect_episodes
+    from pbrl_bench.experiment.datasets import episodes_to_trajectories
+    from pbrl_bench.mdp.environment import collect_episodes
 
     behaviour, _ = ENV.behaviour("paper")
     return episodes_to_trajectories(collect_episodes(ENV.make(), behaviour, n_episodes, 0, 20), 20)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from pbrl_bench.config import REFERENCE_ROWS
-from pbrl_bench.suite import expand, get_suite
+from pbrl_bench.experiment.config import REFERENCE_ROWS
+from pbrl_bench.experiment.suite import expand, get_suite
 
 pytestmark = pytest.mark.slow
 

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 import pbrl_bench
-from pbrl_bench.datasets import ensure_dataset, load_offline
-from pbrl_bench.errors import PbrlBenchError
-from pbrl_bench.evaluation import optimal_policy, reference_values
-from pbrl_bench.tabular import policy_value
+from pbrl_bench.api.errors import PbrlBenchError
+from pbrl_bench.experiment.datasets import ensure_dataset, load_offline
+from pbrl_bench.experiment.evaluation import optimal_policy, reference_values
+from pbrl_bench.mdp.tabular import policy_value
 
 ENVS = pbrl_bench.environments()
 

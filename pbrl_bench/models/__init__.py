@@ -1,6 +1,2 @@
-"""Transition and reward ensembles shared by every strategy (torch, CPU)."""
-
-from pbrl_bench.models.reward import RewardEnsemble
-from pbrl_bench.models.transition import TabularTransitionEnsemble
-
-__all__ = ["RewardEnsemble", "TabularTransitionEnsemble"]
+"""Learned-model building blocks shared by the loop and model families: ensembles, the reward
+ensemble, fit caches."""

@@ -74,27 +74,3 @@ def train(
         loss.backward()
         optimiser.step()
     return float(loss.detach())
-
-
-def max_pairwise(values: np.ndarray, reduce_axis: int | None = None) -> np.ndarray:
-    """Max over member pairs of |v_i - v_j|, optionally summed (L1) over ``reduce_axis``.
-
-    values: (E, ...) -> (...), or with ``reduce_axis`` (an axis of one member's array)
-    that axis summed away. Pairs are visited one at a time through a single
-    buffer of one member's size, so (5, 1440, 8, 1440) float32 needs one extra
-    66 MB buffer, not an (E, E, ...) array.
-    """
-    best = None
-    buffer = np.empty_like(values[0]) if len(values) > 1 else None
-    for i in range(len(values)):
-        for j in range(i + 1, len(values)):
-            diff = np.abs(np.subtract(values[i], values[j], out=buffer), out=buffer)
-            if reduce_axis is not None:
-                diff = diff.sum(axis=reduce_axis)
-            best = np.array(diff) if best is None else np.maximum(best, diff, out=best)
-    if best is None:
-        shape = values.shape[1:]
-        if reduce_axis is not None:
-            shape = np.delete(np.asarray(shape), reduce_axis)
-        return np.zeros(tuple(shape))
-    return best

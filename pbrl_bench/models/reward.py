@@ -7,7 +7,7 @@ from typing import Literal
 import numpy as np
 import torch
 
-from pbrl_bench.models.ensemble import EnsembleMLP, bootstrap_weights, max_pairwise, train
+from pbrl_bench.models.ensemble import EnsembleMLP, bootstrap_weights, train
 
 RewardKind = Literal["linear", "mlp"]
 REWARD_KINDS = ("linear", "mlp")
@@ -106,14 +106,3 @@ class RewardEnsemble:
     def returns(self, feats: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """feats: (N, H, F), mask: (N, H) -> (E, N) predicted return of each member."""
         return (self.step_rewards(feats) * mask[None]).sum(axis=-1)
-
-    @staticmethod
-    def reward_uncertainty(member_rewards: np.ndarray) -> np.ndarray:
-        """u_R: (E, ...) -> (...) max pairwise |R_i - R_j|."""
-        return max_pairwise(member_rewards)
-
-    @staticmethod
-    def preference_uncertainty(first_returns: np.ndarray, second_returns: np.ndarray) -> np.ndarray:
-        """u_P: (E, N), (E, N) -> (N,) max pairwise gap of the members' P(first ≻ second)."""
-        p = 0.5 * (1.0 + np.tanh(0.5 * (first_returns - second_returns)))
-        return max_pairwise(p)

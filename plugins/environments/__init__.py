@@ -1,13 +1,13 @@
-"""Environment plugins."""
+"""Environment plugins (each module is imported only when its environment is used)."""
 
 from pbrl_bench import hookimpl
-from pbrl_bench_plugins.environments.gridworld import Gridworld
-from pbrl_bench_plugins.environments.minigrid_fourrooms import MiniGridFourRooms
-from pbrl_bench_plugins.environments.sepsis import Sepsis
-from pbrl_bench_plugins.environments.star_mdp import StarMDP
 
 
 @hookimpl
 def pbrl_bench_environments():
-    return {StarMDP.name: StarMDP, Gridworld.name: Gridworld, Sepsis.name: Sepsis,
-            MiniGridFourRooms.name: MiniGridFourRooms}
+    return {
+        "star-mdp": "pbrl_bench_plugins.environments.star_mdp:StarMDP",
+        "gridworld": "pbrl_bench_plugins.environments.gridworld:Gridworld",
+        "sepsis": "pbrl_bench_plugins.environments.sepsis:Sepsis",
+        "minigrid-fourrooms": "pbrl_bench_plugins.environments.minigrid_fourrooms:MiniGridFourRooms",
+    }

@@ -16,8 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pbrl_bench.tabular import TabularMDP, backward_induction
-from pbrl_bench.tabular_env import TabularEnvironment, register_gym
+from pbrl_bench import TabularEnvironment, TabularMDP, backward_induction, register_gym
 
 SIZE = 4
 N_STATES = SIZE * SIZE
@@ -67,21 +66,17 @@ def gridworld_mdp() -> TabularMDP:
 
 
 def make_gym_env():
-    from pbrl_bench.tabular import TabularEnv
+    from pbrl_bench import TabularEnv
 
     return TabularEnv(gridworld_mdp())
 
 
 class Gridworld(TabularEnvironment):
-    name = "gridworld"
     horizon = 10
     r_max = 20.0
     feature_dim = N_STATES
     gym_id = GYM_ID
-    defaults = {
-        "batch_size": 4, "lambda_T": 0.5, "lambda_R": 0.1,
-        "transition_model": "mlp", "reward_model": "mlp",
-    }
+    defaults = {"transition_model": "mlp", "labeller": "bradley-terry", "learner": "tabular-dp"}
 
     def build_mdp(self) -> TabularMDP:
         return gridworld_mdp()

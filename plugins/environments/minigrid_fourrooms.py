@@ -26,8 +26,7 @@ from minigrid.core.grid import Grid
 from minigrid.core.world_object import Goal
 from minigrid.envs.fourrooms import FourRoomsEnv
 
-from pbrl_bench import Environment, Policy
-from pbrl_bench.tabular_env import register_gym
+from pbrl_bench import Environment, Policy, register_gym
 
 SIZE = 19
 MAX_STEPS = 100
@@ -152,7 +151,6 @@ class MiniGridFourRooms(Environment):
     step are those of its next state (``FEATURES``).
     """
 
-    name = "minigrid-fourrooms"
     horizon = MAX_STEPS
     r_max = 1.0
     feature_of = "next-state"
@@ -164,8 +162,8 @@ class MiniGridFourRooms(Environment):
     time_dependent_reward = True
     evaluation_episodes = 800
     defaults = {
-        "batch_size": 10, "lambda_T": 1.0, "lambda_R": 0.1,
-        "transition_model": "factored", "reward_model": "mlp", "joint_factors": ((0, 1),),
+        "batch_size": 10, "lambda_T": 1.0, "transition_model": "factored",
+        "model_options": {"joint": ((0, 1),)}, "labeller": "bradley-terry", "learner": "factored-dp",
     }
 
     @property

@@ -25,8 +25,7 @@ from dataclasses import dataclass, replace
 import gymnasium as gym
 import numpy as np
 
-from pbrl_bench.tabular import TabularMDP, backward_induction
-from pbrl_bench.tabular_env import TabularEnvironment, register_gym
+from pbrl_bench import TabularEnvironment, TabularMDP, backward_induction, register_gym
 
 # State factors in index order (most significant first) and their sizes.
 FACTORS = ("diabetic", "hr", "sysbp", "oxy", "glu", "abx", "vaso", "vent")
@@ -333,15 +332,14 @@ def sepsis_mdp() -> TabularMDP:
 
 
 class Sepsis(TabularEnvironment):
-    name = "sepsis"
     horizon = HORIZON
     r_max = 1.0
     feature_dim = FEATURE_DIM
     feature_of = "next-state"
     gym_id = GYM_ID
     defaults = {
-        "batch_size": 100, "lambda_T": 1.0, "lambda_R": 1.0,
-        "transition_model": "mlp", "reward_model": "mlp",
+        "batch_size": 100, "lambda_T": 1.0, "lambda_R": 1.0, "transition_model": "mlp",
+        "labeller": "bradley-terry", "learner": "tabular-dp",
     }
 
     def build_mdp(self) -> TabularMDP:

@@ -20,9 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pbrl_bench import PbrlBenchError
-from pbrl_bench.tabular import TabularMDP, backward_induction
-from pbrl_bench.tabular_env import TabularEnvironment, register_gym
+from pbrl_bench import PbrlBenchError, TabularEnvironment, TabularMDP, backward_induction, register_gym
 
 N_STATES, N_ACTIONS = 5, 4
 ARROWS = {(0, 0): 1, (1, 1): 0, (1, 0): 2, (2, 1): 1, (1, 3): 3, (3, 2): 1, (1, 2): 4, (4, 3): 1}
@@ -91,21 +89,20 @@ def policy_occupancy(mdp: TabularMDP, actions: np.ndarray) -> np.ndarray:
 
 
 def make_gym_env():
-    from pbrl_bench.tabular import TabularEnv
+    from pbrl_bench import TabularEnv
 
     return TabularEnv(star_mdp())
 
 
 class StarMDP(TabularEnvironment):
-    name = "star-mdp"
     horizon = 4
     r_max = 10.0
     feature_dim = N_STATES
     gym_id = GYM_ID
     dataset_variants = ("paper", "size-*", "mix-*")
     defaults = {
-        "batch_size": 4, "lambda_T": 0.5, "lambda_R": 0.1,
-        "transition_model": "linear", "reward_model": "linear",
+        "transition_model": "linear", "reward_model": "linear", "labeller": "bradley-terry",
+        "learner": "tabular-dp",
     }
 
     def build_mdp(self) -> TabularMDP:

@@ -1,11 +1,12 @@
-"""Policy-learner plugins."""
+"""Policy-learner plugins (``sb3-ppo`` imports stable-baselines3 only when it is used)."""
 
 from pbrl_bench import hookimpl
-from pbrl_bench_plugins.learners.factored_dp import FactoredDP
-from pbrl_bench_plugins.learners.sb3_ppo import SB3PPO
-from pbrl_bench_plugins.learners.tabular_dp import TabularDP
 
 
 @hookimpl
 def pbrl_bench_learners():
-    return {"tabular-dp": TabularDP, "sb3-ppo": SB3PPO, "factored-dp": FactoredDP}
+    return {
+        "tabular-dp": "pbrl_bench_plugins.learners.tabular_dp:TabularDP",
+        "factored-dp": "pbrl_bench_plugins.learners.factored_dp:FactoredDP",
+        "sb3-ppo": "pbrl_bench_plugins.learners.sb3_ppo:SB3PPO",
+    }

@@ -1,6 +1,6 @@
 """``factored-dp``: finite-horizon DP over the enumerated states of a factored learned model.
 
-The states are ``model.grid`` (every combination of the factor values seen in
+The states are the model's enumerated grid (every combination of the factor values seen in
 the data); each (s, a) moves to its most likely next state under ``T_hat``
 (the mode of the member-mean move distributions) and the episode ends there
 with ``T_hat``'s end probability, so ``Q_t(s, a) = r_t(s, a) + (1 − p_end)·V_{t+1}(s')``.
@@ -13,18 +13,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from pbrl_bench import Objective, PbrlBenchError, Policy, PolicyLearner
-from pbrl_bench.models.factored_model import GridPolicy
+from pbrl_bench import FactoredModel, IndexedPolicy, LearnedModel, Objective, Policy, PolicyLearner
 
 
 class FactoredDP(PolicyLearner):
     """Time-dependent greedy policy (ties to the lowest action); ignores ``warm_start``."""
 
-    name = "factored-dp"
+    supported_models = (FactoredModel,)
 
-    def optimize(self, model, objective: Objective, warm_start: Policy | None = None, seed: int = 0) -> Policy:
-        if not hasattr(model, "planning_tables") or objective.terms is None:
-            raise PbrlBenchError("factored-dp needs a factored learned model (MultiDiscrete observations)")
+    def optimize(self, model: LearnedModel, objective: Objective, warm_start: Policy | None = None,
+                 seed: int = 0) -> Policy:
+        self.check_model(model)
+        assert isinstance(model, FactoredModel)
         nxt, end, reward_at = model.planning_tables(objective)
         S, A = nxt.shape
         keep = 1.0 - end.astype(np.float32)
@@ -35,4 +35,4 @@ class FactoredDP(PolicyLearner):
             best = q.argmax(axis=1)
             actions[t, :S] = best
             value[:S] = np.take_along_axis(q, best[:, None], axis=1)[:, 0]
-        return GridPolicy(actions, model.grid)
+        return IndexedPolicy(actions, model.state_index)

@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv
 
-from pbrl_bench import Objective, Policy
+from pbrl_bench import FactoredModel, Objective, Policy
 
 
 def encode(state: np.ndarray, t: np.ndarray, nvec: np.ndarray, horizon: int) -> np.ndarray:
@@ -23,16 +23,16 @@ def encode(state: np.ndarray, t: np.ndarray, nvec: np.ndarray, horizon: int) -> 
 
 
 class FactoredModelVecEnv(VecEnv):
-    """``n_envs`` episodes of ``model`` (a ``FactoredModel``) paying ``objective.fn``.
+    """``n_envs`` episodes of a factored learned ``model`` paying ``objective.fn``.
 
     Starts are drawn from the data's start states; steps sample ``T_hat``; an
     episode ends on a sampled end or after ``horizon`` decisions (reported as a
     termination: the finite-horizon value there is 0). Observations: ``encode``.
     """
 
-    def __init__(self, model, objective: Objective, n_envs: int, seed: int):
+    def __init__(self, model: FactoredModel, objective: Objective, n_envs: int, seed: int):
         self.model, self.objective = model, objective
-        self.nvec, self.horizon = model.ensemble.nvec, model.horizon
+        self.nvec, self.horizon = model.nvec, model.horizon
         space = gym.spaces.Box(0.0, 1.0, (int(self.nvec.sum()) + 1,), np.float32)
         self.render_mode = None
         super().__init__(n_envs, space, gym.spaces.Discrete(model.n_actions))
@@ -53,7 +53,7 @@ class FactoredModelVecEnv(VecEnv):
         self._actions = np.asarray(actions, dtype=np.int64).reshape(self.num_envs)
 
     def step_wait(self):
-        nxt, ended = self.model.ensemble.sample(self._state, self._actions, self._rng)
+        nxt, ended = self.model.step(self._state, self._actions, self._rng)
         reward = self.objective.fn(self._state, self._actions, nxt, self._t).astype(np.float32)
         self._state, self._t = nxt, self._t + 1
         done = ended | (self._t >= self.horizon)

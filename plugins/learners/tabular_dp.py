@@ -2,18 +2,27 @@
 
 from __future__ import annotations
 
-from pbrl_bench import Objective, PbrlBenchError, Policy, PolicyLearner, TabularPolicy
-from pbrl_bench.tabular import backward_induction, greedy_probs
+from pbrl_bench import (
+    EnumerableModel,
+    LearnedModel,
+    Objective,
+    Policy,
+    PolicyLearner,
+    TabularPolicy,
+    backward_induction,
+    greedy_probs,
+)
 
 
 class TabularDP(PolicyLearner):
     """Time-dependent greedy policy (ties to the lowest action); ignores ``warm_start``."""
 
-    name = "tabular-dp"
+    supported_models = (EnumerableModel,)
 
-    def optimize(self, model, objective: Objective, warm_start: Policy | None = None, seed: int = 0) -> Policy:
-        if not hasattr(model, "as_mdp") or objective.table is None:
-            raise PbrlBenchError("tabular-dp needs a tabular learned model and an (S, A) objective table")
+    def optimize(self, model: LearnedModel, objective: Objective, warm_start: Policy | None = None,
+                 seed: int = 0) -> Policy:
+        self.check_model(model)
+        assert isinstance(model, EnumerableModel)
         mdp = model.as_mdp(objective)
         actions, _ = backward_induction(mdp.P, mdp.expected_reward(), mdp.horizon, mdp.terminal)
         return TabularPolicy(greedy_probs(actions, mdp.n_actions))

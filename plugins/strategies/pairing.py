@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pbrl_bench import ElicitationContext, PreferencePairs, RewardEnsemble, Trajectories
+from pbrl_bench import ElicitationContext, PreferencePairs, Trajectories, preference_uncertainty
 
 
 def pair_up(pool: Trajectories, index: np.ndarray) -> PreferencePairs:
@@ -45,7 +45,7 @@ def most_uncertain(
     rows, position = np.unique(candidates, return_inverse=True)
     position = position.reshape(candidates.shape)
     returns = context.predicted_returns(pool.take(rows))
-    u = RewardEnsemble.preference_uncertainty(returns[:, position[:, 0]], returns[:, position[:, 1]])
+    u = preference_uncertainty(returns[:, position[:, 0]], returns[:, position[:, 1]])
     order = np.argsort(-u, kind="stable")
     return candidates[order[:n_pairs]]
 

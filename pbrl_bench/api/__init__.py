@@ -1,0 +1,3 @@
+"""The contracts plugins implement: environments, strategies and their contexts, labellers,
+learners, learned models and model families, policies, trajectories, errors and the hooks.
+Importing this package pulls in no torch, Ray or plugin module."""

@@ -1,0 +1,101 @@
+"""The environment contract."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Any, ClassVar, Literal
+
+import gymnasium as gym
+import numpy as np
+
+from pbrl_bench.api.policy import Policy
+from pbrl_bench.mdp.tabular import TabularMDP
+
+
+class Environment(ABC):
+    """An environment plugin: ground truth plus what models may see.
+
+    Ground truth (``make``, ``reward``, ``tabular_mdp``, ``generate_episodes``)
+    reaches only the oracle, the evaluator, the dataset builder and online
+    strategies. Models see ``features`` and the reward-free offline data.
+
+    ``name`` is the name the environment is registered under; the registry sets
+    it on each instance it makes (the hook's mapping is the name's one source).
+
+    Class attributes:
+        horizon: decisions per episode ``H``.
+        r_max: bound on a step's |reward|; scales the transition uncertainty ``u_T``.
+        feature_dim: length ``F`` of :meth:`features`.
+        feature_of: ``"state-action"`` (features depend on obs and action) or
+            ``"next-state"`` (features depend on the next observation only).
+        dataset_variants: names accepted by :meth:`generate_episodes`.
+        defaults: trial settings this environment prefers over the harness defaults
+            (``batch_size``, ``lambda_T``, ``lambda_R``, ``reward_model``); it must name
+            its ``transition_model`` (a model family), ``labeller`` and ``learner``, and may
+            give ``model_options`` for its model family.
+        observation_key: for a ``make()`` env with ``Dict`` observations (all of
+            which the datasets record), the key models, policies and rollouts use;
+            ``observation_space`` is then that key's space.
+        time_dependent_reward: ``reward`` takes the decision index ``t`` of each step.
+        evaluation_episodes: Monte-Carlo episodes per evaluation (envs without ``tabular_mdp``).
+    """
+
+    name: str = ""
+    horizon: ClassVar[int]
+    r_max: ClassVar[float]
+    feature_dim: ClassVar[int]
+    feature_of: ClassVar[Literal["state-action", "next-state"]] = "state-action"
+    dataset_variants: ClassVar[tuple[str, ...]] = ("paper",)
+    defaults: ClassVar[dict[str, Any]] = {}
+    observation_key: ClassVar[str | None] = None
+    time_dependent_reward: ClassVar[bool] = False
+    evaluation_episodes: ClassVar[int] = 1000
+
+    @property
+    @abstractmethod
+    def observation_space(self) -> gym.Space: ...
+
+    @property
+    @abstractmethod
+    def action_space(self) -> gym.Space: ...
+
+    @abstractmethod
+    def make(self) -> gym.Env:
+        """A fresh true environment (registered with gymnasium, so it has a spec)."""
+
+    @abstractmethod
+    def generate_episodes(self, variant: str, seed: int) -> list[Any]:
+        """Episodes of the behaviour policy of ``variant`` as Minari ``EpisodeBuffer`` s.
+
+        Deterministic given ``seed``; rewards are the true ones (stripped on load).
+        """
+
+    @abstractmethod
+    def features(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
+        """(..., *obs_shape), (..., *act_shape), (..., *obs_shape) -> (..., F) float32."""
+
+    @abstractmethod
+    def reward(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
+        """True reward of each step, shape (...). With ``time_dependent_reward`` it is
+        called as ``reward(obs, actions, next_obs, t=t)``, ``t`` (...) the decision index."""
+
+    def tabular_mdp(self) -> TabularMDP | None:
+        """The exact MDP with the true reward, or ``None`` when states are not enumerable."""
+        return None
+
+    def optimal_policy(self) -> Policy | None:
+        """``pi-star`` of an environment without ``tabular_mdp`` (tabular ones get exact DP)."""
+        return None
+
+    def make_for_models(self) -> gym.Env:
+        """``make()`` with observations reduced to ``observation_key`` (rollouts, evaluation)."""
+        env = self.make()
+        if self.observation_key is None:
+            return env
+        key = self.observation_key
+        return gym.wrappers.TransformObservation(env, lambda obs: obs[key], self.observation_space)
+
+    def describe(self, obs: Any) -> str:
+        """A human-readable rendering of one observation; the oracle logs it beside every
+        queried trajectory's observations in ``queries.jsonl``."""
+        return str(np.asarray(obs).tolist())

@@ -1,0 +1,144 @@
+"""The elicitation-strategy contract and the context strategies work in."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+
+from pbrl_bench.api.learner import PolicyLearner
+from pbrl_bench.api.model import Featurizer, LearnedModel
+from pbrl_bench.api.objective import Objective
+from pbrl_bench.api.policy import Policy
+from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
+from pbrl_bench.mdp.rollout import rollout_gym
+from pbrl_bench.models.uncertainty import preference_uncertainty
+
+if TYPE_CHECKING:
+    from pbrl_bench.models.reward import RewardEnsemble
+
+Refit = Callable[[Trajectories, LearnedModel], LearnedModel]
+"""(all transition data, previous model) -> the refit model."""
+
+
+class ElicitationContext:
+    """What an offline strategy may use when choosing queries; no ground truth.
+
+    offline: the reward-free offline trajectories.
+    model: the learned transition model (a :class:`~pbrl_bench.LearnedModel`).
+    rewards: the reward ensemble fit on the preferences so far.
+    learner: the trial's policy learner (for candidate policies).
+    lambda_T, lambda_R: pessimism coefficients.
+    rng: the strategy's own generator.
+    n_queries: preferences labelled so far.
+    """
+
+    def __init__(
+        self,
+        offline: Trajectories,
+        model: LearnedModel,
+        rewards: RewardEnsemble,
+        learner: PolicyLearner,
+        featurize: Featurizer,
+        lambda_T: float,
+        lambda_R: float,
+        rng: np.random.Generator,
+    ):
+        self.offline, self.model, self.rewards, self.learner = offline, model, rewards, learner
+        self._featurize = featurize
+        self.lambda_T, self.lambda_R, self.rng = lambda_T, lambda_R, rng
+        self.n_queries = 0
+        self._warm: dict[Any, Policy] = {}
+
+    def features(self, trajectories: Trajectories) -> np.ndarray:
+        """(N, H, F) step features of a batch."""
+        obs = trajectories.observations
+        return self._featurize(obs[:, :-1], trajectories.actions, obs[:, 1:])
+
+    def predicted_returns(self, trajectories: Trajectories) -> np.ndarray:
+        """(E, N) return of each trajectory under each reward member."""
+        return self.rewards.returns(self.features(trajectories), trajectories.mask)
+
+    def preference_uncertainty(self, pairs: PreferencePairs) -> np.ndarray:
+        """u_P: (N,) ensemble disagreement on P(first ≻ second)."""
+        return preference_uncertainty(
+            self.predicted_returns(pairs.first), self.predicted_returns(pairs.second)
+        )
+
+    def optimize(self, objective: Objective, role: Any) -> Policy:
+        """Run the learner, warm-started from its last policy for ``role``."""
+        policy = self.learner.optimize(
+            self.model, objective, warm_start=self._warm.get(role), seed=int(self.rng.integers(2**31))
+        )
+        self._warm[role] = policy
+        return policy
+
+    def candidate_policies(self, transition_coef: float) -> list[Policy]:
+        """One policy per reward member, optimal for ``R_i + transition_coef·u_T`` in ``T_hat``.
+
+        Sim-OPRL's near-optimal set uses ``-lambda_T``; PbOP's optimistic one ``+lambda_T``.
+        """
+        return [
+            self.optimize(
+                self.model.objective(self.rewards, member=i, transition_coef=transition_coef),
+                role=("candidate", i, transition_coef),
+            )
+            for i in range(self.rewards.n_members)
+        ]
+
+    def simulate(self, policy: Policy, n: int) -> Trajectories:
+        """``n`` rollouts of ``policy`` in the learned model."""
+        return self.model.simulate(policy, n, self.rng)
+
+    def pessimistic_objective(self, lambda_R: float | None = None, lambda_T: float | None = None) -> Objective:
+        """``R_hat − λ_R·u_R − λ_T·u_T``, the objective of the final policy."""
+        lam_r = self.lambda_R if lambda_R is None else lambda_R
+        lam_t = self.lambda_T if lambda_T is None else lambda_T
+        return self.model.objective(self.rewards, lambda_R=lam_r, transition_coef=-lam_t)
+
+
+class OnlineContext(ElicitationContext):
+    """The context of an ``online`` strategy: adds the true environment.
+
+    env: a true ``gymnasium.Env``; ``rollout`` runs policies in it and
+    ``add_experience`` refits the transition model on the new transitions
+    (``refit(data, previous_model)``, which may warm-start from the previous model).
+    """
+
+    def __init__(self, *args: Any, env: gym.Env, refit: Refit, **kwargs: Any):
+        super().__init__(*args, **kwargs)
+        self.env = env
+        self._refit = refit
+        self.experience: list[Trajectories] = []
+
+    def rollout(self, policy: Policy, n: int) -> Trajectories:
+        """``n`` episodes of ``policy`` in the true environment (source ``"rollout"``)."""
+        return rollout_gym([self.env], policy, n, self.model.horizon, self.rng)
+
+    def add_experience(self, trajectories: Trajectories) -> None:
+        """Add true-environment transitions and refit the transition model on all data."""
+        self.experience.append(trajectories)
+        data = Trajectories.concatenate([self.offline, *self.experience], "offline")
+        self.model = self._refit(data, self.model)
+
+
+class ElicitationStrategy(ABC):
+    """Chooses which trajectory pairs to ask the oracle about.
+
+    ``online`` strategies receive an :class:`OnlineContext` (the true env);
+    offline ones an :class:`ElicitationContext`. Constructor arguments are
+    the strategy's parameters (from the suite's ``strategy_params``).
+    """
+
+    online: ClassVar[bool] = False
+
+    @abstractmethod
+    def select(self, context: ElicitationContext, n_pairs: int) -> PreferencePairs:
+        """Return ``n_pairs`` queries."""
+
+    def final_objective(self, context: ElicitationContext) -> Objective:
+        """The objective of the policy reported after each checkpoint (pessimistic by default)."""
+        return context.pessimistic_objective()

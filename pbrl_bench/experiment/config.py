@@ -1,0 +1,79 @@
+"""Trial configurations: frozen, validated, round-tripping to YAML-friendly dicts."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+from pbrl_bench.api.errors import PbrlBenchError
+
+TRIAL_KINDS = ("elicitation", "references")
+REFERENCE_ROWS = ("pi-star", "pi-star-offline", "random")
+
+
+def check_positive_int(name: str, value: Any) -> int:
+    """``value`` as a positive int, or a one-line error naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        if isinstance(value, str) and value.strip().lstrip("+").isdigit():
+            value = int(value)
+        else:
+            raise PbrlBenchError(f"{name} must be a positive integer, got {value!r}")
+    if value <= 0:
+        raise PbrlBenchError(f"{name} must be a positive integer, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """One trial: (env, dataset, strategy, labeller, learner, seed, hyper-parameters).
+
+    ``None`` fields take the environment's default (``Environment.defaults``), else the
+    harness default (:mod:`pbrl_bench.experiment.defaults`).
+    ``kind="references"`` computes the ``pi-star``, ``pi-star-offline`` and
+    ``random`` rows of (env, dataset, seed) instead of running a strategy.
+    """
+
+    env: str
+    strategy: str
+    budget: int
+    seed: int = 0
+    dataset: str = "paper"
+    labeller: str | None = None
+    learner: str | None = None
+    kind: str = "elicitation"
+    batch_size: int | None = None
+    lambda_T: float | None = None
+    lambda_R: float | None = None
+    transition_model: str | None = None
+    reward_model: str | None = None
+    eval_every: int = 1
+    strategy_params: dict[str, Any] = field(default_factory=dict)
+    labeller_params: dict[str, Any] = field(default_factory=dict)
+    learner_params: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        check_positive_int("budget", self.budget)
+        check_positive_int("eval_every", self.eval_every)
+        if self.batch_size is not None:
+            check_positive_int("batch_size", self.batch_size)
+        if self.kind not in TRIAL_KINDS:
+            raise PbrlBenchError(f"kind must be one of {', '.join(TRIAL_KINDS)}, got {self.kind!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise PbrlBenchError(f"seed must be a non-negative integer, got {self.seed!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> TrialConfig:
+        return cls(**data)
+
+    @property
+    def trial_id(self) -> str:
+        """A readable id, unique within a run: names, seed and a hash of the whole config."""
+        digest = hashlib.sha1(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:8]
+        strategy = self.strategy.replace("/", "~")
+        return f"{self.env}_{self.dataset}_{strategy}_seed{self.seed}_{digest}"

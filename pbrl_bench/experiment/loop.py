@@ -1,0 +1,265 @@
+"""One trial in-process: the elicitation loop (paper Algorithm 3; docs/architecture.md)."""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import torch
+import yaml
+
+from pbrl_bench.api.environment import Environment
+from pbrl_bench.api.errors import PbrlBenchError
+from pbrl_bench.api.model import LearnedModel, ModelFamily, ModelSpec
+from pbrl_bench.api.objective import TrueReward
+from pbrl_bench.api.strategy import ElicitationContext, ElicitationStrategy, OnlineContext
+from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
+from pbrl_bench.experiment.config import TrialConfig
+from pbrl_bench.experiment.datasets import data_dir, load_offline
+from pbrl_bench.experiment.defaults import Settings, resolve
+from pbrl_bench.experiment.evaluation import (
+    ReferenceValues,
+    evaluate,
+    optimal_policy,
+    random_policy,
+    reference_values,
+)
+from pbrl_bench.experiment.oracle import Oracle
+from pbrl_bench.models.reward import RewardEnsemble
+from pbrl_bench.run import registry
+
+log = logging.getLogger(__name__)
+
+CURVE_COLUMNS = [
+    "env", "dataset", "strategy", "labeller", "learner", "seed", "online",
+    "n_prefs", "score", "value", "stderr",
+]
+Reporter = Callable[[dict[str, Any]], None]
+TransitionFit = Callable[[Trajectories, "LearnedModel | None"], LearnedModel]
+PLUGIN_KINDS = ("environment", "strategy", "labeller", "learner", "model")
+
+
+@dataclass(frozen=True)
+class Plugins:
+    """The factories of one trial: looked up by the config's names, or supplied directly."""
+
+    env: Environment
+    settings: Settings
+    factories: Mapping[str, Any]
+
+    @staticmethod
+    def of(config: TrialConfig, supplied: Mapping[str, Any] | None = None) -> Plugins:
+        supplied = dict(supplied or {})
+        unknown = set(supplied) - set(PLUGIN_KINDS)
+        if unknown:
+            raise PbrlBenchError(f"plugins: unknown kind {sorted(unknown)[0]!r}; "
+                                 f"allowed: {', '.join(PLUGIN_KINDS)}")
+        if "environment" in supplied:
+            env = supplied["environment"]()
+            env.name = config.env
+        else:
+            env = registry.environment(config.env)
+        settings = resolve(config, env)
+        names = {"strategy": config.strategy, "labeller": settings.labeller, "learner": settings.learner,
+                 "model": settings.transition_model}
+        factories = {}
+        for kind, name in names.items():
+            if kind in supplied:
+                factories[kind] = supplied[kind]
+            elif not (kind == "strategy" and config.kind == "references"):
+                factories[kind] = registry.get(kind, name).factory
+        return Plugins(env, settings, factories)
+
+
+def _seeds(seed: int) -> dict[str, np.random.Generator]:
+    """Independent streams per role, all derived from the trial seed."""
+    roles = ("transitions", "rewards", "bootstrap", "strategy", "oracle", "evaluation")
+    children = np.random.SeedSequence(seed).spawn(len(roles))
+    return {role: np.random.default_rng(child) for role, child in zip(roles, children)}
+
+
+def model_spec(env: Environment) -> ModelSpec:
+    """What model families are told about ``env``: spaces, horizon, reward scale and features."""
+    return ModelSpec(env.observation_space, env.action_space, env.horizon, env.r_max,
+                     lambda o, a, n: env.features(o, a, n), env.feature_of,
+                     env.defaults.get("model_options", {}))
+
+
+def checked_family(env: Environment, name: str, factory: Any) -> ModelFamily:
+    """The model family ``factory()`` named ``name``, or a one-line error when it does not
+    support ``env``'s spaces (naming the installed families that do)."""
+    problem = factory.unsupported(env.observation_space, env.action_space)
+    if problem:
+        fitting = [n for n, info in registry.registry()["model"].items()
+                   if info.factory.unsupported(env.observation_space, env.action_space) is None]
+        raise PbrlBenchError(f"transition_model {name!r} {problem} (environment {env.name!r}); "
+                             f"models for it: {', '.join(fitting) or 'none'}")
+    return factory()
+
+
+def _fit_transitions(plugins: Plugins, seed: int) -> TransitionFit:
+    """A fit function ``(data, previous) -> learned model`` of the trial's model family.
+
+    The first fit (``previous`` None) may be cached beside the datasets; refits
+    on growing data (PbOP) are handed the previous model to continue from.
+    """
+    env, name = plugins.env, plugins.settings.transition_model
+    family = checked_family(env, name, plugins.factories["model"])
+    spec, cache = model_spec(env), data_dir() / "models"
+
+    def fit(data: Trajectories, previous: LearnedModel | None = None) -> LearnedModel:
+        return family.fit(data, spec, seed, previous=previous, cache_dir=cache)
+
+    return fit
+
+
+def _true_reward(env: Environment) -> TrueReward:
+    """The true reward as a learned model's ``base`` (the ``pi-star-offline`` reference)."""
+    mdp = env.tabular_mdp()
+
+    def step(obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray, t: np.ndarray) -> np.ndarray:
+        if env.time_dependent_reward:
+            return env.reward(obs, actions, next_obs, t=t)
+        return env.reward(obs, actions, next_obs)
+
+    return TrueReward(step=step, table=None if mdp is None else mdp.R)
+
+
+def _row(config: TrialConfig, settings: Settings, strategy: str, online: bool, n_prefs: int, value: float,
+         stderr: float, refs: ReferenceValues) -> dict[str, Any]:
+    return {
+        "env": config.env, "dataset": config.dataset, "strategy": strategy,
+        "labeller": settings.labeller, "learner": settings.learner, "seed": config.seed,
+        "online": online, "n_prefs": n_prefs, "score": refs.score(value),
+        "value": value, "stderr": stderr,
+    }
+
+
+def run_trial(
+    config: TrialConfig | dict[str, Any],
+    trial_dir: str | Path | None = None,
+    report: Reporter | None = None,
+    plugins: Mapping[str, Any] | None = None,
+) -> pd.DataFrame:
+    """Run one trial and return its curve (one row per checkpoint, ``CURVE_COLUMNS``).
+
+    report: called with each row as it is produced (the runner forwards it to Ray Tune).
+    trial_dir: when given, ``config.yaml``, ``curve.csv`` and ``queries.jsonl`` are written there.
+    plugins: ``{kind: factory}`` used instead of the registry's plugin of the config's name
+        (kinds ``PLUGIN_KINDS``); the registry is never modified.
+    """
+    if isinstance(config, dict):
+        config = TrialConfig.from_dict(config)
+    torch.set_num_threads(1)
+    resolved = Plugins.of(config, plugins)
+    rows: list[dict[str, Any]] = []
+    queries: list[dict[str, Any]] = []
+
+    def emit(row: dict[str, Any]) -> None:
+        rows.append(row)
+        if report is not None:
+            report(row)
+
+    if trial_dir is not None:
+        Path(trial_dir).mkdir(parents=True, exist_ok=True)
+        (Path(trial_dir) / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
+    if config.kind == "references":
+        _references(config, resolved, emit)
+    else:
+        queries = _elicit(config, resolved, emit)
+    curve = pd.DataFrame(rows, columns=CURVE_COLUMNS)
+    if trial_dir is not None:
+        curve.to_csv(Path(trial_dir) / "curve.csv", index=False)
+        with open(Path(trial_dir) / "queries.jsonl", "w") as fh:
+            fh.writelines(json.dumps(q) + "\n" for q in queries)
+    return curve
+
+
+def _learner(config: TrialConfig, plugins: Plugins, model: LearnedModel) -> Any:
+    """The trial's learner, checked to accept ``model`` (one line naming both otherwise)."""
+    learner = plugins.factories["learner"](**config.learner_params)
+    learner.check_model(model, plugins.settings.learner)
+    return learner
+
+
+def _references(config: TrialConfig, plugins: Plugins, emit: Reporter) -> None:
+    env, settings = plugins.env, plugins.settings
+    rngs = _seeds(config.seed)
+    refs = reference_values(env)
+    fit = _fit_transitions(plugins, int(rngs["transitions"].integers(2**31)))
+    model = fit(load_offline(env, config.dataset, config.seed), None)
+    learner = _learner(config, plugins, model)
+    offline_policy = learner.optimize(
+        model, model.objective(base=_true_reward(env), transition_coef=-settings.lambda_T), seed=config.seed,
+    )
+    for name, policy in (
+        ("pi-star", optimal_policy(env)),
+        ("pi-star-offline", offline_policy),
+        ("random", random_policy(env)),
+    ):
+        result = evaluate(env, policy, rngs["evaluation"])
+        emit(_row(config, settings, name, False, 0, result.value, result.stderr, refs))
+
+
+def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[str, Any]]:
+    env, settings = plugins.env, plugins.settings
+    rngs = _seeds(config.seed)
+    strategy: ElicitationStrategy = plugins.factories["strategy"](**config.strategy_params)
+    labeller = plugins.factories["labeller"](**config.labeller_params)
+    refs = reference_values(env)
+
+    offline = load_offline(env, config.dataset, config.seed)
+    fit = _fit_transitions(plugins, int(rngs["transitions"].integers(2**31)))
+    model = fit(offline, None)
+    learner = _learner(config, plugins, model)
+    rewards = RewardEnsemble(
+        env.feature_dim, kind=settings.reward_model, scale=env.r_max,
+        seed=int(rngs["rewards"].integers(2**31)),
+    )
+    oracle = Oracle(env, labeller, config.budget, rngs["oracle"])
+    args = (offline, model, rewards, learner)
+    kwargs: dict[str, Any] = dict(featurize=lambda o, a, n: env.features(o, a, n), lambda_T=settings.lambda_T,
+                                  lambda_R=settings.lambda_R, rng=rngs["strategy"])
+    if strategy.online:
+        context: ElicitationContext = OnlineContext(*args, env=env.make_for_models(), refit=fit, **kwargs)
+    else:
+        context = ElicitationContext(*args, **kwargs)
+
+    def checkpoint() -> None:
+        policy = context.optimize(strategy.final_objective(context), role="final")
+        result = evaluate(env, policy, rngs["evaluation"])
+        emit(_row(config, settings, config.strategy, strategy.online, oracle.n_queries, result.value,
+                  result.stderr, refs))
+    firsts: list[Trajectories] = []
+    seconds: list[Trajectories] = []
+    labels: list[np.ndarray] = []
+    checkpoint()
+    round_index = 0
+    while oracle.remaining > 0:
+        n_pairs = min(settings.batch_size, oracle.remaining)
+        pairs = strategy.select(context, n_pairs)
+        if not isinstance(pairs, PreferencePairs) or len(pairs) != n_pairs:
+            got = f"{len(pairs)} pairs" if isinstance(pairs, PreferencePairs) else type(pairs).__name__
+            raise PbrlBenchError(
+                f"strategy {config.strategy!r} returned {got}; {n_pairs} PreferencePairs were asked"
+            )
+        labels.append(oracle.label(pairs, round_index))
+        firsts.append(pairs.first)
+        seconds.append(pairs.second)
+        first = Trajectories.concatenate(firsts)
+        second = Trajectories.concatenate(seconds)
+        rewards.fit(
+            context.features(first), first.mask, context.features(second), second.mask,
+            np.concatenate(labels), rngs["bootstrap"],
+        )
+        context.n_queries = oracle.n_queries
+        round_index += 1
+        if round_index % config.eval_every == 0 or oracle.remaining == 0:
+            checkpoint()
+    return oracle.log

@@ -1,0 +1,163 @@
+"""Suites: YAML files naming experiments; expanded into trial configs.
+
+A suite file::
+
+    name: smoke
+    description: one line
+    seeds: 2                      # seeds 0..N-1
+    strategies: [oprl-uniform, sim-oprl]
+    labeller: bradley-terry       # any TrialConfig field may be set here ...
+    experiments:
+      - env: star-mdp
+        budget: 16                # ... and overridden per experiment
+      - env: gridworld
+        budget: 24
+        strategies: [sim-oprl]    # an experiment may name its own strategies
+
+Each experiment yields one trial per (strategy, seed) plus one
+``references`` trial per seed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from pbrl_bench.api.errors import PbrlBenchError, SuiteError, UnknownNameError
+from pbrl_bench.experiment.config import TrialConfig, check_positive_int
+from pbrl_bench.experiment.defaults import setting
+from pbrl_bench.run import registry
+
+_TRIAL_FIELDS = {f.name for f in dataclasses.fields(TrialConfig)} - {"seed", "strategy", "kind"}
+_SUITE_FIELDS = {"name", "description", "seeds", "strategies", "experiments"} | _TRIAL_FIELDS
+_EXPERIMENT_FIELDS = _TRIAL_FIELDS | {"strategies"}
+
+
+@dataclass(frozen=True)
+class Suite:
+    """A parsed suite: ``experiments`` are dicts of TrialConfig fields plus ``strategies``."""
+
+    name: str
+    description: str
+    seeds: int
+    experiments: tuple[dict[str, Any], ...]
+    path: Path
+
+
+def _fail(path: Path, where: str, message: str) -> SuiteError:
+    return SuiteError(f"{path}: {where}: {message}")
+
+
+def _check_fields(path: Path, where: str, data: Any, allowed: set[str]) -> None:
+    if not isinstance(data, dict):
+        raise _fail(path, where, f"expected a mapping, got {type(data).__name__}")
+    for key in data:
+        if key not in allowed:
+            raise _fail(path, where, f"unknown field {key!r} (allowed: {', '.join(sorted(allowed))})")
+
+
+def load_suite(path: Path) -> Suite:
+    """Parse and validate one suite file; errors name the file and the field."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark else "YAML"
+        raise _fail(path, where, f"not valid YAML ({getattr(exc, 'problem', exc)})") from None
+    _check_fields(path, "top level", data, _SUITE_FIELDS)
+    for key in ("name", "experiments"):
+        if key not in data:
+            raise _fail(path, key, "missing required field")
+    try:
+        seeds = check_positive_int("seeds", data.get("seeds", 1))
+    except PbrlBenchError as exc:
+        raise _fail(path, "seeds", str(exc)) from None
+    shared = {k: v for k, v in data.items() if k in _TRIAL_FIELDS or k == "strategies"}
+    if not isinstance(data["experiments"], list) or not data["experiments"]:
+        raise _fail(path, "experiments", "expected a non-empty list of experiments")
+    experiments = []
+    for i, raw in enumerate(data["experiments"]):
+        where = f"experiments[{i}]"
+        _check_fields(path, where, raw, _EXPERIMENT_FIELDS)
+        experiment = {**shared, **raw}
+        for key in ("env", "budget", "strategies"):
+            if key not in experiment:
+                raise _fail(path, f"{where}.{key}", "missing required field")
+        if not isinstance(experiment["strategies"], list) or not experiment["strategies"]:
+            raise _fail(path, f"{where}.strategies", "expected a non-empty list of strategy names")
+        try:
+            TrialConfig(strategy="check", seed=0, **{k: v for k, v in experiment.items() if k != "strategies"})
+        except PbrlBenchError as exc:
+            raise _fail(path, where, str(exc)) from None
+        except TypeError as exc:
+            raise _fail(path, where, str(exc)) from None
+        experiments.append(experiment)
+    return Suite(str(data["name"]), str(data.get("description", "")), seeds, tuple(experiments), path)
+
+
+def get_suite(name: str) -> Suite:
+    """The installed suite ``name`` (from the ``pbrl_bench_suites`` hook)."""
+    return load_suite(registry.get("suite", name).factory)
+
+
+def expand(
+    suite: Suite,
+    envs: list[str] | None = None,
+    strategies: list[str] | None = None,
+    seeds: int | None = None,
+    budget: int | None = None,
+) -> list[TrialConfig]:
+    """The suite's trials, with the CLI's overrides.
+
+    envs: keep only these environments' experiments (each must be in the suite).
+    strategies: run exactly these (installed) strategies instead of the suite's.
+    seeds, budget: override the suite's seed count and every experiment's budget.
+    Every plugin name is checked against the registry before anything runs.
+    Trials are ordered strategy-major (all seeds' references first), so the
+    trials running side by side are mostly different seeds and the later ones
+    of a seed reuse its cached transition fit.
+    """
+    if seeds is not None:
+        seeds = check_positive_int("--seeds", seeds)
+    if budget is not None:
+        budget = check_positive_int("--budget", budget)
+    in_suite = [e["env"] for e in suite.experiments]
+    for name in envs or []:
+        registry.get("environment", name)
+        if name not in in_suite:
+            raise UnknownNameError(f"environment in suite {suite.name!r}", name, set(in_suite))
+    for name in strategies or []:
+        registry.get("strategy", name)
+    trials: list[TrialConfig] = []
+    for experiment in suite.experiments:
+        if envs and experiment["env"] not in envs:
+            continue
+        fields = {k: v for k, v in experiment.items() if k != "strategies"}
+        if budget is not None:
+            fields["budget"] = budget
+        _check_names(fields)
+        names = strategies or experiment["strategies"]
+        for name in names:
+            registry.get("strategy", name)
+        n_seeds = seeds or suite.seeds
+        trials.extend(
+            TrialConfig(strategy="references", kind="references", seed=seed, **fields) for seed in range(n_seeds)
+        )
+        trials.extend(TrialConfig(strategy=name, seed=seed, **fields) for name in names for seed in range(n_seeds))
+    return trials
+
+
+def _check_names(fields: dict[str, Any]) -> None:
+    """Every plugin an experiment names (or its environment's defaults name) is installed and fits."""
+    from pbrl_bench.experiment.loop import checked_family
+
+    env = registry.environment(fields["env"])
+    registry.get("labeller", setting("labeller", fields.get("labeller"), env))
+    registry.get("learner", setting("learner", fields.get("learner"), env))
+    name = setting("transition_model", fields.get("transition_model"), env)
+    checked_family(env, name, registry.get("model", name).factory)

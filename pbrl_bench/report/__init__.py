@@ -1,0 +1,1 @@
+"""Reporting: leaderboards (pandas) and plots (matplotlib) from run folders."""

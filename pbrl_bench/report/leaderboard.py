@@ -1,0 +1,152 @@
+"""Aggregation of curves into N_p-to-ε leaderboards (paper Table 2 form)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from pbrl_bench.experiment.config import REFERENCE_ROWS
+
+GROUP = ["env", "dataset", "strategy", "labeller", "learner"]
+Z_95 = 1.96
+
+
+def mean_ci(values: pd.Series) -> tuple[float, float]:
+    """Mean and 95% normal half-width ``1.96·sd/√n`` (0 for a single value)."""
+    values = values.dropna().astype(float)
+    if values.empty:
+        return float("nan"), float("nan")
+    half = Z_95 * values.std(ddof=1) / np.sqrt(len(values)) if len(values) > 1 else 0.0
+    return float(values.mean()), float(half)
+
+
+def first_reaching(curve: pd.DataFrame, threshold: float) -> float:
+    """Smallest checkpoint ``n_prefs`` whose score ≥ threshold, NaN when never reached."""
+    hits = curve.loc[curve["score"] >= threshold, "n_prefs"]
+    return float(hits.min()) if len(hits) else float("nan")
+
+
+def per_seed(curves: pd.DataFrame, epsilon: float, budgets: tuple[int, ...] = ()) -> pd.DataFrame:
+    """One row per (strategy trial, seed): N_p to ``100 − ε``, N_p to within ε of
+    ``pi-star-offline`` of the same (env, dataset, seed), and the final score."""
+    refs = curves[curves["strategy"].isin(REFERENCE_ROWS)]
+    offline = refs[refs["strategy"] == "pi-star-offline"].set_index(["env", "dataset", "seed"])["score"]
+    rows = []
+    runs = curves[~curves["strategy"].isin(REFERENCE_ROWS)]
+    for key, curve in runs.groupby([*GROUP, "seed"], sort=True):
+        record = dict(zip([*GROUP, "seed"], key))
+        curve = curve.sort_values("n_prefs")
+        off = offline.get((record["env"], record["dataset"], record["seed"]), np.nan)
+        record.update(
+            online=bool(curve["online"].iloc[0]),
+            np_to_eps=first_reaching(curve, 100 - epsilon),
+            np_to_stay=first_staying(curve, 100 - epsilon),
+            np_to_offline=first_reaching(curve, off - epsilon) if np.isfinite(off) else np.nan,
+            final_score=float(curve["score"].iloc[-1]),
+            budget=int(curve["n_prefs"].max()),
+            **{f"score@{b}": score_at(curve, b) for b in budgets},
+        )
+        rows.append(record)
+    return pd.DataFrame(rows)
+
+
+def first_staying(curve: pd.DataFrame, threshold: float) -> float:
+    """Smallest checkpoint from which the score stays ≥ threshold to the end of the budget."""
+    below = curve.loc[curve["score"] < threshold, "n_prefs"]
+    after = curve.loc[curve["n_prefs"] > below.max(), "n_prefs"] if len(below) else curve["n_prefs"]
+    return float(after.min()) if len(after) else float("nan")
+
+
+def score_at(curve: pd.DataFrame, budget: int) -> float:
+    """Score at the last checkpoint with ``n_prefs ≤ budget`` (NaN past the trial's budget)."""
+    if curve["n_prefs"].max() < budget:
+        return float("nan")
+    return float(curve.loc[curve["n_prefs"] <= budget].sort_values("n_prefs")["score"].iloc[-1])
+
+
+def _np_cell(values: pd.Series) -> str:
+    reached = values.notna().sum()
+    if reached * 2 <= len(values):
+        return f"✗ ({reached}/{len(values)})"
+    mean, half = mean_ci(values)
+    return f"{mean:.0f} ± {half:.0f} ({reached}/{len(values)})"
+
+
+def _score_cell(values: pd.Series) -> str:
+    if values.isna().all():
+        return "–"
+    mean, half = mean_ci(values)
+    return f"{mean:.1f} ± {half:.1f}"
+
+
+def summary(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int, ...] = ()) -> pd.DataFrame:
+    """The leaderboard as a frame: one row per (env, dataset, strategy, labeller, learner)."""
+    seeds = per_seed(curves, epsilon, budgets)
+    rows = []
+    for key, group in seeds.groupby(GROUP, sort=True):
+        record = dict(zip(GROUP, key))
+        record.update(
+            online=bool(group["online"].iloc[0]),
+            seeds=len(group),
+            budget=int(group["budget"].max()),
+            np_to_eps=_np_cell(group["np_to_eps"]),
+            np_to_stay=_np_cell(group["np_to_stay"]),
+            np_to_offline=_np_cell(group["np_to_offline"]),
+            final_score=_score_cell(group["final_score"]),
+            **{f"score@{b}": _score_cell(group[f"score@{b}"]) for b in budgets},
+        )
+        rows.append(record)
+    refs = curves[curves["strategy"].isin(REFERENCE_ROWS)]
+    for key, group in refs.groupby(GROUP, sort=True):
+        record = dict(zip(GROUP, key))
+        record.update(online=False, seeds=group["seed"].nunique(), budget=0, np_to_eps="",
+                      np_to_stay="", np_to_offline="", final_score=_score_cell(group["score"]),
+                      **{f"score@{b}": "" for b in budgets})
+        rows.append(record)
+    frame = pd.DataFrame(rows)
+    if frame.empty:
+        return frame
+    frame["_ref"] = frame["strategy"].isin(REFERENCE_ROWS)
+    return frame.sort_values(["env", "dataset", "_ref", "online", "strategy"]).drop(columns="_ref")
+
+
+def to_markdown(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int, ...] = ()) -> str:
+    """Markdown leaderboard: per (env, dataset), strategies (offline, then online) and references.
+
+    Online strategies are marked *(online)*; ``✗ (k/n)`` means at most half of
+    the seeds reached the target within the budget. ``budgets`` adds the score
+    at those fixed ``N_p`` (paper Table 4 form).
+    """
+    table = summary(curves, epsilon, budgets)
+    if table.empty:
+        return "No finished trials.\n"
+    lines = []
+    for (env, dataset), group in table.groupby(["env", "dataset"], sort=True):
+        refs = group[group["strategy"].isin(REFERENCE_ROWS)]
+        offline = curves[(curves["env"] == env) & (curves["dataset"] == dataset)
+                         & (curves["strategy"] == "pi-star-offline")]["score"]
+        gap = f"{100 - offline.mean():.1f}" if len(offline) else "n/a"
+        lines += [
+            f"## {env} — dataset `{dataset}`",
+            "",
+            f"`N_p` to reach a score of {100 - epsilon:g} (ε = {epsilon:g}): mean ± 95% CI over the "
+            "seeds that reached it (reached/seeds); `✗` when at most half did. "
+            "*Stays*: from that `N_p` on the score never falls below the target again. "
+            f"`π*_offline` gap ε_T = {gap}; the next column is `N_p` to come within ε of "
+            "`pi-star-offline`'s score of the same seed.",
+            "",
+            "| strategy | labeller | learner | N_p to ε | N_p to ε, stays | N_p to π*_offline − ε | "
+            + "".join(f"score @ {b} | " for b in budgets) + "final score | budget |",
+            "|---|---|---|---|---|---|" + "---|" * len(budgets) + "---|---|",
+        ]
+        for _, row in pd.concat([group.drop(refs.index), refs]).iterrows():
+            name = f"{row.strategy} *(online)*" if row.online else row.strategy
+            if row.strategy in REFERENCE_ROWS:
+                name = f"*{row.strategy}* (reference)"
+            at = "".join(f"{row[f'score@{b}']} | " for b in budgets)
+            lines.append(
+                f"| {name} | {row.labeller} | {row.learner} | {row.np_to_eps} | {row.np_to_stay} | "
+                f"{row.np_to_offline} | {at}{row.final_score} | {row.budget or ''} |"
+            )
+        lines.append("")
+    return "\n".join(lines)

@@ -1,0 +1,148 @@
+"""Return-vs-N_p curves (paper Fig. 1 form) drawn with matplotlib to PNG."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from pbrl_bench.experiment.config import REFERENCE_ROWS
+from pbrl_bench.report.leaderboard import Z_95
+
+_REFERENCE_STYLE = {"pi-star": ("black", "-"), "pi-star-offline": ("dimgray", "--"), "random": ("silver", ":")}
+
+
+def _save(fig, path: Path, suffix: str) -> Path:
+    """Write ``fig`` to ``<path>-<suffix>.png`` and close it."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    out = path.with_name(f"{path.name}-{suffix}.png")
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+def _band(curves: pd.DataFrame) -> pd.DataFrame:
+    """Mean score and 95% half-width per n_prefs over seeds."""
+    grouped = curves.groupby("n_prefs")["score"]
+    stats = grouped.agg(["mean", "std", "count"]).reset_index()
+    stats["half"] = Z_95 * stats["std"].fillna(0.0) / np.sqrt(stats["count"])
+    return stats
+
+
+def plot_curves(curves: pd.DataFrame, path: Path, title: str = "") -> list[Path]:
+    """One PNG per (env, dataset) at ``path`` with the suffix ``-<env>-<dataset>.png``.
+
+    Online strategies are drawn dashed; reference rows are horizontal lines.
+    Returns the written paths.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    for (env, dataset), group in curves.groupby(["env", "dataset"], sort=True):
+        fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=120)
+        runs = group[~group["strategy"].isin(REFERENCE_ROWS)]
+        for (strategy, online), curve in runs.groupby(["strategy", "online"], sort=True):
+            stats = _band(curve)
+            label = f"{strategy} (online)" if online else strategy
+            (line,) = ax.plot(stats["n_prefs"], stats["mean"], "--" if online else "-", label=label)
+            ax.fill_between(
+                stats["n_prefs"], stats["mean"] - stats["half"], stats["mean"] + stats["half"],
+                color=line.get_color(), alpha=0.2, linewidth=0,
+            )
+        refs = group[group["strategy"].isin(REFERENCE_ROWS)]
+        for strategy, ref in refs.groupby("strategy"):
+            color, style = _REFERENCE_STYLE[strategy]
+            ax.axhline(ref["score"].mean(), color=color, linestyle=style, linewidth=1.2, label=strategy)
+        ax.set_xlabel("preferences queried $N_p$")
+        ax.set_ylabel("normalised return (0 = random, 100 = $\\pi^*$)")
+        ax.set_title(title or f"{env} — dataset {dataset}")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+        written.append(_save(fig, path, f"{env}-{dataset}"))
+    return written
+
+
+SWEEP_METRICS = {
+    "np_to_eps": "$N_p$ to reach 100 − ε",
+    "np_to_offline": "$N_p$ to within ε of $\\pi^*_{offline}$",
+}
+
+
+def sweep_points(curves: pd.DataFrame, epsilon: float) -> pd.DataFrame:
+    """Per (env, sweep axis, x, strategy, metric): mean, 95% half-width and reached/seeds of
+    ``np_to_eps`` and ``np_to_offline`` (see :func:`pbrl_bench.report.leaderboard.per_seed`).
+
+    x comes from the environment's ``dataset_coordinate(variant)`` (datasets without
+    one, e.g. ``paper``, are left out).
+    """
+    from pbrl_bench.report.leaderboard import mean_ci, per_seed
+    from pbrl_bench.run import registry
+
+    seeds = per_seed(curves, epsilon)
+    rows = []
+    for (env_name, dataset, strategy), group in seeds.groupby(["env", "dataset", "strategy"]):
+        env = registry.environment(env_name)
+        coordinate = getattr(env, "dataset_coordinate", lambda variant: None)(dataset)
+        if coordinate is None:
+            continue
+        for metric in SWEEP_METRICS:
+            mean, half = mean_ci(group[metric])
+            rows.append({
+                "env": env_name, "axis": coordinate[0], "x": coordinate[1], "dataset": dataset,
+                "strategy": strategy, "metric": metric, "np_mean": mean, "np_half": half,
+                "reached": int(group[metric].notna().sum()), "seeds": len(group),
+                "budget": int(group["budget"].max()),
+            })
+    return pd.DataFrame(rows)
+
+
+def plot_sweeps(curves: pd.DataFrame, path: Path, epsilon: float) -> list[Path]:
+    """One PNG per (env, sweep axis), paper Fig. 3 form: left, N_p to reach 100 − ε; right,
+    N_p to come within ε of ``pi-star-offline``; both against the dataset coordinate.
+
+    Points where at most half of the seeds reached the target are drawn as ✗ at the budget;
+    an infinite coordinate (no coverage of π*) is drawn at twice the largest finite one.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    points = sweep_points(curves, epsilon)
+    written = []
+    if points.empty:
+        return written
+    for (env, axis), group in points.groupby(["env", "axis"], sort=True):
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4.2), dpi=120, sharey=True)
+        finite = np.isfinite(group["x"])
+        x_inf = group.loc[finite, "x"].max() * 2 if finite.any() else 1.0
+        for ax, (metric, label) in zip(axes, SWEEP_METRICS.items()):
+            for strategy, line in group[group["metric"] == metric].groupby("strategy", sort=True):
+                line = line.assign(x=line["x"].where(np.isfinite(line["x"]), x_inf)).sort_values("x")
+                ok = line["reached"] * 2 > line["seeds"]
+                (handle,) = ax.plot(line.loc[ok, "x"], line.loc[ok, "np_mean"], "o-", label=strategy)
+                ax.fill_between(
+                    line.loc[ok, "x"], (line["np_mean"] - line["np_half"])[ok],
+                    (line["np_mean"] + line["np_half"])[ok], color=handle.get_color(), alpha=0.2,
+                    linewidth=0,
+                )
+                ax.plot(line.loc[~ok, "x"], line.loc[~ok, "budget"], "x", color=handle.get_color(),
+                        markersize=9, markeredgewidth=2, label=f"{strategy}: not reached")
+            ax.set_xscale("log")
+            if not finite.all():
+                ax.annotate("∞", (x_inf, 0), xytext=(0, -14), textcoords="offset points", ha="center",
+                            xycoords=("data", "axes fraction"))
+            ax.set_xlabel(axis)
+            ax.set_title(f"{label} (ε = {epsilon:g})", fontsize=10)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7)
+        axes[0].set_ylabel("preferences queried $N_p$ (✗: not reached within the budget)")
+        fig.suptitle(f"{env}: preferences needed vs {axis}")
+        written.append(_save(fig, path, f"{env}-{axis.replace(' ', '-')}"))
+    return written

@@ -1,0 +1,193 @@
+"""The ``pbrl-bench`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+from pbrl_bench.api.errors import PbrlBenchError
+
+log = logging.getLogger("pbrl_bench")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse whose usage errors are one line on stderr and exit status 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"pbrl-bench: error: {message}\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="pbrl-bench", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("list", help="every installed plugin with its distribution")
+    p.add_argument("--kind", choices=["environment", "strategy", "labeller", "learner", "suite"])
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+
+    p = sub.add_parser("run", help="run a suite through Ray Tune")
+    p.add_argument("--suite", required=True)
+    p.add_argument("--env", action="append", help="keep only this environment (repeatable)")
+    p.add_argument("--strategy", action="append", help="run this strategy instead of the suite's (repeatable)")
+    p.add_argument("--seeds", help="run seeds 0..N-1 (overrides the suite)")
+    p.add_argument("--budget", help="preference budget of every trial (overrides the suite)")
+    p.add_argument("--output", type=Path, help="run folder (default runs/SUITE)")
+    p.add_argument("--address", help="an existing Ray cluster (default: RAY_ADDRESS, else local)")
+    p.add_argument("--workers", help="CPUs of the local Ray (default: all)")
+    p.add_argument("--epsilon", type=float, default=20.0, help="gap of the leaderboard (default 20)")
+    p.add_argument("--resume", action="store_true", help="finish an interrupted run in --output")
+
+    p = sub.add_parser("datasets", help="offline datasets")
+    dsub = p.add_subparsers(dest="action", required=True, parser_class=_Parser)
+    b = dsub.add_parser("build", help="generate and cache a dataset")
+    b.add_argument("env")
+    b.add_argument("variant", nargs="?", default="paper")
+    b.add_argument("--seed", type=int, default=0)
+
+    p = sub.add_parser("leaderboard", help="(re)print the N_p-to-ε table of run folders")
+    p.add_argument("dirs", nargs="+", type=Path)
+    p.add_argument("--epsilon", type=float, default=20.0)
+    p.add_argument("--budgets", default="", help="comma-separated N_p for the score-at-budget columns")
+    p.add_argument("--out", type=Path, help="write OUT.md, OUT.csv and OUT-*.png (e.g. leaderboards/NAME)")
+    return parser
+
+
+def _list(args) -> int:
+    from pbrl_bench.run import registry
+
+    rows = []
+    for kind, plugins in registry.registry().items():
+        if args.kind and kind != args.kind:
+            continue
+        for name, info in sorted(plugins.items()):
+            row = {"kind": kind, "name": name, "distribution": info.distribution, "version": info.version}
+            if kind == "strategy":
+                row["online"] = bool(getattr(info.factory, "online", False))
+            rows.append(row)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table("kind", "name", "distribution", "version", "online")
+    for row in rows:
+        online = "" if "online" not in row else ("yes" if row["online"] else "no")
+        table.add_row(row["kind"], row["name"], row["distribution"], row["version"], online)
+    Console().print(table)
+    return 0
+
+
+def _run(args) -> int:
+    from pbrl_bench.experiment import suite
+    from pbrl_bench.experiment.config import check_positive_int
+    from pbrl_bench.report import leaderboard
+    from pbrl_bench.run.runner import finished_trials, run_trials, write_run_record
+
+    chosen = suite.get_suite(args.suite)
+    seeds = None if args.seeds is None else check_positive_int("--seeds", args.seeds)
+    budget = None if args.budget is None else check_positive_int("--budget", args.budget)
+    workers = None if args.workers is None else check_positive_int("--workers", args.workers)
+    trials = suite.expand(chosen, envs=args.env, strategies=args.strategy, seeds=seeds, budget=budget)
+    output = args.output or Path("runs") / chosen.name
+    if args.resume:
+        missing = {t.trial_id for t in trials} - finished_trials(output)
+        if not missing:
+            print(f"nothing to resume: all {len(trials)} trials in {output} already finished")
+            return 0
+        print(f"resuming {output}: {len(missing)} of {len(trials)} trials to run")
+    log.info("suite %s: %d trials into %s", chosen.name, len(trials), output)
+    result = run_trials(trials, output, address=args.address, workers=workers, resume=args.resume)
+    write_run_record(output, sys.argv[1:], result.wall_time_s, len(trials))
+    board = leaderboard.to_markdown(result.curves, args.epsilon)
+    (Path(output) / "leaderboard.md").write_text(board)
+    print(board)
+    failed = result.trials[result.trials["status"] == "failed"]
+    print(
+        f"{len(result.trials) - len(failed)}/{len(result.trials)} trials finished in "
+        f"{result.wall_time_s:.1f} s; outputs in {output}"
+    )
+    for _, row in failed.iterrows():
+        print(f"FAILED {row.trial_id}: {row.error}", file=sys.stderr)
+    return 1 if len(failed) else 0
+
+
+def _datasets(args) -> int:
+    from pbrl_bench.experiment.datasets import data_dir, dataset_id, ensure_dataset
+    from pbrl_bench.run import registry
+
+    env = registry.environment(args.env)
+    dataset = ensure_dataset(env, args.variant, args.seed)
+    print(f"{dataset_id(env.name, args.variant, args.seed)}: {dataset.total_episodes} episodes, "
+          f"{dataset.total_steps} steps in {data_dir()}")
+    return 0
+
+
+def _leaderboard(args) -> int:
+    import pandas as pd
+
+    from pbrl_bench.report import leaderboard
+    from pbrl_bench.run.runner import EXPERIMENT, finished_trials
+
+    frames, records, notes = [], [], []
+    for folder in args.dirs:
+        path = folder / "curves.csv"
+        if path.exists():
+            frames.append(pd.read_csv(path))
+        elif (folder / EXPERIMENT).is_dir():  # a run still going or interrupted: its finished trials
+            done = sorted(finished_trials(folder))
+            total = sum(1 for p in (folder / EXPERIMENT).iterdir() if p.is_dir())
+            if not done:
+                raise PbrlBenchError(f"{folder}: no finished trial yet")
+            frames += [pd.read_csv(folder / EXPERIMENT / trial / "curve.csv") for trial in done]
+            notes.append(f"- `{folder}` is incomplete: {len(done)} of its {total} started trials had "
+                         "finished when this was written.")
+        else:
+            raise PbrlBenchError(f"{folder}: no curves.csv (is it a pbrl-bench run folder?)")
+        if (folder / "run.json").exists():
+            records.append(json.loads((folder / "run.json").read_text()))
+    try:
+        budgets = tuple(int(b) for b in args.budgets.split(",") if b.strip())
+    except ValueError:
+        raise PbrlBenchError(f"--budgets must be comma-separated integers, got {args.budgets!r}") from None
+    curves = pd.concat(frames, ignore_index=True)
+    board = leaderboard.to_markdown(curves, args.epsilon, budgets)
+    print(board)
+    if args.out:
+        from pbrl_bench.report.plots import plot_curves, plot_sweeps
+
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        pngs = plot_curves(curves, args.out) + plot_sweeps(curves, args.out, args.epsilon)
+        header = [f"# {args.out.name}", "", "Produced by:", ""]
+        for record in records:
+            header.append(
+                f"- `{record['command']}` at commit `{record['commit']}`, "
+                f"{record['trials']} trials, wall time {record['wall_time_s']:.0f} s"
+            )
+        header.append(
+            f"- `pbrl-bench leaderboard {' '.join(map(str, args.dirs))} --epsilon {args.epsilon:g}"
+            + (f" --budgets {args.budgets}" if budgets else "") + f" --out {args.out}`"
+        )
+        header += notes
+        plots = [f"![{p.stem}]({p.name})" for p in pngs]
+        args.out.with_suffix(".md").write_text("\n".join([*header, "", board, *plots, ""]))
+        leaderboard.summary(curves, args.epsilon, budgets).to_csv(args.out.with_suffix(".csv"), index=False)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    args = _parser().parse_args(argv)
+    handlers = {"list": _list, "run": _run, "datasets": _datasets, "leaderboard": _leaderboard}
+    try:
+        return handlers[args.command](args)
+    except PbrlBenchError as exc:
+        print(f"pbrl-bench: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

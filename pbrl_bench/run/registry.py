@@ -1,0 +1,183 @@
+"""Plugin discovery through pluggy and the ``pbrl_bench`` entry-point group.
+
+Each installed distribution's entry points in the group are loaded as pluggy
+plugins; where each came from (distribution and version) is kept beside the
+registry. Factories given as ``"module:attribute"`` strings are imported on
+first use.
+"""
+
+from __future__ import annotations
+
+import difflib
+import functools
+import importlib
+import importlib.metadata
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import pluggy
+
+from pbrl_bench.api import hooks
+from pbrl_bench.api.errors import DuplicatePluginError, PbrlBenchError, UnknownNameError
+
+KINDS = ("environment", "strategy", "labeller", "learner", "model", "suite")
+HOOKS = {
+    "environment": "pbrl_bench_environments",
+    "strategy": "pbrl_bench_strategies",
+    "labeller": "pbrl_bench_labellers",
+    "learner": "pbrl_bench_learners",
+    "model": "pbrl_bench_models",
+    "suite": "pbrl_bench_suites",
+}
+
+
+@dataclass(frozen=True)
+class Origin:
+    """Where a plugin module came from: its distribution, version and module name."""
+
+    distribution: str
+    version: str
+    module: str
+
+
+@dataclass(frozen=True)
+class PluginInfo:
+    """One registered plugin: its kind, name, factory (or ``"module:attribute"``) and origin."""
+
+    kind: str
+    name: str
+    target: Any
+    origin: Origin
+    _loaded: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def distribution(self) -> str:
+        return self.origin.distribution
+
+    @property
+    def version(self) -> str:
+        return self.origin.version
+
+    @property
+    def factory(self) -> Any:
+        """The factory, imported on first access when ``target`` is a string."""
+        if "factory" not in self._loaded:
+            self._loaded["factory"] = self._resolve()
+        return self._loaded["factory"]
+
+    def _resolve(self) -> Any:
+        if not isinstance(self.target, str):
+            return self.target
+        module_name, _, attribute = self.target.partition(":")
+        try:
+            return getattr(importlib.import_module(module_name), attribute)
+        except (ImportError, AttributeError) as exc:
+            raise PbrlBenchError(
+                f"{self.kind} {self.name!r} of {self.distribution}: cannot load {self.target!r} ({exc})"
+            ) from None
+
+
+Registry = dict[str, dict[str, PluginInfo]]
+
+
+def _check_hook_names(pm: pluggy.PluginManager, origins: Mapping[int, Origin]) -> None:
+    """A ``@hookimpl`` whose name matches no hook specification is an error naming its module."""
+    known = sorted(HOOKS.values())
+    for name, caller in vars(pm.hook).items():
+        if not isinstance(caller, pluggy.HookCaller) or caller.spec is not None:
+            continue
+        for impl in caller.get_hookimpls():
+            origin = origins.get(id(impl.plugin))
+            module = origin.module if origin else getattr(impl.plugin, "__name__", repr(impl.plugin))
+            close = difflib.get_close_matches(name, known, n=1)
+            hint = f" (did you mean {close[0]}?)" if close else ""
+            raise PbrlBenchError(
+                f"plugin module {module}: hook {name!r} matches no hook specification{hint}; "
+                f"known hooks: {', '.join(known)}"
+            )
+
+
+def build_registry(pm: pluggy.PluginManager, origins: Mapping[int, Origin]) -> Registry:
+    """Call every hook of ``pm`` and index the results by kind and name.
+
+    ``origins`` maps ``id(plugin module)`` to its :class:`Origin`. Raises
+    :class:`DuplicatePluginError` naming both distributions when two plugins
+    register the same name for one kind.
+    """
+    _check_hook_names(pm, origins)
+    registry: Registry = {kind: {} for kind in KINDS}
+    for kind, hook_name in HOOKS.items():
+        for impl in getattr(pm.hook, hook_name).get_hookimpls():
+            origin = origins.get(id(impl.plugin)) or Origin(
+                getattr(impl.plugin, "__name__", repr(impl.plugin)), "unknown",
+                getattr(impl.plugin, "__name__", repr(impl.plugin)),
+            )
+            provided = impl.function() or {}
+            if not isinstance(provided, Mapping):
+                raise PbrlBenchError(f"plugin module {origin.module}: {hook_name}() must return a "
+                                     f"mapping {{name: factory}}, got {type(provided).__name__}")
+            for name, target in provided.items():
+                if name in registry[kind]:
+                    other = registry[kind][name]
+                    raise DuplicatePluginError(
+                        f"{kind} {name!r} is registered by both {other.distribution!r} "
+                        f"and {origin.distribution!r}; uninstall one of them"
+                    )
+                registry[kind][name] = PluginInfo(kind, name, target, origin)
+    return registry
+
+
+def plugin_manager() -> tuple[pluggy.PluginManager, dict[int, Origin]]:
+    """A fresh manager with every installed ``pbrl_bench`` entry point loaded, and their origins.
+
+    Entry points are registered per distribution, so two distributions may
+    both name an entry point ``strategies`` (pluggy's own
+    ``load_setuptools_entrypoints`` would keep only one of them).
+    """
+    pm = pluggy.PluginManager(hooks.PROJECT)
+    pm.add_hookspecs(hooks)
+    origins: dict[int, Origin] = {}
+    seen = set()
+    for dist in importlib.metadata.distributions():
+        dist_name = dist.metadata["name"]
+        for ep in dist.entry_points:
+            if ep.group != hooks.PROJECT or (dist_name, ep.name) in seen:
+                continue
+            seen.add((dist_name, ep.name))
+            try:
+                module = ep.load()
+            except Exception as exc:  # an uninstallable plugin is bad input, not a crash
+                raise PbrlBenchError(
+                    f"entry point {ep.name!r} of {dist_name}: cannot import {ep.value} "
+                    f"({type(exc).__name__}: {exc})"
+                ) from None
+            origins[id(module)] = Origin(dist_name, dist.version, ep.value)
+            pm.register(module, name=f"{dist_name}/{ep.name}")
+    return pm, origins
+
+
+@functools.cache
+def registry() -> Registry:
+    """The process-wide registry (built once, on first use)."""
+    return build_registry(*plugin_manager())
+
+
+def get(kind: str, name: str) -> PluginInfo:
+    """Look up one plugin; unknown names raise :class:`UnknownNameError` with close matches."""
+    plugins = registry()[kind]
+    if name not in plugins:
+        raise UnknownNameError(kind, name, plugins)
+    return plugins[name]
+
+
+def factories(kind: str) -> dict[str, Any]:
+    """``{name: factory}`` for one kind (importing each)."""
+    return {name: info.factory for name, info in registry()[kind].items()}
+
+
+def environment(name: str) -> Any:
+    """A fresh instance of the environment ``name``, with ``name`` set from the registry."""
+    env = get("environment", name).factory()
+    env.name = name
+    return env

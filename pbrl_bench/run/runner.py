@@ -1,0 +1,221 @@
+"""Runs a list of trials as Ray Tune trials and collects their curves."""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+import ray
+from ray import tune
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from pbrl_bench.experiment.config import TrialConfig
+from pbrl_bench.experiment.datasets import ensure_dataset
+from pbrl_bench.experiment.loop import CURVE_COLUMNS
+from pbrl_bench.run import registry
+
+log = logging.getLogger(__name__)
+EXPERIMENT = "tune"
+DONE = "DONE"
+"""Marker a trial writes after its outputs; a restored trial that has it only replays them."""
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What a run produced: the curves of finished trials and the status of every trial."""
+
+    curves: pd.DataFrame
+    trials: pd.DataFrame
+    wall_time_s: float
+
+
+def _trainable(param: dict) -> None:
+    """Ray Tune function trainable: one trial; each checkpoint row is a Tune result."""
+    from pbrl_bench.experiment.loop import run_trial
+
+    trial = param["trial"]
+
+    def report(row: dict) -> None:
+        tune.report({k: v for k, v in row.items() if isinstance(v, (int, float))})
+
+    trial_dir = Path(tune.get_context().get_trial_dir())
+    done = trial_dir / DONE
+    if done.exists():
+        for row in pd.read_csv(trial_dir / "curve.csv").to_dict("records"):
+            report(row)
+        return
+    run_trial(trial["config"], trial_dir=trial_dir, report=report)
+    done.touch()
+
+
+def _trial_dirname(trial) -> str:
+    return trial.config["trial"]["id"]
+
+
+def prepare_datasets(trials: list[TrialConfig]) -> None:
+    """Build every missing dataset in the driver, once, before trials start in parallel."""
+    for env_name, variant, seed in sorted({(t.env, t.dataset, t.seed) for t in trials}):
+        ensure_dataset(registry.environment(env_name), variant, seed)
+
+
+def run_trials(
+    trials: list[TrialConfig],
+    output: Path,
+    address: str | None = None,
+    workers: int | None = None,
+    progress: bool = True,
+    resume: bool = False,
+) -> RunSummary:
+    """Run ``trials`` with Ray Tune into ``output`` and write ``curves.csv`` and ``trials.csv``.
+
+    address: an existing Ray cluster (else ``RAY_ADDRESS``, else a local Ray with
+    ``workers`` CPUs, default all). A trial that raises is recorded as failed; the
+    others run to the end. ``resume`` restores the Tune experiment in ``output``
+    (after a kill) and runs only the trials without finished outputs.
+    """
+    start = time.perf_counter()
+    os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")  # the legacy reporter honours verbose=0
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    output = Path(output).resolve()
+    output.mkdir(parents=True, exist_ok=True)
+    prepare_datasets(trials)
+    address = address or os.environ.get("RAY_ADDRESS")
+    if not ray.is_initialized():
+        ray.init(
+            address=address,
+            num_cpus=None if address else (workers or os.cpu_count()),
+            include_dashboard=False,
+            log_to_driver=False,
+            logging_level=logging.ERROR,
+            runtime_env={"env_vars": _forwarded_env()},
+        )
+    by_id = {t.trial_id: t for t in trials}
+    space = {"trial": tune.grid_search([{"id": i, "config": t.to_dict()} for i, t in by_id.items()])}
+    callbacks = [_ProgressCallback(len(by_id))] if progress else []
+    trainable = tune.with_resources(_trainable, {"cpu": 1})
+    experiment = output / EXPERIMENT
+    if resume and tune.Tuner.can_restore(experiment):
+        tuner = tune.Tuner.restore(
+            str(experiment), trainable=trainable, resume_unfinished=True, resume_errored=True
+        )
+    else:
+        tuner = tune.Tuner(
+            trainable,
+            param_space=space,
+            tune_config=tune.TuneConfig(trial_dirname_creator=_trial_dirname),
+            run_config=tune.RunConfig(
+                name=EXPERIMENT,
+                storage_path=str(output),
+                verbose=0,
+                callbacks=callbacks,
+                failure_config=tune.FailureConfig(max_failures=0, fail_fast=False),
+            ),
+        )
+    results = tuner.fit()
+    summary = collect(output, results)
+    return RunSummary(summary[0], summary[1], time.perf_counter() - start)
+
+
+def _forwarded_env() -> dict[str, str]:
+    """Variables trial workers need to see the same datasets and plugins as the driver."""
+    keys = ("PBRL_BENCH_DATA", "MINARI_DATASETS_PATH", "PYTHONPATH")
+    return {k: os.environ[k] for k in keys if k in os.environ}
+
+
+def provenance() -> dict[str, str]:
+    """The source commit of the installed harness (with ``-dirty`` for local changes)."""
+    src = Path(__file__).resolve().parent
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=src, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"], cwd=src,
+            capture_output=True, text=True, check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return {"commit": "unknown"}
+    return {"commit": commit + ("-dirty" if dirty else "")}
+
+
+def write_run_record(output: Path, command: list[str], wall_time_s: float, n_trials: int) -> None:
+    """``run.json``: the command, commit, wall time and trial count of a run folder."""
+    record = {
+        "command": " ".join(["pbrl-bench", *command]),
+        **provenance(),
+        "wall_time_s": round(wall_time_s, 1),
+        "trials": n_trials,
+        "finished_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
+    (Path(output) / "run.json").write_text(json.dumps(record, indent=2) + "\n")
+
+
+def finished_trials(output: Path) -> set[str]:
+    """Ids of the trials in a run folder whose outputs are complete."""
+    return {p.parent.name for p in (Path(output) / EXPERIMENT).glob(f"*/{DONE}")}
+
+
+def collect(output: Path, results) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Gather the finished trials' curves and every trial's status into the output folder."""
+    curves, statuses = [], []
+    for result in results:
+        trial = result.config["trial"]
+        path = Path(result.path)
+        curve_file = path / "curve.csv"
+        error = None if result.error is None else str(result.error).strip().splitlines()[-1]
+        ok = error is None and (path / DONE).exists()
+        config = trial["config"]
+        statuses.append(
+            {"trial_id": trial["id"], "env": config["env"], "dataset": config["dataset"],
+             "strategy": config["strategy"], "seed": config["seed"],
+             "status": "finished" if ok else "failed", "error": error or "",
+             "time_s": (result.metrics or {}).get("time_total_s"), "path": str(path.relative_to(output))}
+        )
+        if ok:
+            curves.append(pd.read_csv(curve_file).assign(trial_id=trial["id"]))
+    curve_frame = (
+        pd.concat(curves, ignore_index=True) if curves else pd.DataFrame(columns=[*CURVE_COLUMNS, "trial_id"])
+    )
+    curve_frame = curve_frame.sort_values(["env", "dataset", "strategy", "seed", "n_prefs"], kind="stable")
+    trial_frame = pd.DataFrame(statuses).sort_values("trial_id", kind="stable")
+    curve_frame.to_csv(output / "curves.csv", index=False)
+    trial_frame.to_csv(output / "trials.csv", index=False)
+    return curve_frame, trial_frame
+
+
+class _ProgressCallback(tune.Callback):
+    """A rich progress bar over trials, updated from Tune's driver-side callbacks."""
+
+    def __init__(self, total: int):
+        self.total, self.failed = total, 0
+        self.progress = None
+
+    def __getstate__(self) -> dict:
+        return {"total": self.total, "failed": 0, "progress": None}
+
+    def setup(self, **info) -> None:
+        self.progress = Progress(
+            TextColumn("[bold]trials"), BarColumn(), MofNCompleteColumn(),
+            TextColumn("{task.fields[failed]} failed"), TimeElapsedColumn(),
+            TextColumn("{task.fields[last]}"),
+        )
+        self.task = self.progress.add_task("trials", total=self.total, failed=0, last="")
+        self.progress.start()
+
+    def on_trial_complete(self, iteration, trials, trial, **info) -> None:
+        self.progress.update(self.task, advance=1, last=trial.config["trial"]["id"])
+
+    def on_trial_error(self, iteration, trials, trial, **info) -> None:
+        self.failed += 1
+        self.progress.update(
+            self.task, advance=1, failed=self.failed, last=f"FAILED {trial.config['trial']['id']}"
+        )
+
+    def on_experiment_end(self, trials, **info) -> None:
+        self.progress.stop()

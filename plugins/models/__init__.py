@@ -1,0 +1,18 @@
+"""Model-family plugins: the learned transition models strategies simulate in and learners plan in.
+
+``counts``, ``linear`` and ``mlp`` fit :class:`~pbrl_bench_plugins.models.tabular_model.TabularModel`
+(Discrete observations); ``factored`` fits a
+:class:`~pbrl_bench_plugins.models.factored_model.FactoredEnsembleModel` (MultiDiscrete observations).
+"""
+
+from pbrl_bench import hookimpl
+
+
+@hookimpl
+def pbrl_bench_models():
+    return {
+        "counts": "pbrl_bench_plugins.models.families:Counts",
+        "linear": "pbrl_bench_plugins.models.families:Linear",
+        "mlp": "pbrl_bench_plugins.models.families:MLP",
+        "factored": "pbrl_bench_plugins.models.families:Factored",
+    }

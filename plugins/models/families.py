@@ -1,0 +1,81 @@
+"""The first-party model families: how many steps a fit takes, and how a refit continues."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import ClassVar
+
+import gymnasium as gym
+
+from pbrl_bench import LearnedModel, ModelFamily, ModelSpec, Trajectories
+from pbrl_bench_plugins.models.factored import FactoredTransitionEnsemble
+from pbrl_bench_plugins.models.factored_model import FactoredEnsembleModel
+from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble, TransitionKind
+from pbrl_bench_plugins.models.tabular_model import TabularModel
+
+
+class _Tabular(ModelFamily):
+    """A :class:`TabularTransitionEnsemble` of ``kind``: ``steps`` full-batch Adam steps from
+    scratch (cached), ``refit_steps`` when continuing from the previous model (PbOP)."""
+
+    observation_spaces: ClassVar[tuple[type[gym.Space], ...]] = (gym.spaces.Discrete,)
+    action_spaces: ClassVar[tuple[type[gym.Space], ...]] = (gym.spaces.Discrete,)
+    kind: ClassVar[TransitionKind]
+
+    def __init__(self, steps: int = 500, refit_steps: int = 200):
+        self.steps, self.refit_steps = steps, refit_steps
+
+    def fit(self, data: Trajectories, spec: ModelSpec, seed: int, previous: LearnedModel | None = None,
+            cache_dir: Path | None = None) -> TabularModel:
+        n_states = int(spec.observation_space.n)  # type: ignore[attr-defined]
+        n_actions = int(spec.action_space.n)  # type: ignore[attr-defined]
+        steps = self.steps if previous is None else self.refit_steps
+        ensemble = TabularTransitionEnsemble(n_states, n_actions, kind=self.kind, steps=steps, seed=seed)
+        if isinstance(previous, TabularModel):
+            ensemble.fit(data, warm_start=previous.ensemble)
+        else:
+            ensemble.fit(data, cache_dir=cache_dir)
+        return TabularModel(ensemble, spec.horizon, spec.r_max, spec.featurize, spec.feature_of)
+
+
+class Counts(_Tabular):
+    """Maximum likelihood counts plus one Dirichlet(1) pseudo-count drawn per member."""
+
+    kind = "counts"
+
+
+class Linear(_Tabular):
+    """A softmax classifier on the joint one-hot of (s, a), N(0, 1) initial logits."""
+
+    kind = "linear"
+
+
+class MLP(_Tabular):
+    """one-hot(s) ⊕ one-hot(a) -> 32 -> 32 -> S logits."""
+
+    kind = "mlp"
+
+
+class Factored(ModelFamily):
+    """A :class:`FactoredTransitionEnsemble`: ``steps`` minibatch Adam steps from scratch (cached),
+    ``refit_steps`` when continuing from the previous model. ``spec.options["joint"]``: groups of
+    factors whose joint value is also an input (e.g. ``((0, 1),)``, the agent's cell)."""
+
+    observation_spaces: ClassVar[tuple[type[gym.Space], ...]] = (gym.spaces.MultiDiscrete,)
+    action_spaces: ClassVar[tuple[type[gym.Space], ...]] = (gym.spaces.Discrete,)
+
+    def __init__(self, steps: int = 3000, refit_steps: int = 500):
+        self.steps, self.refit_steps = steps, refit_steps
+
+    def fit(self, data: Trajectories, spec: ModelSpec, seed: int, previous: LearnedModel | None = None,
+            cache_dir: Path | None = None) -> FactoredEnsembleModel:
+        steps = self.steps if previous is None else self.refit_steps
+        ensemble = FactoredTransitionEnsemble(
+            spec.observation_space.nvec, int(spec.action_space.n),  # type: ignore[attr-defined]
+            joint=spec.options.get("joint", ()), steps=steps, seed=seed,
+        )
+        if isinstance(previous, FactoredEnsembleModel):
+            ensemble.fit(data, warm_start=previous.ensemble)
+        else:
+            ensemble.fit(data, cache_dir=cache_dir)
+        return FactoredEnsembleModel(ensemble, data, spec.horizon, spec.r_max, spec.featurize, spec.feature_of)

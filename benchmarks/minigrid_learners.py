@@ -24,10 +24,10 @@ from pbrl_bench.experiment.evaluation import evaluate, reference_values
 from pbrl_bench.run import registry
 from pbrl_bench_plugins.environments.minigrid_fourrooms import free_cells, step_compact
 from pbrl_bench_plugins.models.factored import FactoredTransitionEnsemble
-from pbrl_bench_plugins.models.factored_model import FactoredModel
+from pbrl_bench_plugins.models.factored_model import FactoredEnsembleModel
 
 
-def true_dynamics_accuracy(model: FactoredModel) -> dict[int, float]:
+def true_dynamics_accuracy(model: FactoredEnsembleModel) -> dict[int, float]:
     """Per action, the fraction of valid grid states whose mode prediction is the true next state."""
     states, free = model.grid.states, free_cells()
     valid = free[states[:, 0], states[:, 1]] & free[states[:, 3], states[:, 4]]
@@ -58,7 +58,7 @@ def main() -> None:
     ).fit(offline)
     print(f"factored transition model fit on d4rl seed {args.seed}: {time.perf_counter() - start:.1f} s; "
           f"pi-star {refs.optimal:.4f}, random {refs.random:.4f} (Monte Carlo)\n")
-    model = FactoredModel(ensemble, offline, env.horizon, env.r_max, env.features, env.feature_of)
+    model = FactoredEnsembleModel(ensemble, offline, env.horizon, env.r_max, env.features, env.feature_of)
     print("| held-out data | transitions | next state right | end flag right |\n|---|---|---|---|")
     for variant, seed in (("d4rl", args.seed + 1), ("expert", args.seed)):
         acc = ensemble.accuracy(load_offline(env, variant, seed))

@@ -6,7 +6,7 @@ else of ``pbrl_bench`` but :mod:`pbrl_bench.testing`)::
     import pbrl_bench
     pbrl_bench.environments()   # {name: Environment}
     pbrl_bench.strategies()     # {name: ElicitationStrategy factory}
-    pbrl_bench.labellers(); pbrl_bench.learners(); pbrl_bench.models(); pbrl_bench.suites()
+    pbrl_bench.labellers(); pbrl_bench.learners(); pbrl_bench.model_families(); pbrl_bench.suites()
     pbrl_bench.run_trial(config)  # one trial in-process -> curve (pandas DataFrame)
 
 Names are imported on first use, so ``import pbrl_bench`` is cheap.
@@ -122,7 +122,7 @@ def learners() -> dict[str, Any]:
     return registry.factories("learner")
 
 
-def models() -> dict[str, Any]:
+def model_families() -> dict[str, Any]:
     """``{name: factory}`` of every installed model family."""
     from pbrl_bench.run import registry
 
@@ -145,5 +145,5 @@ def run_trial(config: Any, trial_dir: str | Path | None = None, plugins: dict[st
     return _run_trial(config, trial_dir=trial_dir, plugins=plugins)
 
 
-__all__ = sorted([*_MODULE_OF, "environments", "labellers", "learners", "models", "run_trial", "strategies",
-                  "suites", "__version__"])
+__all__ = sorted([*_MODULE_OF, "environments", "labellers", "learners", "model_families", "run_trial",
+                  "strategies", "suites", "__version__"])

@@ -37,7 +37,7 @@ def pbrl_bench_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def _run_cli(*args: str, env: dict[str, str] | None = None, timeout: float = 600,
              cwd: Path | None = None) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "pbrl_bench.run.cli", *map(str, args)],
+        [sys.executable, "-m", "pbrl_bench", *map(str, args)],
         capture_output=True, text=True, timeout=timeout, env={**os.environ, **(env or {})},
         cwd=cwd,
     )

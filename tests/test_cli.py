@@ -7,8 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from pbrl_bench import SuiteError, cli
+from pbrl_bench import SuiteError
 from pbrl_bench.experiment.suite import load_suite
+from pbrl_bench.run import cli
 
 FIRST_PARTY = {  # at least these (more may be added)
     "environment": {"star-mdp", "gridworld"},

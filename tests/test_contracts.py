@@ -3,6 +3,7 @@ checks themselves reject plugins that break the contract."""
 
 from __future__ import annotations
 
+import functools
 from dataclasses import replace
 from pathlib import Path
 
@@ -15,6 +16,7 @@ from pbrl_bench.testing import (
     check_environment,
     check_labeller,
     check_learner,
+    check_model,
     check_strategy,
     check_suite,
 )
@@ -274,3 +276,22 @@ def test_the_example_third_party_strategy_passes(monkeypatch):
     assert pbrl_bench_strategies() == {"example/diverse-pairs": DiversePairs}
     check_strategy(DiversePairs)
     check_strategy(DiversePairs, env_name="gridworld", budget=5)
+
+
+MODELS = pbrl_bench.model_families()
+
+
+@pytest.mark.parametrize("name", ["counts", "linear", "mlp"])
+def test_tabular_model_family_contract(name):
+    check_model(functools.partial(MODELS[name], steps=60, refit_steps=10))
+
+
+@pytest.mark.heavy
+def test_factored_model_family_contract():
+    check_model(functools.partial(MODELS["factored"], steps=200, refit_steps=20),
+                pbrl_bench.environments()["minigrid-fourrooms"])
+
+
+def test_check_model_rejects_a_family_for_other_spaces():
+    with pytest.raises(AssertionError, match="observation_spaces .* excludes the check's Discrete"):
+        check_model(functools.partial(MODELS["factored"], steps=5))

@@ -19,9 +19,9 @@ from pbrl_bench import (
     OnlineContext,
     TabularMDP,
     Trajectories,
-    registry,
 )
 from pbrl_bench.experiment.datasets import ensure_dataset, load_offline
+from pbrl_bench.run import registry
 
 ENVS = pbrl_bench.environments()
 STRATEGIES = pbrl_bench.strategies()

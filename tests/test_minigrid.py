@@ -22,7 +22,7 @@ from pbrl_bench_plugins.environments.minigrid_fourrooms import (
     step_compact,
 )
 from pbrl_bench_plugins.models.factored import FactoredTransitionEnsemble
-from pbrl_bench_plugins.models.factored_model import FactoredModel
+from pbrl_bench_plugins.models.factored_model import FactoredEnsembleModel
 
 ENV = pbrl_bench.environments()["minigrid-fourrooms"]
 LEARNERS = pbrl_bench.learners()
@@ -173,14 +173,13 @@ class TrueDynamics(FactoredTransitionEnsemble):
         return np.stack([moves, moves]), np.stack([ends, ends])
 
 
-def true_model(expert) -> FactoredModel:
+def true_model(expert) -> FactoredEnsembleModel:
     dynamics = TrueDynamics(NVEC, 3, n_members=2)
     dynamics.init_ = expert.observations[:, 0]
-    return FactoredModel(dynamics, expert, ENV.horizon, ENV.r_max, ENV.features, ENV.feature_of)
+    return FactoredEnsembleModel(dynamics, expert, ENV.horizon, ENV.r_max, ENV.features, ENV.feature_of)
 
 
-def true_reward(obs, actions, next_obs, t):
-    return ENV.reward(obs, actions, next_obs, t=t)
+true_reward = pbrl_bench.TrueReward(step=lambda obs, actions, next_obs, t: ENV.reward(obs, actions, next_obs, t=t))
 
 
 def test_factored_dp_is_optimal_in_the_true_model(expert):
@@ -193,8 +192,16 @@ def test_factored_dp_is_optimal_in_the_true_model(expert):
 
 
 def test_factored_dp_refuses_a_tabular_model():
-    with pytest.raises(PbrlBenchError, match="factored learned model"):
-        LEARNERS["factored-dp"]().optimize(object(), pbrl_bench.Objective(table=np.zeros((2, 2))))
+    from pbrl_bench.experiment.datasets import episodes_to_trajectories
+    from pbrl_bench.experiment.loop import model_spec
+    from pbrl_bench.testing.toy import ChainEnvironment, CountsFamily
+
+    chain = ChainEnvironment()
+    data = episodes_to_trajectories(chain.generate_episodes("paper", 0), chain.horizon)
+    tabular = CountsFamily().fit(data, model_spec(chain), seed=0)
+    with pytest.raises(PbrlBenchError) as info:
+        LEARNERS["factored-dp"]().optimize(tabular, pbrl_bench.Objective(table=np.zeros((4, 2))))
+    assert str(info.value) == "learner 'FactoredDP' accepts FactoredModel; got TableModel (EnumerableModel)"
 
 
 def test_ppo_trains_in_the_learned_model_and_warm_starts(expert):

@@ -48,7 +48,7 @@ def test_transition_ensemble_recovers_the_true_p_where_visited(fitted):
 def test_u_t_is_larger_where_the_data_says_nothing(fitted):
     kind, ensemble = fitted
     model = TabularModel(ensemble, STAR.horizon, STAR.r_max, STAR.features, STAR.feature_of)
-    u = model.u_T
+    u = model.u_T(np.arange(5)[:, None], np.arange(4)[None])
     assert u.shape == (5, 4) and (u >= 0).all()
     np.testing.assert_allclose(u, STAR.r_max * ensemble.disagreement_)
     visited = np.array([u[sa] for sa in VISITED])

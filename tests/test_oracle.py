@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 import pbrl_bench
-from pbrl_bench import BudgetExceededError, Labeller, Oracle, PbrlBenchError, PreferencePairs
+from pbrl_bench import BudgetExceededError, Labeller, PbrlBenchError, PreferencePairs
 from pbrl_bench.api.trajectories import Trajectories
+from pbrl_bench.experiment.oracle import Oracle
 
 STAR = pbrl_bench.environments()["star-mdp"]
 
@@ -87,7 +88,8 @@ def test_logs_provenance_and_the_trajectories():
     oracle.label(pairs_of(1, "rollout", "simulated"))
     sources = [(q["first_source"], q["second_source"]) for q in oracle.log]
     assert sources == [("simulated", "offline")] * 2 + [("rollout", "simulated")]
-    assert oracle.log[0]["first"] == {"observations": GOOD, "actions": [0, 0, 0, 0]}
+    assert oracle.log[0]["first"] == {"observations": GOOD, "actions": [0, 0, 0, 0],
+                                      "described": [str(s) for s in GOOD]}
     assert oracle.log[0]["second"]["observations"] == BAD
 
 

@@ -1,23 +1,30 @@
-"""Plugin discovery: entry points only, distributions recorded, duplicates refused."""
+"""Plugin discovery: entry points only, origins recorded, duplicates and misspelt hooks refused,
+factories imported lazily."""
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 import types
 
 import pluggy
 import pytest
 
 import pbrl_bench
-from pbrl_bench import UnknownNameError, hookspecs, registry
-from pbrl_bench.api.errors import DuplicatePluginError
+from pbrl_bench import DuplicatePluginError, PbrlBenchError, UnknownNameError
+from pbrl_bench.api import hooks
+from pbrl_bench.run import registry
 
 
-def manager(*plugins) -> pluggy.PluginManager:
-    pm = pluggy.PluginManager(registry.PROJECT)
-    pm.add_hookspecs(hookspecs)
+def manager(*plugins: types.ModuleType) -> tuple[pluggy.PluginManager, dict[int, registry.Origin]]:
+    pm = pluggy.PluginManager(hooks.PROJECT)
+    pm.add_hookspecs(hooks)
+    origins = {}
     for plugin in plugins:
         pm.register(plugin)
-    return pm
+        origins[id(plugin)] = registry.Origin(f"{plugin.__name__}-dist", "1.0", plugin.__name__)
+    return pm, origins
 
 
 def strategy_plugin(module_name: str, names: list[str]) -> types.ModuleType:
@@ -25,32 +32,71 @@ def strategy_plugin(module_name: str, names: list[str]) -> types.ModuleType:
 
     @pbrl_bench.hookimpl
     def pbrl_bench_strategies():
-        return {name: pbrl_bench.strategies()["oprl-uniform"] for name in names}
+        return {name: "pbrl_bench_plugins.strategies.oprl:OPRLUniform" for name in names}
 
     module.pbrl_bench_strategies = pbrl_bench_strategies
     return module
 
 
-def test_duplicate_names_are_an_error_naming_both_plugins():
-    pm = manager(strategy_plugin("dist_one", ["same"]), strategy_plugin("dist_two", ["same"]))
+def test_duplicate_names_are_an_error_naming_both_distributions():
     with pytest.raises(DuplicatePluginError) as info:
-        registry.build_registry(pm)
+        registry.build_registry(*manager(strategy_plugin("one", ["same"]), strategy_plugin("two", ["same"])))
     message = str(info.value)
-    assert "'same'" in message and "dist_one" in message and "dist_two" in message
+    assert "'same'" in message and "one-dist" in message and "two-dist" in message
 
 
-def test_distinct_names_from_two_plugins_coexist():
-    pm = manager(strategy_plugin("dist_one", ["a"]), strategy_plugin("dist_two", ["b"]))
-    found = registry.build_registry(pm)["strategy"]
-    assert set(found) == {"a", "b"}
-    assert found["a"].distribution == "dist_one" and found["b"].distribution == "dist_two"
+def test_distinct_names_from_two_plugins_coexist_with_their_origins():
+    found = registry.build_registry(*manager(strategy_plugin("one", ["a"]), strategy_plugin("two", ["b"])))
+    assert set(found["strategy"]) == {"a", "b"}
+    assert found["strategy"]["a"].distribution == "one-dist" and found["strategy"]["b"].version == "1.0"
+    assert found["strategy"]["a"].factory is pbrl_bench.strategies()["oprl-uniform"]
+
+
+def test_a_misspelt_hook_is_an_error_naming_its_module_and_the_hook():
+    module = types.ModuleType("typo_plugin")
+
+    @pbrl_bench.hookimpl
+    def pbrl_bench_strategy():
+        return {}
+
+    module.pbrl_bench_strategy = pbrl_bench_strategy
+    with pytest.raises(PbrlBenchError) as info:
+        registry.build_registry(*manager(module))
+    message = str(info.value)
+    assert "typo_plugin" in message and "'pbrl_bench_strategy'" in message
+    assert "did you mean pbrl_bench_strategies" in message and "\n" not in message
+
+
+def test_a_hook_returning_no_mapping_is_an_error():
+    module = types.ModuleType("listy")
+
+    @pbrl_bench.hookimpl
+    def pbrl_bench_strategies():
+        return ["oprl-uniform"]
+
+    module.pbrl_bench_strategies = pbrl_bench_strategies
+    with pytest.raises(PbrlBenchError, match="listy: pbrl_bench_strategies.. must return a mapping"):
+        registry.build_registry(*manager(module))
+
+
+def test_a_lazy_factory_that_does_not_import_is_one_line():
+    module = types.ModuleType("ghost")
+
+    @pbrl_bench.hookimpl
+    def pbrl_bench_strategies():
+        return {"ghost/missing": "no_such_module_anywhere:Thing"}
+
+    module.pbrl_bench_strategies = pbrl_bench_strategies
+    info = registry.build_registry(*manager(module))["strategy"]["ghost/missing"]
+    with pytest.raises(PbrlBenchError, match="strategy 'ghost/missing' of ghost-dist: cannot load"):
+        _ = info.factory
 
 
 def test_first_party_plugins_load_through_entry_points():
-    pm = registry.plugin_manager()
+    pm, origins = registry.plugin_manager()
     names = {name for name, _ in pm.list_name_plugin()}
-    first_party = {n.split("::")[1] for n in names if n.startswith("pbrl-bench==")}
-    assert first_party == {"environments", "strategies", "labellers", "learners", "suites"}
+    first_party = {n.split("/", 1)[1] for n in names if n.startswith("pbrl-bench/")}
+    assert first_party == {"environments", "strategies", "labellers", "learners", "models", "suites"}
     for kind in registry.KINDS:
         infos = registry.registry()[kind].values()
         assert infos and any(info.distribution == "pbrl-bench" for info in infos), kind
@@ -62,3 +108,16 @@ def test_unknown_names_suggest_close_matches():
     assert info.value.close[0] == "oprl-uniform"
     assert "did you mean: oprl-uniform" in str(info.value)
     assert isinstance(info.value, KeyError) and isinstance(info.value, pbrl_bench.PbrlBenchError)
+
+
+def test_listing_strategies_imports_no_learner_back_end():
+    code = ("import json, sys, pbrl_bench; pbrl_bench.strategies(); from pbrl_bench.run import registry; "
+            "registry.registry(); print(json.dumps(sorted(m for m in ('stable_baselines3', 'torch', 'ray', "
+            "'minigrid') if m in sys.modules)))")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+    assert json.loads(result.stdout) == []
+
+
+def test_environments_get_their_registered_name():
+    envs = pbrl_bench.environments()
+    assert all(env.name == name for name, env in envs.items())

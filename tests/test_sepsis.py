@@ -1,4 +1,4 @@
-"""The Sepsis simulator (ENVIRONMENTS.md §3): the exact P against the sampled simulator,
+"""The Sepsis simulator (docs/environments.md): the exact P against the sampled simulator,
 the index conventions, the absorbing rules, the values of the reference policies."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Exact facts of the two tabular environments (ENVIRONMENTS.md §1, §2), each checked
+"""Exact facts of the two tabular environments (docs/environments.md), each checked
 against an independent hand-written model rather than the plugin's own matrices."""
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ ENVS = pbrl_bench.environments()
 
 # ---------------------------------------------------------------- hand-written models
 
-STAR_ARROWS = {  # s -a-> s', from the text of ENVIRONMENTS.md
+STAR_ARROWS = {  # s -a-> s', as docs/environments.md describes them
     (0, 0): 1, (1, 1): 0, (1, 0): 2, (2, 1): 1, (1, 3): 3, (3, 2): 1, (1, 2): 4, (4, 3): 1,
 }
 STAR_REWARD = {0: 0.0, 1: 0.0, 2: 6.0, 3: -1.0, 4: 10.0}

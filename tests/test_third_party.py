@@ -19,6 +19,8 @@ REPO = Path(__file__).resolve().parents[1]
 EXAMPLE = REPO / "examples" / "diverse-pairs-strategy"
 BROKEN = REPO / "tests" / "fixtures" / "broken_strategy"
 CLASHING = REPO / "tests" / "fixtures" / "clashing_entry_point"
+MISSPELT = REPO / "tests" / "fixtures" / "misspelt_hook"
+TOY_MODEL = REPO / "tests" / "fixtures" / "toy_model_family"
 BROKEN_MESSAGE = "broken-strategy fixture: select() always fails"
 
 
@@ -104,3 +106,38 @@ def test_a_plugin_reusing_a_first_party_entry_point_name(run_cli, tmp_path):
     names = {row["name"] for row in listing(run_cli, with_path(target), tmp_path)}
     assert "fixture/clash" in names
     assert {"sim-oprl", "oprl-uniform", "pbop"} <= names
+
+
+def test_a_misspelt_hook_is_exit_2_naming_the_module_and_the_hook(run_cli, tmp_path):
+    target = tmp_path / "site"
+    pip_install(MISSPELT, target, tmp_path)
+    result = run_cli("list", env=with_path(target), cwd=tmp_path)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in result.stderr
+    assert "pbrl_bench_misspelt_hook" in lines[0] and "'pbrl_bench_strategy'" in lines[0]
+    assert "did you mean pbrl_bench_strategies" in lines[0]
+
+
+TOY_TRIAL = """
+import json, sys
+import pbrl_bench
+import pbrl_bench_toy_model_family as toy
+assert "toy/counts" in pbrl_bench.model_families()
+curve = pbrl_bench.run_trial({"env": "gridworld", "strategy": "sim-oprl", "budget": 8, "seed": 0,
+                              "transition_model": "toy/counts"})
+print(json.dumps({"fits": toy.CountFamily.fits, "n_prefs": curve["n_prefs"].tolist(),
+                  "score": curve["score"].tolist()}))
+"""
+
+
+def test_a_third_party_model_family_runs_a_trial_with_no_core_edit(tmp_path):
+    target = tmp_path / "site"
+    pip_install(TOY_MODEL, target, tmp_path)
+    result = subprocess.run([sys.executable, "-c", TOY_TRIAL], capture_output=True, text=True, timeout=300,
+                            env={**os.environ, **with_path(target)}, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    out = json.loads(result.stdout.strip().splitlines()[-1])
+    assert out["fits"] == 1 and out["n_prefs"] == [0, 4, 8]
+    assert all(-50 < score <= 100.0 + 1e-9 for score in out["score"])
+

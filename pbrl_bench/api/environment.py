@@ -53,11 +53,11 @@ class Environment(ABC):
 
     @property
     @abstractmethod
-    def observation_space(self) -> gym.Space: ...
+    def observation_space(self) -> gym.Space[Any]: ...
 
     @property
     @abstractmethod
-    def action_space(self) -> gym.Space: ...
+    def action_space(self) -> gym.Space[Any]: ...
 
     @abstractmethod
     def make(self) -> gym.Env:
@@ -75,7 +75,8 @@ class Environment(ABC):
         """(..., *obs_shape), (..., *act_shape), (..., *obs_shape) -> (..., F) float32."""
 
     @abstractmethod
-    def reward(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
+    def reward(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray,
+               t: np.ndarray | None = None) -> np.ndarray:
         """True reward of each step, shape (...). With ``time_dependent_reward`` it is
         called as ``reward(obs, actions, next_obs, t=t)``, ``t`` (...) the decision index."""
 

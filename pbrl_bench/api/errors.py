@@ -22,7 +22,7 @@ class UnknownNameError(PbrlBenchError, KeyError):
         self.kind, self.name, self.known, self.close = kind, name, known, close
 
     def __str__(self) -> str:
-        return self.args[0]
+        return str(self.args[0])
 
 
 class DuplicatePluginError(PbrlBenchError):

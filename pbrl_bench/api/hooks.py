@@ -27,6 +27,7 @@ hookimpl = pluggy.HookimplMarker(PROJECT)
 @hookspec
 def pbrl_bench_environments() -> Mapping[str, Any]:
     """Environments: ``{name: factory}``; ``factory()`` is a :class:`pbrl_bench.Environment`."""
+    raise NotImplementedError
 
 
 @hookspec
@@ -34,25 +35,30 @@ def pbrl_bench_strategies() -> Mapping[str, Any]:
     """Elicitation strategies: ``{name: factory}``; ``factory(**params)`` is a
     :class:`pbrl_bench.ElicitationStrategy`. The factory's ``online`` attribute
     says whether the strategy is handed the true environment."""
+    raise NotImplementedError
 
 
 @hookspec
 def pbrl_bench_labellers() -> Mapping[str, Any]:
     """Labellers: ``{name: factory}``; ``factory(**params)`` is a :class:`pbrl_bench.Labeller`."""
+    raise NotImplementedError
 
 
 @hookspec
 def pbrl_bench_learners() -> Mapping[str, Any]:
     """Policy learners: ``{name: factory}``; ``factory(**params)`` is a
     :class:`pbrl_bench.PolicyLearner`."""
+    raise NotImplementedError
 
 
 @hookspec
 def pbrl_bench_models() -> Mapping[str, Any]:
     """Model families: ``{name: factory}``; ``factory()`` is a :class:`pbrl_bench.ModelFamily`.
     A trial's ``transition_model`` names one."""
+    raise NotImplementedError
 
 
 @hookspec
 def pbrl_bench_suites() -> Mapping[str, Path]:
     """Suites: ``{name: path}`` of a suite YAML file (see :mod:`pbrl_bench.experiment.suite`)."""
+    raise NotImplementedError

@@ -147,8 +147,8 @@ class ModelSpec:
     environment's ``defaults["model_options"]`` (family-specific settings).
     """
 
-    observation_space: gym.Space
-    action_space: gym.Space
+    observation_space: gym.Space[Any]
+    action_space: gym.Space[Any]
     horizon: int
     r_max: float
     featurize: Featurizer
@@ -163,8 +163,8 @@ class ModelFamily(ABC):
     supports; a trial naming it for other spaces fails before anything runs.
     """
 
-    observation_spaces: ClassVar[tuple[type[gym.Space], ...]]
-    action_spaces: ClassVar[tuple[type[gym.Space], ...]]
+    observation_spaces: ClassVar[tuple[type[gym.Space[Any]], ...]]
+    action_spaces: ClassVar[tuple[type[gym.Space[Any]], ...]]
 
     @abstractmethod
     def fit(
@@ -183,7 +183,7 @@ class ModelFamily(ABC):
         """
 
     @classmethod
-    def unsupported(cls, observation_space: gym.Space, action_space: gym.Space) -> str | None:
+    def unsupported(cls, observation_space: gym.Space[Any], action_space: gym.Space[Any]) -> str | None:
         """None when the family supports these spaces, else a phrase naming what it supports."""
         for space, allowed, what in ((observation_space, cls.observation_spaces, "observations"),
                                      (action_space, cls.action_spaces, "actions")):

@@ -5,6 +5,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -29,7 +30,7 @@ class TabularPolicy(Policy):
     def act(self, obs: np.ndarray, t: int, rng: np.random.Generator) -> np.ndarray:
         p = self.probs[min(t, len(self.probs) - 1), np.asarray(obs, dtype=int)]
         if np.all(p.max(axis=-1) == 1.0):
-            return p.argmax(axis=-1)
+            return np.asarray(p.argmax(axis=-1))
         return inverse_cdf(p, rng.random(len(p)))
 
     @staticmethod
@@ -48,13 +49,13 @@ class IndexedPolicy(Policy):
 
     def act(self, obs: np.ndarray, t: int, rng: np.random.Generator) -> np.ndarray:
         rows = self.index(obs)
-        return self.actions[min(t, len(self.actions) - 1), rows].astype(np.int64)
+        return np.asarray(self.actions[min(t, len(self.actions) - 1), rows], dtype=np.int64)
 
 
 class UniformRandomPolicy(Policy):
     """Uniform over a gymnasium action space (the 0 of the score)."""
 
-    def __init__(self, action_space: gym.Space):
+    def __init__(self, action_space: gym.Space[Any]):
         self.action_space = action_space
 
     def act(self, obs: np.ndarray, t: int, rng: np.random.Generator) -> np.ndarray:

@@ -41,7 +41,7 @@ class Trajectories:
 
     @property
     def horizon(self) -> int:
-        return self.actions.shape[1]
+        return int(self.actions.shape[1])
 
     @property
     def mask(self) -> np.ndarray:

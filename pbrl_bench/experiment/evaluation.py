@@ -60,9 +60,9 @@ def reference_values(env: Environment) -> ReferenceValues:
         optimal = evaluate(env, optimal_policy(env), rng)
         return ReferenceValues(random=evaluate(env, random_policy(env), rng).value, optimal=optimal.value)
     uniform = TabularPolicy.uniform(mdp.horizon, mdp.n_states, mdp.n_actions)
-    return ReferenceValues(
-        random=policy_value(mdp, uniform.probs), optimal=policy_value(mdp, optimal_policy(env).probs)
-    )
+    best = optimal_policy(env)
+    assert isinstance(best, TabularPolicy)
+    return ReferenceValues(random=policy_value(mdp, uniform.probs), optimal=policy_value(mdp, best.probs))
 
 
 def evaluate(

@@ -219,7 +219,7 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[
     model = fit(offline, None)
     learner = _learner(config, plugins, model)
     rewards = RewardEnsemble(
-        env.feature_dim, kind=settings.reward_model, scale=env.r_max,
+        env.feature_dim, kind=settings.reward_model, scale=env.r_max,  # type: ignore[arg-type]
         seed=int(rngs["rewards"].integers(2**31)),
     )
     oracle = Oracle(env, labeller, config.budget, rngs["oracle"])

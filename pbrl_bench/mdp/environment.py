@@ -56,7 +56,8 @@ class TabularEnvironment(Environment):
     def features(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
         return np.eye(self._mdp.n_states, dtype=np.float32)[np.asarray(obs, dtype=int)]
 
-    def reward(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
+    def reward(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray,
+               t: np.ndarray | None = None) -> np.ndarray:
         s, a = np.asarray(obs, dtype=int), np.asarray(actions, dtype=int)
         R = self._mdp.R
         return R[s, a] if R.ndim == 2 else R[s, a, np.asarray(next_obs, dtype=int)]

@@ -22,9 +22,9 @@ def max_pairwise(values: np.ndarray, reduce_axis: int | None = None) -> np.ndarr
                 diff = diff.sum(axis=reduce_axis)
             best = np.array(diff) if best is None else np.maximum(best, diff, out=best)
     if best is None:
-        shape = values.shape[1:]
+        shape = list(values.shape[1:])
         if reduce_axis is not None:
-            shape = np.delete(np.asarray(shape), reduce_axis)
+            del shape[reduce_axis]
         return np.zeros(tuple(shape))
     return best
 

@@ -43,7 +43,7 @@ def plot_curves(curves: pd.DataFrame, path: Path, title: str = "") -> list[Path]
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    written = []
+    written: list[Path] = []
     for (env, dataset), group in curves.groupby(["env", "dataset"], sort=True):
         fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=120)
         runs = group[~group["strategy"].isin(REFERENCE_ROWS)]
@@ -115,7 +115,7 @@ def plot_sweeps(curves: pd.DataFrame, path: Path, epsilon: float) -> list[Path]:
     import matplotlib.pyplot as plt
 
     points = sweep_points(curves, epsilon)
-    written = []
+    written: list[Path] = []
     if points.empty:
         return written
     for (env, axis), group in points.groupby(["env", "axis"], sort=True):

@@ -7,8 +7,10 @@ import json
 import logging
 import sys
 from pathlib import Path
+from typing import Any
 
 from pbrl_bench.api.errors import PbrlBenchError
+from pbrl_bench.run.registry import KINDS
 
 log = logging.getLogger("pbrl_bench")
 
@@ -25,7 +27,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("list", help="every installed plugin with its distribution")
-    p.add_argument("--kind", choices=["environment", "strategy", "labeller", "learner", "suite"])
+    p.add_argument("--kind", choices=list(KINDS))
     p.add_argument("--json", action="store_true", help="machine-readable output")
 
     p = sub.add_parser("run", help="run a suite through Ray Tune")
@@ -63,7 +65,8 @@ def _list(args) -> int:
         if args.kind and kind != args.kind:
             continue
         for name, info in sorted(plugins.items()):
-            row = {"kind": kind, "name": name, "distribution": info.distribution, "version": info.version}
+            row: dict[str, Any] = {"kind": kind, "name": name, "distribution": info.distribution,
+                                   "version": info.version}
             if kind == "strategy":
                 row["online"] = bool(getattr(info.factory, "online", False))
             rows.append(row)

@@ -9,6 +9,7 @@ import subprocess
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 import ray
@@ -97,7 +98,7 @@ def run_trials(
         )
     by_id = {t.trial_id: t for t in trials}
     space = {"trial": tune.grid_search([{"id": i, "config": t.to_dict()} for i, t in by_id.items()])}
-    callbacks = [_ProgressCallback(len(by_id))] if progress else []
+    callbacks: list[tune.Callback] = [_ProgressCallback(len(by_id))] if progress else []
     trainable = tune.with_resources(_trainable, {"cpu": 1})
     experiment = output / EXPERIMENT
     if resume and tune.Tuner.can_restore(experiment):
@@ -194,12 +195,13 @@ class _ProgressCallback(tune.Callback):
 
     def __init__(self, total: int):
         self.total, self.failed = total, 0
-        self.progress = None
+        self.progress: Progress | None = None
 
     def __getstate__(self) -> dict:
         return {"total": self.total, "failed": 0, "progress": None}
 
-    def setup(self, **info) -> None:
+    def setup(self, stop: Any = None, num_samples: Any = None, total_num_samples: Any = None,
+              **info: Any) -> None:
         self.progress = Progress(
             TextColumn("[bold]trials"), BarColumn(), MofNCompleteColumn(),
             TextColumn("{task.fields[failed]} failed"), TimeElapsedColumn(),
@@ -209,13 +211,16 @@ class _ProgressCallback(tune.Callback):
         self.progress.start()
 
     def on_trial_complete(self, iteration, trials, trial, **info) -> None:
+        assert self.progress is not None
         self.progress.update(self.task, advance=1, last=trial.config["trial"]["id"])
 
     def on_trial_error(self, iteration, trials, trial, **info) -> None:
         self.failed += 1
+        assert self.progress is not None
         self.progress.update(
             self.task, advance=1, failed=self.failed, last=f"FAILED {trial.config['trial']['id']}"
         )
 
     def on_experiment_end(self, trials, **info) -> None:
-        self.progress.stop()
+        if self.progress is not None:
+            self.progress.stop()

@@ -1,28 +1,34 @@
-"""Contract checks a plugin author can run on a plugin (as scikit-learn's ``check_estimator``).
+"""Contract checks a plugin author runs on a plugin (as scikit-learn's ``check_estimator``).
 
-Each ``check_*`` function exercises one plugin kind against the contract of
-``DESIGN.md`` and raises :class:`AssertionError` with a one-line message naming
-the broken rule; it returns normally (or returns what it built) when the plugin
-conforms. Use them in a plugin's own test suite::
+Every rule of a plugin kind's contract is one :class:`Check`; ``*_checks(plugin)``
+yields them and ``check_*(plugin)`` runs them all, raising
+:class:`AssertionError` with a one-line message naming the broken rule. In a
+pytest suite, :func:`parametrize_with_checks` makes each check its own test::
 
-    from pbrl_bench.testing import check_strategy
+    from pbrl_bench.testing import check_strategy, parametrize_with_checks, strategy_checks
 
     def test_my_strategy():
         check_strategy(MyStrategy)
 
-The checks are fast (a few seconds each on a laptop CPU) and need no Ray.
-``check_strategy`` and ``check_learner`` use an installed tabular environment
-(``star-mdp`` by default); ``check_strategy`` builds its offline dataset into
-the dataset cache (``PBRL_BENCH_DATA``) when it is missing.
+    @parametrize_with_checks(strategy_checks(MyStrategy))
+    def test_my_strategy_rule(check):
+        check()
+
+Strategy and learner checks run against the toy plugins of
+:mod:`pbrl_bench.testing.toy` (a 4-state chain, a count model, an exact
+planner), handed to :func:`pbrl_bench.run_trial` as plugin objects: no check
+depends on which other plugins are installed, and none modifies the registry.
+Pass ``env_name`` to check a strategy on an installed environment instead.
+The checks are fast (seconds each on a laptop CPU) and need no Ray.
 """
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import math
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
 from numbers import Real
 from pathlib import Path
 from typing import Any
@@ -35,20 +41,24 @@ from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.labeller import Labeller
 from pbrl_bench.api.learner import PolicyLearner
-from pbrl_bench.api.objective import Objective
+from pbrl_bench.api.objective import Objective, TrueReward
 from pbrl_bench.api.policy import Policy, TabularPolicy
 from pbrl_bench.api.strategy import ElicitationContext, OnlineContext
 from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
 from pbrl_bench.experiment.config import TrialConfig
 from pbrl_bench.experiment.datasets import check_variant, episodes_to_trajectories
 from pbrl_bench.experiment.evaluation import evaluate, reference_values
-from pbrl_bench.experiment.loop import run_trial
+from pbrl_bench.experiment.loop import model_spec, run_trial
 from pbrl_bench.mdp.tabular import TabularMDP, policy_value
+from pbrl_bench.models.enumerable import TableModel
 from pbrl_bench.run import registry
-from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble
-from pbrl_bench_plugins.models.tabular_model import TabularModel
+from pbrl_bench.testing import toy
 
-__all__ = ["check_environment", "check_labeller", "check_learner", "check_strategy", "check_suite"]
+__all__ = [
+    "Check", "check_environment", "check_labeller", "check_learner", "check_model", "check_strategy",
+    "check_suite", "environment_checks", "labeller_checks", "learner_checks", "model_checks",
+    "parametrize_with_checks", "strategy_checks", "suite_checks",
+]
 
 FEATURE_OF = ("state-action", "next-state")
 
@@ -62,36 +72,87 @@ def _require(condition: Any, message: str) -> None:
         raise _fail(message)
 
 
+@dataclass(frozen=True)
+class Check:
+    """One rule of a plugin's contract: ``check()`` returns normally or raises ``AssertionError``.
+
+    plugin: what is checked (for test ids); rule: the rule's short name.
+    """
+
+    plugin: str
+    rule: str
+    run: Callable[[], Any]
+
+    def __call__(self) -> Any:
+        return self.run()
+
+    @property
+    def id(self) -> str:
+        return f"{self.plugin}::{self.rule}"
+
+
+def _run_all(checks: Iterable[Check]) -> dict[str, Any]:
+    """Run every check in order; ``{rule: what it returned}``."""
+    return {check.rule: check() for check in checks}
+
+
+def parametrize_with_checks(checks: Iterable[Check]) -> Any:
+    """``pytest.mark.parametrize("check", checks)`` with each check's ``id``: one test per rule."""
+    import pytest
+
+    checks = list(checks)
+    return pytest.mark.parametrize("check", checks, ids=[check.id for check in checks])
+
+
+def _once(fn: Callable[[], Any]) -> Callable[[], Any]:
+    """``fn`` run at most once (checks of one plugin share an expensive run)."""
+    cache: list[Any] = []
+
+    def run() -> Any:
+        if not cache:
+            cache.append(fn())
+        return cache[0]
+
+    return run
+
+
 # --------------------------------------------------------------------------- environments
 
 
-def check_environment(env: Environment) -> None:
-    """Check an :class:`~pbrl_bench.Environment` instance.
+def environment_checks(env: Environment) -> Iterator[Check]:
+    """The rules of an :class:`~pbrl_bench.Environment` instance.
 
-    Checks the class attributes; that ``make_for_models()`` (``make()``
-    reduced to ``observation_key``) is a ``gymnasium.Env`` with the plugin's
-    spaces that replays exactly for a reset seed and a fixed action sequence;
-    the shapes of ``features`` ``(N, H, F)`` and ``reward`` ``(N, H)`` on
-    batched inputs; that ``generate_episodes`` is deterministic
-    for a seed and its episodes have ``len(observations) == len(actions) + 1
-    <= horizon + 1``; and, when ``tabular_mdp()`` is not ``None``, that the
-    exact MDP is a proper distribution consistent with the spaces, the horizon,
-    ``r_max`` and the rewards the true environment pays.
+    ``attributes``: the class attributes. ``make``: ``make_for_models()`` (``make()``
+    reduced to ``observation_key``) is a ``gymnasium.Env`` with the plugin's spaces
+    that replays exactly for a reset seed and a fixed action sequence. ``features``:
+    the shapes of ``features`` ``(N, H, F)`` and ``reward`` ``(N, H)`` on batched
+    inputs. ``episodes``: ``generate_episodes`` is deterministic for a seed and its
+    episodes have ``len(observations) == len(actions) + 1 <= horizon + 1``.
+    ``tabular-mdp`` (when ``tabular_mdp()`` is not ``None``): the exact MDP is a proper
+    distribution consistent with the spaces, the horizon, ``r_max`` and the rewards
+    the true environment pays along the episodes.
     """
-    label = f"environment {getattr(env, 'name', type(env).__name__)!r}"
-    _check_env_attributes(env, label)
-    _check_env_make(env, label)
-    _check_env_features(env, label)
-    episodes = _check_env_episodes(env, label)
-    mdp = env.tabular_mdp()
-    if mdp is not None:
-        _check_tabular_mdp(env, mdp, label, episodes)
+    label = f"environment {getattr(env, 'name', '') or type(env).__name__!r}"
+    name = getattr(env, "name", "") or type(env).__name__
+    episodes = _once(lambda: _check_env_episodes(env, label))
+    yield Check(name, "attributes", lambda: _check_env_attributes(env, label))
+    yield Check(name, "make", lambda: _check_env_make(env, label))
+    yield Check(name, "features", lambda: _check_env_features(env, label))
+    yield Check(name, "episodes", episodes)
+    if env.tabular_mdp() is not None:
+        mdp = env.tabular_mdp()
+        assert mdp is not None
+        yield Check(name, "tabular-mdp", lambda: _check_tabular_mdp(env, mdp, label, episodes()))
+
+
+def check_environment(env: Environment) -> None:
+    """Run every :func:`environment_checks` rule."""
+    _run_all(environment_checks(env))
 
 
 def _check_env_attributes(env: Environment, label: str) -> None:
-    for attr in ("name", "horizon", "r_max", "feature_dim", "feature_of", "dataset_variants"):
+    for attr in ("horizon", "r_max", "feature_dim", "feature_of", "dataset_variants"):
         _require(hasattr(env, attr), f"{label}: missing class attribute {attr!r}")
-    _require(isinstance(env.name, str) and env.name, f"{label}: name must be a non-empty str")
     for attr in ("horizon", "feature_dim"):
         value = getattr(env, attr)
         _require(
@@ -124,7 +185,7 @@ def _replay(gym_env: gym.Env, action_space: gym.Space, horizon: int, seed: int) 
     space = copy.deepcopy(action_space)
     space.seed(seed)
     obs, _ = gym_env.reset(seed=seed)
-    trace = [np.asarray(obs)]
+    trace: list[Any] = [np.asarray(obs)]
     for _ in range(horizon):
         obs, reward, terminated, truncated, _ = gym_env.step(space.sample())
         trace += [np.asarray(obs), float(reward)]
@@ -256,22 +317,6 @@ def _check_tabular_mdp(env: Environment, mdp: TabularMDP, label: str, episodes: 
 # --------------------------------------------------------------------------- strategies
 
 
-@contextlib.contextmanager
-def _registered(kind: str, factory: Callable) -> Iterator[str]:
-    """Register ``factory`` under a temporary name for the duration of the check.
-
-    :func:`pbrl_bench.run_trial` resolves plugins by name, so the (wrapped)
-    factory is added to the process-wide registry and removed afterwards.
-    """
-    plugins = registry.registry()[kind]
-    name = f"pbrl-bench-check/{getattr(factory, '__qualname__', type(factory).__name__)}"
-    plugins[name] = registry.PluginInfo(kind, name, factory, "pbrl_bench.testing", "0")
-    try:
-        yield name
-    finally:
-        plugins.pop(name, None)
-
-
 _RAISED = object()  # placeholder of a select() call that raised
 
 
@@ -313,65 +358,115 @@ def _check_select_calls(label: str, online: bool, calls: list[tuple[Any, int, An
                  f"{label}: online={online} strategy was handed a {type(context).__name__}")
 
 
-def check_strategy(
+def strategy_checks(
     factory: Callable,
-    env_name: str = "star-mdp",
+    env_name: str | None = None,
     budget: int = 8,
     seed: int = 0,
     batch_size: int = 3,
-) -> pd.DataFrame:
-    """Check an elicitation-strategy factory (usually an ``ElicitationStrategy`` subclass).
+) -> Iterator[Check]:
+    """The rules of an elicitation-strategy factory (usually an ``ElicitationStrategy`` subclass).
 
-    ``factory.online`` must be a bool. Two trials of ``budget`` queries on
-    ``env_name`` with the same ``seed`` run through :func:`pbrl_bench.run_trial`
-    (batches of ``batch_size``, so the last batch is smaller whenever
-    ``budget % batch_size``); every ``select(context, n_pairs)`` must return
-    ``PreferencePairs`` of exactly ``n_pairs``, the context must be an
-    ``OnlineContext`` iff the strategy is online, the curve must have
-    non-decreasing ``n_prefs`` ending at ``budget`` and finite scores, and the
-    two trials must ask the same queries and give identical curves (so a
-    strategy must draw its randomness from ``context.rng`` only). Returns the curve.
+    Two trials of ``budget`` queries with the same ``seed`` run through
+    :func:`pbrl_bench.run_trial` in batches of ``batch_size`` (so the last batch is
+    smaller whenever ``budget % batch_size``), on the toy chain with the toy plugins,
+    or on the installed environment ``env_name`` with its default plugins.
+    ``online-flag``: ``factory.online`` is a bool. ``trial-runs``: the trial finishes.
+    ``select-contract``: every ``select(context, n_pairs)`` returns ``PreferencePairs``
+    of exactly ``n_pairs`` and the context is an ``OnlineContext`` iff the strategy is
+    online. ``curve``: non-decreasing ``n_prefs`` ending at ``budget``, finite scores,
+    the right ``online`` column. ``budget``: the oracle logged ``budget`` queries.
+    ``reproducible``: the two trials ask the same queries and give identical curves
+    (a strategy draws its randomness from ``context.rng`` only).
     """
     label = f"strategy {getattr(factory, '__qualname__', factory)!r}"
+    name = getattr(factory, "__qualname__", str(factory))
     online = getattr(factory, "online", None)
-    _require(isinstance(online, bool), f"{label}: class attribute online must be a bool, "
-             f"got {online!r}")
-    curves, queries = [], []
-    for _ in range(2):
-        calls: list[tuple[Any, int, Any]] = []
-        with _registered("strategy", _recording(factory, calls)) as name, \
-                tempfile.TemporaryDirectory(prefix="pbrl-bench-check-") as trial_dir:
-            config = TrialConfig(env=env_name, strategy=name, budget=budget, seed=seed,
-                                 batch_size=batch_size)
-            try:
-                curve = run_trial(config, trial_dir=trial_dir)
-            except Exception as exc:
-                _check_select_calls(label, online, calls)
-                raise _fail(f"{label}: a {budget}-query trial on {env_name} raised "
-                            f"{type(exc).__name__}: {exc}") from exc
-            queries.append((Path(trial_dir) / "queries.jsonl").read_text().splitlines())
-        _check_select_calls(label, online, calls)
-        curves.append(curve)
-    curve = curves[0]
-    n_prefs = curve["n_prefs"].to_numpy()
-    _require(len(curve) > 0, f"{label}: the trial produced an empty curve")
-    _require((np.diff(n_prefs) >= 0).all(), f"{label}: n_prefs is not non-decreasing: {n_prefs}")
-    _require(n_prefs[-1] == budget, f"{label}: the curve ends at n_prefs={n_prefs[-1]}, "
-             f"not at the budget {budget}")
-    _require(np.isfinite(curve["score"].to_numpy(dtype=float)).all(),
-             f"{label}: the curve has non-finite scores")
-    _require((curve["online"] == online).all(),
-             f"{label}: the curve's online column is not {online}")
-    _require(len(queries[0]) == budget, f"{label}: the oracle logged {len(queries[0])} "
-             f"queries, not {budget}")
-    differ = [i + 1 for i, (a, b) in enumerate(zip(*queries, strict=True)) if a != b]
-    _require(not differ, f"{label}: two trials with seed {seed} asked different queries "
-             f"(first at query {differ[0] if differ else 0}); use context.rng for randomness")
-    cols = ["n_prefs", "score", "value", "stderr"]
-    _require(curves[0][cols].equals(curves[1][cols]),
-             f"{label}: two trials with seed {seed} gave different curves: "
-             f"scores {curves[0]['score'].tolist()} vs {curves[1]['score'].tolist()}")
-    return curve
+
+    def trials() -> list[tuple[pd.DataFrame | Exception, list[str], list[tuple[Any, int, Any]]]]:
+        runs = []
+        for _ in range(2):
+            calls: list[tuple[Any, int, Any]] = []
+            plugins: dict[str, Any] = {"strategy": _recording(factory, calls)}
+            fields: dict[str, Any] = {"env": env_name}
+            if env_name is None:
+                plugins = toy.toy_plugins(**plugins)
+                fields = {"env": toy.NAMES["environment"], "labeller": toy.NAMES["labeller"],
+                          "learner": toy.NAMES["learner"], "transition_model": toy.NAMES["model"]}
+            config = TrialConfig(strategy=f"check/{name}", budget=budget, seed=seed, batch_size=batch_size,
+                                 **fields)
+            with tempfile.TemporaryDirectory(prefix="pbrl-bench-check-") as trial_dir:
+                try:
+                    curve: pd.DataFrame | Exception = run_trial(config, trial_dir=trial_dir, plugins=plugins)
+                except Exception as exc:  # reported by the trial-runs rule
+                    curve = exc
+                queries = (Path(trial_dir) / "queries.jsonl").read_text().splitlines() \
+                    if (Path(trial_dir) / "queries.jsonl").exists() else []
+            runs.append((curve, queries, calls))
+        return runs
+
+    runs = _once(trials)
+    where = env_name or toy.NAMES["environment"]
+
+    def online_flag() -> None:
+        _require(isinstance(online, bool), f"{label}: class attribute online must be a bool, got {online!r}")
+
+    def select_contract() -> None:
+        online_flag()
+        _check_select_calls(label, bool(online), runs()[0][2])
+
+    def trial_runs() -> pd.DataFrame:
+        online_flag()
+        curve = runs()[0][0]
+        if isinstance(curve, Exception):
+            _check_select_calls(label, bool(online), runs()[0][2])
+            raise _fail(f"{label}: a {budget}-query trial on {where} raised {type(curve).__name__}: {curve}")
+        return curve
+
+    def curve_rule() -> pd.DataFrame:
+        curve = trial_runs()
+        n_prefs = curve["n_prefs"].to_numpy()
+        _require(len(curve) > 0, f"{label}: the trial produced an empty curve")
+        _require((np.diff(n_prefs) >= 0).all(), f"{label}: n_prefs is not non-decreasing: {n_prefs}")
+        _require(n_prefs[-1] == budget, f"{label}: the curve ends at n_prefs={n_prefs[-1]}, "
+                 f"not at the budget {budget}")
+        _require(np.isfinite(curve["score"].to_numpy(dtype=float)).all(),
+                 f"{label}: the curve has non-finite scores")
+        _require((curve["online"] == online).all(), f"{label}: the curve's online column is not {online}")
+        return curve
+
+    def budget_rule() -> None:
+        trial_runs()
+        logged = runs()[0][1]
+        _require(len(logged) == budget, f"{label}: the oracle logged {len(logged)} queries, not {budget}")
+
+    def reproducible() -> None:
+        (first, q1, _), (second, q2, _) = runs()
+        trial_runs()
+        _require(not isinstance(second, Exception), f"{label}: the second trial with seed {seed} raised {second}")
+        differ = [i + 1 for i, (a, b) in enumerate(zip(q1, q2)) if a != b]
+        _require(not differ and len(q1) == len(q2),
+                 f"{label}: two trials with seed {seed} asked different queries "
+                 f"(first at query {differ[0] if differ else min(len(q1), len(q2)) + 1}); "
+                 "use context.rng for randomness")
+        cols = ["n_prefs", "score", "value", "stderr"]
+        assert isinstance(first, pd.DataFrame) and isinstance(second, pd.DataFrame)
+        _require(first[cols].equals(second[cols]),
+                 f"{label}: two trials with seed {seed} gave different curves: "
+                 f"scores {first['score'].tolist()} vs {second['score'].tolist()}")
+
+    yield Check(name, "online-flag", online_flag)
+    yield Check(name, "select-contract", select_contract)
+    yield Check(name, "trial-runs", trial_runs)
+    yield Check(name, "curve", curve_rule)
+    yield Check(name, "budget", budget_rule)
+    yield Check(name, "reproducible", reproducible)
+
+
+def check_strategy(factory: Callable, env_name: str | None = None, budget: int = 8, seed: int = 0,
+                   batch_size: int = 3) -> pd.DataFrame:
+    """Run every :func:`strategy_checks` rule; returns the first trial's curve."""
+    return _run_all(strategy_checks(factory, env_name, budget, seed, batch_size))["curve"]
 
 
 # --------------------------------------------------------------------------- labellers
@@ -384,141 +479,280 @@ def _dummy_pairs(n: int) -> PreferencePairs:
     return PreferencePairs(batch, batch)
 
 
-def check_labeller(factory: Callable[..., Labeller]) -> None:
-    """Check a labeller factory (called with no arguments).
+def labeller_checks(factory: Callable[..., Labeller]) -> Iterator[Check]:
+    """The rules of a labeller factory (called with no arguments).
 
-    ``label(pairs, returns, rng)`` must give ``(N,)`` values in {0, 1}, the
-    same labels for the same ``rng`` seed, and prefer the higher of two
-    returns far apart (+100 vs −100) in at least 90% of 200 queries.
+    ``outcomes``: ``label(pairs, returns, rng)`` gives ``(N,)`` values in {0, 1}.
+    ``deterministic``: the same labels for the same ``rng`` seed. ``prefers-higher``:
+    the higher of two returns far apart (+100 vs −100) wins in at least 90% of 200 queries.
     """
     label = f"labeller {getattr(factory, '__qualname__', factory)!r}"
-    labeller = factory()
+    name = getattr(factory, "__qualname__", str(factory))
     n = 200
     pairs = _dummy_pairs(n)
     returns = np.random.default_rng(0).normal(scale=3.0, size=(n, 2))
-    outcomes = [
-        np.asarray(labeller.label(pairs, returns, np.random.default_rng(7))) for _ in range(2)
-    ]
-    _require(outcomes[0].shape == (n,), f"{label}: label() of {n} pairs has shape "
-             f"{outcomes[0].shape}, expected ({n},)")
-    _require(np.isin(outcomes[0], (0, 1)).all(),
-             f"{label}: label() returned values outside {{0, 1}}")
-    _require(np.array_equal(outcomes[0], outcomes[1]),
-             f"{label}: label() is not deterministic for the same rng seed")
-    first_better = np.random.default_rng(1).random(n) < 0.5
-    far = np.where(first_better[:, None], [100.0, -100.0], [-100.0, 100.0])
-    labels = np.asarray(labeller.label(pairs, far, np.random.default_rng(2)))
-    agreement = float((labels == first_better).mean())
-    _require(agreement >= 0.9, f"{label}: preferred the higher return (+100 vs -100) in only "
-             f"{agreement:.0%} of {n} queries; expected >= 90%")
+    outcomes = _once(lambda: [np.asarray(factory().label(pairs, returns, np.random.default_rng(7)))
+                              for _ in range(2)])
+
+    def shape() -> None:
+        first = outcomes()[0]
+        _require(first.shape == (n,), f"{label}: label() of {n} pairs has shape {first.shape}, expected ({n},)")
+        _require(np.isin(first, (0, 1)).all(), f"{label}: label() returned values outside {{0, 1}}")
+
+    def deterministic() -> None:
+        _require(np.array_equal(*outcomes()), f"{label}: label() is not deterministic for the same rng seed")
+
+    def prefers_higher() -> None:
+        first_better = np.random.default_rng(1).random(n) < 0.5
+        far = np.where(first_better[:, None], [100.0, -100.0], [-100.0, 100.0])
+        labels = np.asarray(factory().label(pairs, far, np.random.default_rng(2)))
+        agreement = float((labels == first_better).mean())
+        _require(agreement >= 0.9, f"{label}: preferred the higher return (+100 vs -100) in only "
+                 f"{agreement:.0%} of {n} queries; expected >= 90%")
+
+    yield Check(name, "outcomes", shape)
+    yield Check(name, "deterministic", deterministic)
+    yield Check(name, "prefers-higher", prefers_higher)
+
+
+def check_labeller(factory: Callable[..., Labeller]) -> None:
+    """Run every :func:`labeller_checks` rule."""
+    _run_all(labeller_checks(factory))
 
 
 # --------------------------------------------------------------------------- learners
 
 
-def _true_model(env: Environment, mdp: TabularMDP) -> TabularModel:
-    """A :class:`TabularModel` whose every ensemble member is the true MDP (u_T = 0)."""
-    S, A = mdp.n_states, mdp.n_actions
-    ensemble = TabularTransitionEnsemble(S, A, kind="counts", n_members=2)
-    ensemble.P_ = np.stack([mdp.P, mdp.P])
-    ensemble.mean_ = np.asarray(mdp.P)
-    ensemble.disagreement_ = np.zeros((S, A))
-    ensemble.init_ = np.asarray(mdp.init)
-    ensemble.terminal_ = mdp.terminal_mask
-    return TabularModel(ensemble, env.horizon, env.r_max, env.features, env.feature_of)
+def _true_model(env: Environment, mdp: TabularMDP) -> TableModel:
+    """The true MDP as an enumerable learned model (u_T = 0)."""
+    spec = model_spec(env)
+    return TableModel(np.asarray(mdp.P), np.asarray(mdp.init), mdp.terminal_mask,
+                      np.zeros((mdp.n_states, mdp.n_actions)), env.horizon, spec.featurize, spec.feature_of)
 
 
-def check_learner(
+def learner_checks(
     factory: Callable[..., PolicyLearner],
-    env_name: str = "star-mdp",
+    env_name: str | None = None,
     params: dict[str, Any] | None = None,
     tolerance: float = 0.0,
-) -> float:
-    """Check a policy-learner factory, built as ``factory(**params)``, on a tabular environment.
+) -> Iterator[Check]:
+    """The rules of a policy-learner factory, built as ``factory(**params)``, on an enumerable
+    environment (the toy chain, or the installed ``env_name``).
 
-    ``optimize`` must return a :class:`~pbrl_bench.Policy` in the learned
-    tabular model of a small dataset of ``env_name`` (and accept that policy
-    back as ``warm_start``), whose actions lie in the action space. Given the
-    *true* MDP as the model and the true reward table as the objective, the
-    policy must score at least ``100 - tolerance`` on the 0-100 scale
-    (``random`` = 0, ``pi-star`` = 100) in the true environment: exact learners
-    keep ``tolerance=0`` and must attain the optimal value of backward
-    induction (to 1e-9); approximate learners (e.g. SB3 PPO) pass the slack
-    they can promise with ``params`` such a check can afford. A
-    :class:`~pbrl_bench.TabularPolicy` is valued exactly; any other policy by
-    Monte Carlo (2000 episodes, three standard errors of slack). Returns that score.
+    ``supported-models``: ``supported_models`` is a non-empty tuple of capabilities that
+    includes ``EnumerableModel`` (the checks plan in enumerable models). ``policy``:
+    ``optimize`` returns a :class:`~pbrl_bench.Policy` in a count model of a small dataset
+    and accepts that policy back as ``warm_start``; its actions lie in the action space.
+    ``optimal``: given the *true* MDP as the model and the true reward as the objective,
+    the policy scores at least ``100 - tolerance`` (``random`` = 0, ``pi-star`` = 100) in
+    the true environment: exact learners keep ``tolerance=0`` and must attain backward
+    induction's value (to 1e-9); approximate ones pass the slack they can promise. A
+    :class:`~pbrl_bench.TabularPolicy` is valued exactly, any other policy by Monte Carlo
+    (2000 episodes, three standard errors of slack). The ``optimal`` check returns the score.
     """
-    label = f"learner {getattr(factory, '__qualname__', factory)!r}"
-    env: Environment = registry.environment(env_name)
-    mdp = env.tabular_mdp()
-    _require(mdp is not None, f"check_learner needs a tabular environment; {env_name!r} is not")
-    learner = factory(**(params or {}))
-    episodes = env.generate_episodes(_concrete_variant(env), seed=0)
-    offline = episodes_to_trajectories(episodes, env.horizon)
-    ensemble = TabularTransitionEnsemble(mdp.n_states, mdp.n_actions, kind="counts", seed=0)
-    ensemble.fit(offline)
-    model = TabularModel(ensemble, env.horizon, env.r_max, env.features, env.feature_of)
-    objective = model.objective(base=mdp.expected_reward(model.P), transition_coef=-0.5)
-    rng = np.random.default_rng(0)
-    policy = learner.optimize(model, objective, seed=0)
-    _require(isinstance(policy, Policy), f"{label}: optimize() returned "
-             f"{type(policy).__name__}, not a pbrl_bench.Policy")
-    policy = learner.optimize(model, objective, warm_start=policy, seed=1)
-    _require(isinstance(policy, Policy), f"{label}: optimize(warm_start=...) returned "
-             f"{type(policy).__name__}, not a pbrl_bench.Policy")
-    start = np.flatnonzero(mdp.init)[:1]
-    action = np.asarray(policy.act(start, 0, rng))
-    _require(action.shape[:1] == (1,) and env.action_space.contains(action[0]),
-             f"{label}: the policy's act() gave {action!r}, not one action of {env.action_space}")
+    from pbrl_bench.api.model import EnumerableModel
 
-    truth = _true_model(env, mdp)
-    policy = learner.optimize(truth, Objective(table=mdp.expected_reward()), seed=0)
-    _require(isinstance(policy, Policy), f"{label}: optimize() returned "
-             f"{type(policy).__name__}, not a pbrl_bench.Policy")
-    refs = reference_values(env)
-    if isinstance(policy, TabularPolicy):
-        value, slack = policy_value(mdp, policy.probs), 1e-9 * max(1.0, abs(refs.optimal))
-    else:
-        result = evaluate(env, policy, np.random.default_rng(0), episodes=2000)
-        value, slack = result.value, 3 * result.stderr
-    score = refs.score(value)
-    needed = 100.0 - tolerance - 100.0 * slack / (refs.optimal - refs.random)
-    _require(score >= needed,
-             f"{label}: in the true {env_name} MDP with the true reward the policy is worth "
-             f"{value:.6g} (score {score:.1f}), the optimum is {refs.optimal:.6g} "
-             f"(score 100; tolerance {tolerance:g})")
-    return score
+    label = f"learner {getattr(factory, '__qualname__', factory)!r}"
+    name = getattr(factory, "__qualname__", str(factory))
+
+    def environment() -> tuple[Environment, TabularMDP]:
+        env = registry.environment(env_name) if env_name else toy.ChainEnvironment()
+        if not env_name:
+            env.name = toy.NAMES["environment"]
+        mdp = env.tabular_mdp()
+        _require(mdp is not None, f"the learner checks need an enumerable environment; {env.name!r} is not")
+        assert mdp is not None
+        return env, mdp
+
+    def supported() -> None:
+        models = getattr(factory, "supported_models", ())
+        _require(isinstance(models, tuple) and models, f"{label}: supported_models must be a non-empty tuple")
+        _require(any(m in EnumerableModel.__mro__ for m in models),
+                 f"{label}: supported_models {models} excludes EnumerableModel, which these checks need")
+
+    def policy_rule() -> None:
+        supported()
+        env, mdp = environment()
+        learner = factory(**(params or {}))
+        offline = episodes_to_trajectories(env.generate_episodes(_concrete_variant(env), seed=0), env.horizon)
+        model = toy.CountsFamily().fit(offline, model_spec(env), seed=0)
+        objective = model.objective(base=TrueReward(step=lambda o, a, n, t: env.reward(o, a, n), table=mdp.R),
+                                    transition_coef=-0.5)
+        policy = learner.optimize(model, objective, seed=0)
+        _require(isinstance(policy, Policy), f"{label}: optimize() returned {type(policy).__name__}, "
+                 "not a pbrl_bench.Policy")
+        policy = learner.optimize(model, objective, warm_start=policy, seed=1)
+        _require(isinstance(policy, Policy), f"{label}: optimize(warm_start=...) returned "
+                 f"{type(policy).__name__}, not a pbrl_bench.Policy")
+        start = np.flatnonzero(mdp.init)[:1]
+        action = np.asarray(policy.act(start, 0, np.random.default_rng(0)))
+        _require(action.shape[:1] == (1,) and env.action_space.contains(action[0]),
+                 f"{label}: the policy's act() gave {action!r}, not one action of {env.action_space}")
+
+    def optimal() -> float:
+        supported()
+        env, mdp = environment()
+        policy = factory(**(params or {})).optimize(_true_model(env, mdp), Objective(table=mdp.expected_reward()),
+                                                    seed=0)
+        _require(isinstance(policy, Policy), f"{label}: optimize() returned {type(policy).__name__}, "
+                 "not a pbrl_bench.Policy")
+        refs = reference_values(env)
+        if isinstance(policy, TabularPolicy):
+            value, slack = policy_value(mdp, policy.probs), 1e-9 * max(1.0, abs(refs.optimal))
+        else:
+            result = evaluate(env, policy, np.random.default_rng(0), episodes=2000)
+            value, slack = result.value, 3 * result.stderr
+        score = refs.score(value)
+        needed = 100.0 - tolerance - 100.0 * slack / (refs.optimal - refs.random)
+        _require(score >= needed,
+                 f"{label}: in the true {env.name} MDP with the true reward the policy is worth "
+                 f"{value:.6g} (score {score:.1f}), the optimum is {refs.optimal:.6g} "
+                 f"(score 100; tolerance {tolerance:g})")
+        return score
+
+    yield Check(name, "supported-models", supported)
+    yield Check(name, "policy", policy_rule)
+    yield Check(name, "optimal", optimal)
+
+
+def check_learner(factory: Callable[..., PolicyLearner], env_name: str | None = None,
+                  params: dict[str, Any] | None = None, tolerance: float = 0.0) -> float:
+    """Run every :func:`learner_checks` rule; returns the score of the ``optimal`` rule."""
+    return _run_all(learner_checks(factory, env_name, params, tolerance))["optimal"]
 
 
 # --------------------------------------------------------------------------- suites
 
 
-def check_suite(path: str | Path) -> list[TrialConfig]:
-    """Check a suite file: it loads, expands, and every plugin name and parameter resolves.
-
-    Loads with :func:`pbrl_bench.experiment.suite.load_suite`, expands with
-    :func:`pbrl_bench.experiment.suite.expand`, checks every trial's dataset variant and
-    constructs its strategy, labeller and learner with the trial's parameters.
-    Returns the expanded trials.
+def suite_checks(path: str | Path) -> Iterator[Check]:
+    """The rules of a suite file. ``expands``: it loads
+    (:func:`~pbrl_bench.experiment.suite.load_suite`), expands
+    (:func:`~pbrl_bench.experiment.suite.expand`) to at least one trial, and every
+    trial's dataset variant and plugin names resolve. ``parameters``: every trial's
+    strategy, labeller and learner accept the trial's parameters. ``expands`` returns the trials.
     """
+    from pbrl_bench.experiment.defaults import resolve
     from pbrl_bench.experiment.suite import expand, load_suite
 
-    try:
-        trials = expand(load_suite(Path(path)))
-        for trial in trials:
-            check_variant(registry.environment(trial.env), trial.dataset)
-    except PbrlBenchError as exc:
-        raise _fail(f"suite {path}: {exc}") from exc
-    for trial in trials:
-        plugins = [("labeller", trial.labeller, trial.labeller_params),
-                   ("learner", trial.learner, trial.learner_params)]
-        if trial.kind == "elicitation":
-            plugins.append(("strategy", trial.strategy, trial.strategy_params))
-        for kind, name, params in plugins:
-            try:
-                registry.get(kind, name).factory(**params)
-            except Exception as exc:
-                raise _fail(f"suite {path}: {kind} {name!r} rejects {kind}_params {params!r}: "
-                            f"{type(exc).__name__}: {exc}") from exc
-    _require(trials, f"suite {path}: expands to no trials")
-    return trials
+    def expanded() -> list[TrialConfig]:
+        try:
+            trials = expand(load_suite(Path(path)))
+            for trial in trials:
+                check_variant(registry.environment(trial.env), trial.dataset)
+        except PbrlBenchError as exc:
+            raise _fail(f"suite {path}: {exc}") from exc
+        _require(trials, f"suite {path}: expands to no trials")
+        return trials
+
+    trials = _once(expanded)
+
+    def parameters() -> None:
+        for trial in trials():
+            settings = resolve(trial, registry.environment(trial.env))
+            plugins = [("labeller", settings.labeller, trial.labeller_params),
+                       ("learner", settings.learner, trial.learner_params)]
+            if trial.kind == "elicitation":
+                plugins.append(("strategy", trial.strategy, trial.strategy_params))
+            for kind, name, params in plugins:
+                try:
+                    registry.get(kind, name).factory(**params)
+                except Exception as exc:
+                    raise _fail(f"suite {path}: {kind} {name!r} rejects {kind}_params {params!r}: "
+                                f"{type(exc).__name__}: {exc}") from exc
+
+    yield Check(Path(path).stem, "expands", trials)
+    yield Check(Path(path).stem, "parameters", parameters)
+
+
+def check_suite(path: str | Path) -> list[TrialConfig]:
+    """Run every :func:`suite_checks` rule; returns the expanded trials."""
+    return _run_all(suite_checks(path))["expands"]
+
+
+# --------------------------------------------------------------------------- model families
+
+
+def model_checks(factory: Callable[..., Any], env: Environment | None = None) -> Iterator[Check]:
+    """The rules of a model-family factory (a :class:`~pbrl_bench.ModelFamily` subclass), on the
+    toy chain's data or on ``env``'s (an instance with a concrete dataset variant).
+
+    ``spaces``: ``observation_spaces`` and ``action_spaces`` are non-empty tuples of gymnasium
+    space classes that include the environment's. ``fit``: ``fit(data, spec, seed)`` returns a
+    :class:`~pbrl_bench.LearnedModel` of the environment's horizon, and two fits with one seed
+    agree on ``u_T``. ``u-t``: ``u_T`` of a batch of the data's (obs, action) has one finite,
+    non-negative value per row. ``simulate``: rollouts of uniformly random actions are
+    ``"simulated"`` trajectories of the horizon, starting at start observations of the data.
+    ``refit``: ``fit(..., previous=model)`` on the data returns a learned model.
+    """
+    from pbrl_bench.api.model import LearnedModel
+    from pbrl_bench.api.policy import UniformRandomPolicy
+
+    label = f"model family {getattr(factory, '__qualname__', factory)!r}"
+    name = getattr(factory, "__qualname__", str(factory))
+    target = env if env is not None else toy.ChainEnvironment()
+
+    def data() -> Trajectories:
+        episodes = target.generate_episodes(_concrete_variant(target), seed=0)
+        return episodes_to_trajectories(episodes, target.horizon, target.observation_key)
+
+    offline = _once(data)
+    fitted = _once(lambda: [factory().fit(offline(), model_spec(target), seed=3) for _ in range(2)])
+
+    def spaces() -> None:
+        for attr, space in (("observation_spaces", target.observation_space),
+                            ("action_spaces", target.action_space)):
+            kinds = getattr(factory(), attr, None)
+            _require(isinstance(kinds, tuple) and kinds and all(isinstance(k, type) for k in kinds),
+                     f"{label}: {attr} must be a non-empty tuple of gymnasium space classes, got {kinds!r}")
+            assert isinstance(kinds, tuple)
+            _require(isinstance(space, kinds), f"{label}: {attr} {kinds} excludes the check's {space}")
+
+    def batch() -> tuple[np.ndarray, np.ndarray]:
+        trajectories = offline()
+        mask = trajectories.mask
+        return trajectories.observations[:, :-1][mask][:16], trajectories.actions[mask][:16]
+
+    def fit() -> None:
+        spaces()
+        first, second = fitted()
+        _require(isinstance(first, LearnedModel), f"{label}: fit() returned {type(first).__name__}, "
+                 "not a pbrl_bench.LearnedModel")
+        _require(first.horizon == target.horizon, f"{label}: the model's horizon {first.horizon} is not "
+                 f"the environment's {target.horizon}")
+        obs, actions = batch()
+        _require(np.array_equal(first.u_T(obs, actions), second.u_T(obs, actions)),
+                 f"{label}: two fits with the same seed disagree on u_T")
+
+    def u_t() -> None:
+        fit()
+        obs, actions = batch()
+        u = np.asarray(fitted()[0].u_T(obs, actions))
+        _require(u.shape == (len(obs),), f"{label}: u_T of {len(obs)} steps has shape {u.shape}")
+        _require(np.isfinite(u).all() and (u >= 0).all(), f"{label}: u_T must be finite and >= 0")
+
+    def simulate() -> None:
+        fit()
+        rollouts = fitted()[0].simulate(UniformRandomPolicy(target.action_space), 8, np.random.default_rng(0))
+        _require(isinstance(rollouts, Trajectories) and len(rollouts) == 8 and rollouts.source == "simulated",
+                 f"{label}: simulate(policy, 8, rng) must return 8 'simulated' Trajectories")
+        _require(rollouts.horizon == target.horizon, f"{label}: simulated horizon {rollouts.horizon} is not "
+                 f"{target.horizon}")
+        starts = {np.asarray(o).tobytes() for o in offline().observations[:, 0]}
+        _require(all(np.asarray(o).tobytes() in starts for o in rollouts.observations[:, 0]),
+                 f"{label}: a simulated rollout starts outside the data's start observations")
+
+    def refit() -> None:
+        fit()
+        again = factory().fit(offline(), model_spec(target), seed=3, previous=fitted()[0])
+        _require(isinstance(again, LearnedModel), f"{label}: a refit returned {type(again).__name__}")
+
+    yield Check(name, "spaces", spaces)
+    yield Check(name, "fit", fit)
+    yield Check(name, "u-t", u_t)
+    yield Check(name, "simulate", simulate)
+    yield Check(name, "refit", refit)
+
+
+def check_model(factory: Callable[..., Any], env: Environment | None = None) -> None:
+    """Run every :func:`model_checks` rule."""
+    _run_all(model_checks(factory, env))

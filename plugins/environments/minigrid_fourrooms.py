@@ -142,7 +142,7 @@ class ShortestPathPolicy(Policy):
 
 
 class MiniGridFourRooms(Environment):
-    """MiniGrid-FourRooms (ENVIRONMENTS.md §4) on the compact state.
+    """MiniGrid-FourRooms (docs/environments.md) on the compact state.
 
     Datasets: ``d4rl`` (ε-noisy shortest paths to random target cells, a new
     target whenever one is reached, episodes until ``D4RL_TRANSITIONS``

@@ -1,6 +1,6 @@
 """Sepsis simulator (Oberst & Sontag 2019, branch ``sim-v2``): 1440 states, 8 actions, 20 decisions.
 
-Re-implemented from the facts of ENVIRONMENTS.md §3; the readings chosen where
+Re-implemented from the published simulator (docs/environments.md); the readings chosen where
 those facts leave room are in ``SEPSIS.md`` beside this module.
 
 State index ``s = diabetic·720 + hr·240 + sysbp·80 + oxy·40 + glu·8 + abx·4 + vaso·2 + vent``

@@ -21,7 +21,7 @@ from pbrl_bench_plugins.environments.minigrid_fourrooms import (
     free_cells,
     step_compact,
 )
-from pbrl_bench_plugins.models.factored import FactoredTransitionEnsemble
+from pbrl_bench_plugins.models.factored import FactoredTransitionEnsemble, transitions_of
 from pbrl_bench_plugins.models.factored_model import FactoredEnsembleModel
 
 ENV = pbrl_bench.environments()["minigrid-fourrooms"]
@@ -122,6 +122,9 @@ def test_generation_is_deterministic_given_the_seed():
     assert not all(np.array_equal(x.observations["state"], y.observations["state"]) for x, y in zip(a, c))
 
 
+OPTIONS = ENV.defaults["model_options"]
+
+
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory):
     return tmp_path_factory.mktemp("models")
@@ -129,7 +132,7 @@ def cache(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def fitted(expert, cache):
-    return FactoredTransitionEnsemble(NVEC, 3, joint=((0, 1),), steps=1500, seed=0).fit(expert, cache_dir=cache)
+    return FactoredTransitionEnsemble(NVEC, 3, **OPTIONS, steps=1500, seed=0).fit(expert, cache_dir=cache)
 
 
 def test_factored_model_predicts_held_out_transitions(fitted):
@@ -137,9 +140,21 @@ def test_factored_model_predicts_held_out_transitions(fitted):
     assert accuracy["next_obs"] > 0.97 and accuracy["end"] > 0.9
 
 
+def test_the_learned_model_ends_episodes_at_the_goal(fitted, expert):
+    """On the data's goal-reaching transitions the model's end probability is near 1, and near 0
+    elsewhere (the end network sees the state entered and the agent's offset from the goal)."""
+    held_out = load_offline(ENV, "expert", 1)
+    rate = fitted.accuracy(held_out)["end_rate"]
+    obs, actions, next_obs, ends = transitions_of(held_out)
+    _, end_p = fitted.predict(obs, actions)
+    assert ends.sum() > 500
+    assert rate > 0.9, f"mean end probability on goal-reaching transitions {rate:.3f}"
+    assert end_p.mean(axis=0)[~ends].mean() < 0.02
+
+
 def test_factored_fit_is_deterministic_and_cached(fitted, expert, cache):
-    again = FactoredTransitionEnsemble(NVEC, 3, joint=((0, 1),), steps=1500, seed=0).fit(expert)
-    cached = FactoredTransitionEnsemble(NVEC, 3, joint=((0, 1),), steps=1500, seed=0).fit(expert, cache_dir=cache)
+    again = FactoredTransitionEnsemble(NVEC, 3, **OPTIONS, steps=1500, seed=0).fit(expert)
+    cached = FactoredTransitionEnsemble(NVEC, 3, **OPTIONS, steps=1500, seed=0).fit(expert, cache_dir=cache)
     assert len(list(cache.glob("*.pt"))) == 1
     for p, q, r in zip(fitted.params_, again.params_, cached.params_):
         np.testing.assert_array_equal(p.numpy(), q.numpy())
@@ -150,9 +165,10 @@ def test_u_t_is_larger_off_the_data(fitted, expert):
     seen = expert.observations[:, :-1][expert.mask][:500]
     seen_actions = expert.actions[expert.mask][:500]
     u_seen = fitted.disagreement(seen, seen_actions)
-    goal_on_agent = seen.copy()
-    goal_on_agent[:, 3:] = seen[:, :2]  # a decision taken standing on the goal never happens
-    assert np.median(fitted.disagreement(goal_on_agent, seen_actions)) > 5 * np.median(u_seen)
+    in_wall = seen.copy()
+    walls = np.argwhere(~free_cells()[1:-1, 1:-1]) + 1  # interior walls: no data stands there
+    in_wall[:, :2] = walls[np.arange(len(seen)) % len(walls)]
+    assert np.median(fitted.disagreement(in_wall, seen_actions)) > 2 * np.median(u_seen)  # 3.0x at seed 0
 
 
 def test_factored_model_rejects_jumps():
@@ -171,6 +187,10 @@ class TrueDynamics(FactoredTransitionEnsemble):
         moves = np.eye(3)[(nxt - obs + 1) % self.nvec]
         ends = ((nxt[:, 0] == nxt[:, 3]) & (nxt[:, 1] == nxt[:, 4])).astype(float)
         return np.stack([moves, moves]), np.stack([ends, ends])
+
+    def end_probability(self, next_obs):
+        ends = ((next_obs[:, 0] == next_obs[:, 3]) & (next_obs[:, 1] == next_obs[:, 4])).astype(float)
+        return np.stack([ends, ends])
 
 
 def true_model(expert) -> FactoredEnsembleModel:

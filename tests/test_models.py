@@ -144,10 +144,99 @@ def test_u_p_is_the_max_pairwise_gap_of_member_probabilities():
 
 
 def test_untrained_reward_members_disagree_and_fit_restarts_from_init():
-    ensemble = RewardEnsemble(5, kind="linear", seed=0)
+    ensemble = RewardEnsemble(5, kind="linear", seed=0, refit="restart")
     before = ensemble.step_rewards(np.eye(5, dtype=np.float32))
     assert reward_uncertainty(before).min() > 0
     data = preferences()
     a = ensemble.fit(*data, np.random.default_rng(1)).step_rewards(np.eye(5, dtype=np.float32))
     b = ensemble.fit(*data, np.random.default_rng(1)).step_rewards(np.eye(5, dtype=np.float32))
     np.testing.assert_array_equal(a, b)
+
+
+FAR = np.eye(8, dtype=np.float32)[4:]  # one-hot states 4..7: in no preference of `near_preferences`
+
+
+def near_preferences(n: int, seed: int = 0):
+    """Length-3 sequences of states 0..3 only (of 8), labelled by the return under 0, 1, 2, 3."""
+    rng = np.random.default_rng(seed)
+    s1, s2 = rng.integers(0, 4, (n, 3)), rng.integers(0, 4, (n, 3))
+    eye, mask = np.eye(8, dtype=np.float32), np.ones((n, 3), bool)
+    return eye[s1], mask, eye[s2], mask, (s1.sum(1) > s2.sum(1)).astype(np.int64)
+
+
+def far_changes(refit: str, seed: int = 0) -> float:
+    """Mean |change| of the member rewards of FAR over 4 refits that each add one preference."""
+    data = near_preferences(24, seed)
+    ensemble = RewardEnsemble(8, kind="mlp", scale=20.0, seed=seed, refit=refit)
+    rng = np.random.default_rng(seed)
+    before = ensemble.fit(*(a[:20] for a in data), rng).step_rewards(FAR)
+    changes = []
+    for n in range(21, 25):
+        after = ensemble.fit(*(a[:n] for a in data), rng).step_rewards(FAR)
+        changes.append(np.abs(after - before).mean())
+        before = after
+    return float(np.mean(changes))
+
+
+def test_warm_refits_move_unconstrained_rewards_much_less_than_restarts():
+    restart, warm = far_changes("restart"), far_changes("warm")
+    assert restart > 0.3  # a new bootstrap and a fresh start move them by a sizeable part of the prior
+    assert warm < 0.5 * restart, (warm, restart)
+
+
+def test_bootstrap_weights_of_old_preferences_are_kept_when_new_ones_arrive():
+    data = near_preferences(12)
+    ensemble = RewardEnsemble(8, kind="mlp", steps=5, seed=0)
+    rng = np.random.default_rng(0)
+    ensemble.fit(*(a[:8] for a in data), rng)
+    old = ensemble.weights_.copy()
+    assert old.shape == (5, 8) and ensemble.n_seen == 8
+    ensemble.fit(*data, rng)
+    assert ensemble.weights_.shape == (5, 12)
+    np.testing.assert_array_equal(ensemble.weights_[:, :8], old)
+    ensemble.fit(*data, rng)  # the same preferences again: nothing new is drawn
+    assert ensemble.weights_.shape == (5, 12)
+    np.testing.assert_array_equal(ensemble.weights_[:, :8], old)
+
+
+@pytest.mark.parametrize("refit", ["warm", "restart"])
+def test_a_warm_refit_continues_from_the_previous_fit_and_a_restart_from_the_init(refit):
+    data = near_preferences(12)
+    ensemble = RewardEnsemble(8, kind="mlp", steps=50, seed=0, refit=refit)
+    init = ensemble.step_rewards(FAR)
+    fitted = ensemble.fit(*(a[:8] for a in data), np.random.default_rng(0)).step_rewards(FAR)
+    assert np.abs(fitted - init).max() > 0.1
+    ensemble.steps = 0  # a refit with no Adam steps shows where it starts from
+    start = ensemble.fit(*data, np.random.default_rng(0)).step_rewards(FAR)
+    np.testing.assert_array_equal(start, fitted if refit == "warm" else init)
+
+
+def test_a_fit_on_preferences_that_do_not_extend_the_seen_ones_starts_over():
+    data, other = near_preferences(12, seed=0), near_preferences(10, seed=1)
+    reused = RewardEnsemble(8, kind="mlp", steps=20, seed=0)
+    reused.fit(*data, np.random.default_rng(0))
+    fresh = RewardEnsemble(8, kind="mlp", steps=20, seed=0)
+    a = reused.fit(*other, np.random.default_rng(3))
+    b = fresh.fit(*other, np.random.default_rng(3))
+    np.testing.assert_array_equal(a.weights_, b.weights_)
+    np.testing.assert_array_equal(a.step_rewards(FAR), b.step_rewards(FAR))
+
+
+@pytest.mark.parametrize("refit", ["warm", "restart"])
+def test_reward_refits_are_deterministic_given_the_rng(refit):
+    data = near_preferences(12)
+
+    def sequence(rng_seed: int) -> np.ndarray:
+        ensemble = RewardEnsemble(8, kind="mlp", steps=30, seed=0, refit=refit)
+        rng = np.random.default_rng(rng_seed)
+        for n in (4, 8, 12):
+            ensemble.fit(*(a[:n] for a in data), rng)
+        return ensemble.step_rewards(np.eye(8, dtype=np.float32))
+
+    np.testing.assert_array_equal(sequence(1), sequence(1))
+    assert not np.array_equal(sequence(1), sequence(2))
+
+
+def test_an_unknown_refit_mode_is_refused():
+    with pytest.raises(ValueError, match="refit"):
+        RewardEnsemble(8, refit="cold")  # type: ignore[arg-type]

@@ -163,7 +163,8 @@ class MiniGridFourRooms(Environment):
     evaluation_episodes = 800
     defaults = {
         "batch_size": 10, "lambda_T": 1.0, "transition_model": "factored",
-        "model_options": {"joint": ((0, 1),)}, "labeller": "bradley-terry", "learner": "factored-dp",
+        "model_options": {"joint": ((0, 1),), "relative": ((0, 3), (1, 4))},
+        "labeller": "bradley-terry", "learner": "factored-dp",
     }
 
     @property

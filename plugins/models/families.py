@@ -59,7 +59,9 @@ class MLP(_Tabular):
 class Factored(ModelFamily):
     """A :class:`FactoredTransitionEnsemble`: ``steps`` minibatch Adam steps from scratch (cached),
     ``refit_steps`` when continuing from the previous model. ``spec.options["joint"]``: groups of
-    factors whose joint value is also an input (e.g. ``((0, 1),)``, the agent's cell)."""
+    factors whose joint value is also an input (e.g. ``((0, 1),)``, the agent's cell);
+    ``spec.options["relative"]``: pairs of factors whose difference the end network sees
+    (e.g. ``((0, 3), (1, 4))``, the agent's offset from the goal)."""
 
     observation_spaces: ClassVar[tuple[type[gym.Space], ...]] = (gym.spaces.MultiDiscrete,)
     action_spaces: ClassVar[tuple[type[gym.Space], ...]] = (gym.spaces.Discrete,)
@@ -72,7 +74,8 @@ class Factored(ModelFamily):
         steps = self.steps if previous is None else self.refit_steps
         ensemble = FactoredTransitionEnsemble(
             spec.observation_space.nvec, int(spec.action_space.n),  # type: ignore[attr-defined]
-            joint=spec.options.get("joint", ()), steps=steps, seed=seed,
+            joint=spec.options.get("joint", ()), relative=spec.options.get("relative", ()), steps=steps,
+            seed=seed,
         )
         if isinstance(previous, FactoredEnsembleModel):
             ensemble.fit(data, warm_start=previous.ensemble)

@@ -24,15 +24,17 @@ class Spy(Labeller):
         return (returns[:, 0] > returns[:, 1]).astype(int)
 
 
-def star_batch(paths: list[list[int]], source: str = "offline") -> Trajectories:
-    """Star MDP trajectories visiting ``paths`` (each 5 states, 4 decisions of action 0)."""
-    obs = np.asarray(paths)
-    return Trajectories(obs, np.zeros((len(paths), 4), np.int64), np.full(len(paths), 4), source)
-
-
 # returns: s2 pays 6, s4 pays 10, s3 pays -1 (each decision is taken in the state it pays)
-GOOD = [0, 1, 2, 2, 2]  # 0 + 0 + 6 + 6 = 12
-BAD = [0, 1, 3, 3, 3]  # 0 + 0 - 1 - 1 = -2
+GOOD = [0, 1, 2, 2, 2]  # 0 + 0 + 6 + 6 = 12, actions 0 0 0 0
+BAD = [0, 1, 3, 3, 3]  # 0 + 0 - 1 - 1 = -2, actions 0 3 0 0 (a3 moves s1 to s3)
+ACTIONS = {tuple(GOOD): [0, 0, 0, 0], tuple(BAD): [0, 3, 0, 0]}
+
+
+def star_batch(paths: list[list[int]], source: str = "offline") -> Trajectories:
+    """Star MDP trajectories visiting ``paths`` (each 5 states, 4 decisions), by feasible actions."""
+    obs = np.asarray(paths)
+    actions = np.asarray([ACTIONS.get(tuple(p), [0, 0, 0, 0]) for p in paths])
+    return Trajectories(obs, actions, np.full(len(paths), 4), source)
 
 
 def pairs_of(n: int, first_source="offline", second_source="offline") -> PreferencePairs:
@@ -120,3 +122,59 @@ def test_trial_n_prefs_is_the_oracle_count(tmp_path):
     assert curve["n_prefs"].tolist() == [0, 3, 6, 7]
     lines = (tmp_path / "queries.jsonl").read_text().splitlines()
     assert len(lines) == 7
+
+
+def test_an_infeasible_step_is_never_scored():
+    """s1 --a0--> s3 is impossible in the Star MDP (a0 leads to s2 or stays): the trajectory is
+    scored up to that step only, and the log says why."""
+    impossible = Trajectories(np.array([[0, 1, 3, 3, 3]]), np.zeros((1, 4), np.int64), np.array([4]), "simulated")
+    oracle, spy = make_oracle(4)
+    oracle.label(PreferencePairs(impossible, star_batch([GOOD])))
+    assert spy.calls[-1][0, 0] == 0.0  # s0, s1 pay nothing; the -1s after the jump are not paid
+    entry = oracle.log[-1]
+    assert entry["first_scored_decisions"] == 1 and entry["first_cut"] == "infeasible decision 2"
+    assert entry["second_cut"] is None and entry["second_scored_decisions"] == 4
+    assert oracle.scored(PreferencePairs(impossible, impossible)).first.lengths.tolist() == [1]
+
+
+MINIGRID = pbrl_bench.environments()["minigrid-fourrooms"]
+
+
+def test_a_simulated_trajectory_through_the_goal_pays_at_most_one_real_return():
+    """A model rollout that reaches the MiniGrid goal and stays on it is cut at the goal: the
+    oracle pays at most what one real trajectory can earn (< 1), never the goal reward per step."""
+    goal = (3, 1)
+    path = [(1, 1, 0), (2, 1, 0), (3, 1, 0)] + [(3, 1, 0)] * 8  # east, east onto the goal, then sit
+    obs = np.array([[x, y, d, *goal] for x, y, d in path])[None]
+    actions = np.full((1, len(path) - 1), 2)  # forward: into the wall beyond the goal
+    sitting = Trajectories(obs, actions, np.array([len(path) - 1]), "simulated")
+    oracle = Oracle(MINIGRID, Spy(), 2, np.random.default_rng(0))
+    oracle.label(PreferencePairs(sitting, sitting))
+    paid = oracle.log[-1]["first_return"]
+    assert paid == pytest.approx(1 - 0.9 * 2 / 100) and paid < 1.0
+    assert oracle.log[-1]["first_cut"] == "true end after decision 2"
+
+
+def test_labellers_call_exact_ties_equal():
+    labellers = pbrl_bench.labellers()
+    returns = np.array([[1.0, 1.0], [2.0, 0.0], [0.0, 2.0]])
+    pairs = pairs_of(3)
+    assert labellers["deterministic"]().label(pairs, returns, np.random.default_rng(0)).tolist() == [0.5, 1, 0]
+    soft = labellers["bradley-terry"](beta=100.0, ties="equal").label(pairs, returns, np.random.default_rng(0))
+    assert soft.tolist() == [0.5, 1, 0]
+    with pytest.raises(PbrlBenchError, match="ties must be one of sample, equal"):
+        labellers["deterministic"](ties="never")
+
+
+def test_the_oracle_accepts_soft_labels_and_rejects_others():
+    class Half(Labeller):
+        def label(self, pairs, returns, rng):
+            return np.full(len(returns), 0.5)
+
+    class Third(Labeller):
+        def label(self, pairs, returns, rng):
+            return np.full(len(returns), 1 / 3)
+
+    assert Oracle(STAR, Half(), 4, np.random.default_rng(0)).label(pairs_of(2)).tolist() == [0.5, 0.5]
+    with pytest.raises(PbrlBenchError, match="outside {0, 0.5, 1}"):
+        Oracle(STAR, Third(), 4, np.random.default_rng(0)).label(pairs_of(2))

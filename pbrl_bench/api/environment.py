@@ -80,6 +80,31 @@ class Environment(ABC):
         """True reward of each step, shape (...). With ``time_dependent_reward`` it is
         called as ``reward(obs, actions, next_obs, t=t)``, ``t`` (...) the decision index."""
 
+    def _step_shape(self, next_obs: np.ndarray) -> tuple[int, ...]:
+        """The batch shape (...) of an array of observations (..., *obs_shape)."""
+        ndim = np.ndim(next_obs) - len(self.observation_space.shape or ())
+        return tuple(np.shape(next_obs)[:ndim])
+
+    def terminal(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
+        """(...) bool: the true dynamics end the episode on this step (ground truth; the oracle
+        never scores a trajectory past it). Default: entering a terminal state of the exact MDP,
+        and never for an environment without one."""
+        mdp = self.tabular_mdp()
+        if mdp is None:
+            return np.zeros(self._step_shape(next_obs), bool)
+        return np.asarray(mdp.terminal_mask[np.asarray(next_obs, dtype=int)])
+
+    def feasible(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
+        """(...) bool: the true dynamics can take this step (ground truth; the oracle scores a
+        trajectory only up to its first infeasible step). Default: ``P[s, a, s'] > 0`` of the
+        exact MDP, and always for an environment without one (override it where a learned model
+        can simulate what the true dynamics cannot)."""
+        mdp = self.tabular_mdp()
+        if mdp is None:
+            return np.ones(self._step_shape(next_obs), bool)
+        s, a, s_next = (np.asarray(x, dtype=int) for x in (obs, actions, next_obs))
+        return np.asarray(mdp.P[s, a, s_next] > 0)
+
     def tabular_mdp(self) -> TabularMDP | None:
         """The exact MDP with the true reward, or ``None`` when states are not enumerable."""
         return None

@@ -21,4 +21,5 @@ class Labeller(ABC):
     def label(
         self, pairs: PreferencePairs, returns: np.ndarray, rng: np.random.Generator
     ) -> np.ndarray:
-        """-> (N,) int in {0, 1}: 1 when ``pairs.first[i]`` is preferred."""
+        """-> (N,) in {0, 0.5, 1}: 1 when ``pairs.first[i]`` is preferred, 0 when ``pairs.second[i]``
+        is, 0.5 when they are equal (the reward fit uses 0.5 as a soft label)."""

@@ -250,8 +250,9 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[
                 f"strategy {config.strategy!r} returned {got}; {n_pairs} PreferencePairs were asked"
             )
         labels.append(oracle.label(pairs, round_index))
-        firsts.append(pairs.first)
-        seconds.append(pairs.second)
+        judged = oracle.scored(pairs)  # the trajectories as far as the labels judged them
+        firsts.append(judged.first)
+        seconds.append(judged.second)
         first = Trajectories.concatenate(firsts)
         second = Trajectories.concatenate(seconds)
         rewards.fit(

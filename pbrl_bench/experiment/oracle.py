@@ -24,12 +24,53 @@ def true_returns(env: Environment, trajectories: Trajectories) -> np.ndarray:
     return (steps * trajectories.mask).sum(axis=1)
 
 
+def _truncate(trajectories: Trajectories, lengths: np.ndarray) -> Trajectories:
+    """``trajectories`` cut to ``lengths`` (N,) decisions, padded again by repetition."""
+    obs, actions = trajectories.observations.copy(), trajectories.actions.copy()
+    for i in np.flatnonzero(lengths < trajectories.lengths):
+        n = int(lengths[i])
+        obs[i, n + 1 :] = obs[i, n]
+        if n:
+            actions[i, n:] = actions[i, n - 1]
+    return Trajectories(obs, actions, lengths, trajectories.source)
+
+
+def admissible(env: Environment, trajectories: Trajectories) -> tuple[Trajectories, list[str | None]]:
+    """The part of each trajectory the true dynamics could produce, and why each was cut.
+
+    A trajectory is cut before its first step that ``env.feasible`` rejects, and
+    after its first step that ``env.terminal`` ends (nothing is scored past a true
+    end). Returns the cut batch and per trajectory ``None`` or the reason, e.g.
+    ``"infeasible decision 3"`` or ``"true end after decision 5"`` (1-based).
+    """
+    obs, mask = trajectories.observations, trajectories.mask
+    steps = (obs[:, :-1], trajectories.actions, obs[:, 1:])
+    bad = ~np.asarray(env.feasible(*steps), bool) & mask
+    end = np.asarray(env.terminal(*steps), bool) & mask
+    horizon = trajectories.horizon
+    first_bad = np.where(bad.any(axis=1), bad.argmax(axis=1), horizon)
+    first_end = np.where(end.any(axis=1), end.argmax(axis=1) + 1, horizon)
+    lengths = np.minimum(trajectories.lengths, np.minimum(first_bad, first_end))
+    reasons: list[str | None] = []
+    for i, n in enumerate(lengths):
+        if n == trajectories.lengths[i]:
+            reasons.append(None)
+        elif n == first_end[i]:
+            reasons.append(f"true end after decision {n}")
+        else:
+            reasons.append(f"infeasible decision {n + 1}")
+    return _truncate(trajectories, lengths), reasons
+
+
 class Oracle:
     """Counts and caps preference queries and logs each one with its provenance.
 
     ``n_queries`` is the count every table reports as ``N_p``. Asking for
     more than ``budget`` labels in total raises :class:`BudgetExceededError`
-    and labels nothing.
+    and labels nothing. Each trajectory is scored (and shown to the labeller)
+    only as far as the true dynamics could have produced it (:func:`admissible`);
+    :meth:`scored` gives the pairs as they were judged, for the reward fit.
+    Labels are 1 (first preferred), 0 (second) or 0.5 (equal).
     """
 
     def __init__(self, env: Environment, labeller: Labeller, budget: int, rng: np.random.Generator):
@@ -43,20 +84,22 @@ class Oracle:
         return self.budget - self.n_queries
 
     def label(self, pairs: PreferencePairs, round_index: int = 0) -> np.ndarray:
-        """-> (N,) int labels, 1 when ``pairs.first[i]`` is preferred."""
+        """-> (N,) float labels: 1 when ``pairs.first[i]`` is preferred, 0 when ``pairs.second[i]``,
+        0.5 when they are judged equal."""
         n = len(pairs)
         if n > self.remaining:
             raise BudgetExceededError(
                 f"query {self.n_queries + n} exceeds the budget of {self.budget} preferences "
                 f"({self.remaining} left, {n} asked)"
             )
-        returns = np.stack([true_returns(self._env, pairs.first), true_returns(self._env, pairs.second)], 1)
-        labels = np.asarray(self._labeller.label(pairs, returns, self._rng))
-        if labels.shape != (n,) or not np.isin(labels, (0, 1)).all():
+        (first, first_cut), (second, second_cut) = (admissible(self._env, t) for t in (pairs.first, pairs.second))
+        judged = PreferencePairs(first, second)
+        returns = np.stack([true_returns(self._env, first), true_returns(self._env, second)], 1)
+        labels = np.asarray(self._labeller.label(judged, returns, self._rng), dtype=float)
+        if labels.shape != (n,) or not np.isin(labels, (0.0, 0.5, 1.0)).all():
             raise PbrlBenchError(
-                f"labeller returned {labels.shape} labels outside {{0, 1}}; expected ({n},) of 0/1"
+                f"labeller returned {labels.shape} labels outside {{0, 0.5, 1}}; expected ({n},) of 0, 0.5 or 1"
             )
-        labels = labels.astype(np.int64)
         for i in range(n):
             self.log.append(
                 {
@@ -66,13 +109,22 @@ class Oracle:
                     "second_source": pairs.second.source,
                     "first": _describe(self._env, pairs.first, i),
                     "second": _describe(self._env, pairs.second, i),
+                    "first_scored_decisions": int(first.lengths[i]),
+                    "second_scored_decisions": int(second.lengths[i]),
+                    "first_cut": first_cut[i],
+                    "second_cut": second_cut[i],
                     "first_return": float(returns[i, 0]),
                     "second_return": float(returns[i, 1]),
-                    "label": int(labels[i]),
+                    "label": float(labels[i]),
                 }
             )
         self.n_queries += n
         return labels
+
+    def scored(self, pairs: PreferencePairs) -> PreferencePairs:
+        """``pairs`` as the oracle judges them: each trajectory cut where the true dynamics could
+        not have continued it (pure; no query is counted)."""
+        return PreferencePairs(admissible(self._env, pairs.first)[0], admissible(self._env, pairs.second)[0])
 
 
 def _describe(env: Environment, trajectories: Trajectories, i: int) -> dict[str, Any]:

@@ -482,7 +482,7 @@ def _dummy_pairs(n: int) -> PreferencePairs:
 def labeller_checks(factory: Callable[..., Labeller]) -> Iterator[Check]:
     """The rules of a labeller factory (called with no arguments).
 
-    ``outcomes``: ``label(pairs, returns, rng)`` gives ``(N,)`` values in {0, 1}.
+    ``outcomes``: ``label(pairs, returns, rng)`` gives ``(N,)`` values in {0, 0.5, 1}.
     ``deterministic``: the same labels for the same ``rng`` seed. ``prefers-higher``:
     the higher of two returns far apart (+100 vs −100) wins in at least 90% of 200 queries.
     """
@@ -497,7 +497,8 @@ def labeller_checks(factory: Callable[..., Labeller]) -> Iterator[Check]:
     def shape() -> None:
         first = outcomes()[0]
         _require(first.shape == (n,), f"{label}: label() of {n} pairs has shape {first.shape}, expected ({n},)")
-        _require(np.isin(first, (0, 1)).all(), f"{label}: label() returned values outside {{0, 1}}")
+        _require(np.isin(first, (0.0, 0.5, 1.0)).all(),
+                 f"{label}: label() returned values outside {{0, 0.5, 1}}")
 
     def deterministic() -> None:
         _require(np.array_equal(*outcomes()), f"{label}: label() is not deterministic for the same rng seed")

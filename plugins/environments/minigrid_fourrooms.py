@@ -199,6 +199,19 @@ class MiniGridFourRooms(Environment):
         at_goal = (s[..., 0] == s[..., 3]) & (s[..., 1] == s[..., 4])
         return np.where(at_goal, 1.0 - 0.9 * (np.asarray(t) + 1) / MAX_STEPS, 0.0)
 
+    def terminal(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
+        """Entering the goal ends the episode."""
+        s = np.asarray(next_obs)
+        return (s[..., 0] == s[..., 3]) & (s[..., 1] == s[..., 4])
+
+    def feasible(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
+        """The dynamics are deterministic: a step is feasible iff it is the true move (walls,
+        turns) with the goal unchanged."""
+        obs, next_obs = np.asarray(obs, np.int64), np.asarray(next_obs, np.int64)
+        shape = obs.shape[:-1]
+        true_next = step_compact(obs.reshape(-1, 5), np.asarray(actions).reshape(-1), free_cells())
+        return (true_next.reshape(*shape, 5) == next_obs).all(axis=-1)
+
     def optimal_policy(self) -> Policy:
         return ShortestPathPolicy()
 

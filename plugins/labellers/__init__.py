@@ -4,28 +4,46 @@ from __future__ import annotations
 
 import numpy as np
 
-from pbrl_bench import Labeller, PreferencePairs, hookimpl
+from pbrl_bench import Labeller, PbrlBenchError, PreferencePairs, hookimpl
+
+TIES = ("sample", "equal")
+
+
+def _check_ties(ties: str) -> str:
+    if ties not in TIES:
+        raise PbrlBenchError(f"labeller ties must be one of {', '.join(TIES)}, got {ties!r}")
+    return ties
 
 
 class BradleyTerry(Labeller):
-    """``P(τ1 ≻ τ2) = σ(β·(R(τ1) − R(τ2)))``, sampled from the oracle's generator."""
+    """``P(τ1 ≻ τ2) = σ(β·(R(τ1) − R(τ2)))``, sampled from the oracle's generator (the paper's).
 
-    def __init__(self, beta: float = 1.0):
-        self.beta = beta
+    ties: ``"sample"`` (the paper: an exact tie is a coin flip) or ``"equal"`` (an exact tie
+    is labelled 0.5, the expected label; a draw is still made, so the stream is unchanged).
+    """
+
+    def __init__(self, beta: float = 1.0, ties: str = "sample"):
+        self.beta, self.ties = beta, _check_ties(ties)
 
     def label(self, pairs: PreferencePairs, returns: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         p_first = 0.5 * (1.0 + np.tanh(0.5 * self.beta * (returns[:, 0] - returns[:, 1])))
-        return (rng.random(len(returns)) < p_first).astype(np.int64)
+        labels = (rng.random(len(returns)) < p_first).astype(float)
+        if self.ties == "equal":
+            labels[returns[:, 0] == returns[:, 1]] = 0.5
+        return labels
 
 
 class Deterministic(Labeller):
-    """``1[R(τ1) > R(τ2)]``; equal returns are settled by a fair coin."""
+    """``1[R(τ1) > R(τ2)]``; equal returns are labelled 0.5 (``ties="equal"``, the default) or
+    settled by a fair coin (``ties="sample"``)."""
+
+    def __init__(self, ties: str = "equal"):
+        self.ties = _check_ties(ties)
 
     def label(self, pairs: PreferencePairs, returns: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        coin = rng.random(len(returns)) < 0.5
-        return np.where(returns[:, 0] == returns[:, 1], coin, returns[:, 0] > returns[:, 1]).astype(
-            np.int64
-        )
+        coin = (rng.random(len(returns)) < 0.5).astype(float)
+        tie = 0.5 if self.ties == "equal" else coin
+        return np.where(returns[:, 0] == returns[:, 1], tie, (returns[:, 0] > returns[:, 1]).astype(float))
 
 
 @hookimpl

@@ -13,6 +13,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from pbrl_bench.experiment.config import REFERENCE_ROWS
+
 pytestmark = pytest.mark.slow
 
 REPO = Path(__file__).resolve().parents[1]
@@ -76,7 +78,7 @@ def test_the_example_strategy_runs_in_a_suite(plugins, run_cli, tmp_path):
     mine = curves[curves["strategy"] == "example/diverse-pairs"]
     assert mine["n_prefs"].tolist() == [0, 4, 8]
     assert mine["score"].notna().all() and (~mine["online"]).all()
-    assert set(curves["strategy"]) == {"example/diverse-pairs", "pi-star", "pi-star-offline", "random"}
+    assert set(curves["strategy"]) == {"example/diverse-pairs", *REFERENCE_ROWS}
     assert "example/diverse-pairs" in (out / "leaderboard.md").read_text()
 
 

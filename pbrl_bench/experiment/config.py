@@ -11,7 +11,7 @@ from typing import Any
 from pbrl_bench.api.errors import PbrlBenchError
 
 TRIAL_KINDS = ("elicitation", "references")
-REFERENCE_ROWS = ("pi-star", "pi-star-offline", "random")
+REFERENCE_ROWS = ("pi-star", "pi-star-offline", "random", "pessimism-only")
 
 
 def check_positive_int(name: str, value: Any) -> int:
@@ -32,8 +32,8 @@ class TrialConfig:
 
     ``None`` fields take the environment's default (``Environment.defaults``), else the
     harness default (:mod:`pbrl_bench.experiment.defaults`).
-    ``kind="references"`` computes the ``pi-star``, ``pi-star-offline`` and
-    ``random`` rows of (env, dataset, seed) instead of running a strategy.
+    ``kind="references"`` computes the ``pi-star``, ``pi-star-offline``, ``random`` and
+    ``pessimism-only`` rows of (env, dataset, seed) instead of running a strategy.
     """
 
     env: str

@@ -181,6 +181,17 @@ def run_trial(
     return curve
 
 
+def _zero_reward(env: Environment) -> TrueReward:
+    """A reward of 0 everywhere: ``pessimism-only`` plans for ``−λ_T·u_T`` alone, to show what the
+    penalty does before any preference."""
+    mdp = env.tabular_mdp()
+
+    def step(obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray, t: np.ndarray) -> np.ndarray:
+        return np.zeros(np.shape(t), float)
+
+    return TrueReward(step=step, table=None if mdp is None else np.zeros(mdp.R.shape[:2]))
+
+
 def _learner(config: TrialConfig, plugins: Plugins, model: LearnedModel) -> Any:
     """The trial's learner, checked to accept ``model`` (one line naming both otherwise)."""
     learner = plugins.factories["learner"](**config.learner_params)
@@ -198,10 +209,14 @@ def _references(config: TrialConfig, plugins: Plugins, emit: Reporter) -> None:
     offline_policy = learner.optimize(
         model, model.objective(base=_true_reward(env), transition_coef=-settings.lambda_T), seed=config.seed,
     )
+    pessimism_only = learner.optimize(
+        model, model.objective(base=_zero_reward(env), transition_coef=-settings.lambda_T), seed=config.seed,
+    )
     for name, policy in (
         ("pi-star", optimal_policy(env)),
         ("pi-star-offline", offline_policy),
         ("random", random_policy(env)),
+        ("pessimism-only", pessimism_only),
     ):
         result = evaluate(env, policy, rngs["evaluation"])
         emit(_row(config, settings, name, False, 0, result.value, result.stderr, refs))

@@ -10,7 +10,8 @@ import pandas as pd
 from pbrl_bench.experiment.config import REFERENCE_ROWS
 from pbrl_bench.report.leaderboard import Z_95
 
-_REFERENCE_STYLE = {"pi-star": ("black", "-"), "pi-star-offline": ("dimgray", "--"), "random": ("silver", ":")}
+_REFERENCE_STYLE = {"pi-star": ("black", "-"), "pi-star-offline": ("dimgray", "--"), "random": ("silver", ":"),
+                    "pessimism-only": ("tan", "-.")}
 
 
 def _save(fig, path: Path, suffix: str) -> Path:

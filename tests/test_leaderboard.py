@@ -91,3 +91,23 @@ def test_leaderboard_of_an_unfinished_run_uses_its_finished_trials(curves, tmp_p
     table = capsys.readouterr().out
     assert "| a |" in table and "| b |" not in table
     assert "incomplete: 10 of its 12 started trials" in out.with_suffix(".md").read_text()
+
+
+def test_paired_differences_are_per_seed_with_bootstrap_cis(curves):
+    table = leaderboard.paired(curves, epsilon=20).set_index(["a", "b"])
+    ab = table.loc[("a", "b")]
+    # N_p to 80: a reaches at 4 and 8; b never (budget 16 counts) and 4 -> differences -12, +4
+    assert ab["seeds"] == 2 and ab["np_censored_diff"] == pytest.approx(-4.0)
+    assert ab["np_censored_low"] == pytest.approx(-12.0) and ab["np_censored_high"] == pytest.approx(4.0)
+    assert not ab["np_censored_significant"]
+    # final scores: 95 - 40 = 55 and 83 - 90 = -7
+    assert ab["final_score_diff"] == pytest.approx(24.0)
+
+
+def test_a_consistent_paired_difference_is_significant():
+    many = pd.concat([_curve("x", s, [0, 50, 90]) for s in range(8)]
+                     + [_curve("y", s, [0, 10, 20 + s]) for s in range(8)], ignore_index=True)
+    row = leaderboard.paired(many, epsilon=20).iloc[0]
+    assert row["final_score_significant"] and row["final_score_low"] > 0
+    assert row["np_censored_diff"] == pytest.approx(8 - 8)  # x reaches 80 at 8; y never: its budget, 8
+    assert "Paired comparisons" in leaderboard.paired_markdown(many, epsilon=20)

@@ -110,6 +110,72 @@ def summary(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int, ...
     return frame.sort_values(["env", "dataset", "_ref", "online", "strategy"]).drop(columns="_ref")
 
 
+PAIRED_BOOTSTRAP = 2000
+"""Bootstrap resamples of the seeds for a paired difference's CI."""
+
+
+def bootstrap_ci(differences: np.ndarray, rng: np.random.Generator) -> tuple[float, float, float]:
+    """Mean of per-seed ``differences`` (n,) and its 95% percentile-bootstrap CI over seeds."""
+    draws = rng.choice(differences, size=(PAIRED_BOOTSTRAP, len(differences)), replace=True).mean(axis=1)
+    low, high = np.percentile(draws, [2.5, 97.5])
+    return float(differences.mean()), float(low), float(high)
+
+
+def paired(curves: pd.DataFrame, epsilon: float = 20.0, seed: int = 0) -> pd.DataFrame:
+    """Per (env, dataset, labeller, learner) and pair of strategies (A, B): the per-seed differences
+    A − B of ``N_p`` to ``100 − ε`` (a seed that never reached it counts as its budget, a lower
+    bound) and of the final score, over the seeds both ran (they share datasets), with 95%
+    bootstrap CIs. A difference whose CI excludes 0 is ``significant``."""
+    seeds = per_seed(curves, epsilon)
+    rng = np.random.default_rng(seed)
+    rows = []
+    if seeds.empty:
+        return pd.DataFrame(rows)
+    seeds = seeds.assign(np_censored=seeds["np_to_eps"].fillna(seeds["budget"].astype(float)))
+    for key, group in seeds.groupby(["env", "dataset", "labeller", "learner"], sort=True):
+        table = group.pivot_table(index="seed", columns="strategy", values=["np_censored", "final_score"])
+        names = sorted(group["strategy"].unique())
+        for i, a in enumerate(names):
+            for b in names[i + 1 :]:
+                both = table.xs(a, axis=1, level=1).add_suffix("_a").join(
+                    table.xs(b, axis=1, level=1).add_suffix("_b")).dropna()
+                if len(both) < 2:
+                    continue
+                record = dict(zip(["env", "dataset", "labeller", "learner"], key), a=a, b=b, seeds=len(both))
+                for measure in ("np_censored", "final_score"):
+                    mean, low, high = bootstrap_ci((both[f"{measure}_a"] - both[f"{measure}_b"]).to_numpy(), rng)
+                    record.update({f"{measure}_diff": mean, f"{measure}_low": low, f"{measure}_high": high,
+                                   f"{measure}_significant": bool(low > 0 or high < 0)})
+                rows.append(record)
+    return pd.DataFrame(rows)
+
+
+def paired_markdown(curves: pd.DataFrame, epsilon: float = 20.0) -> str:
+    """The paired comparisons of :func:`paired` as markdown, one table per (env, dataset)."""
+    table = paired(curves, epsilon)
+    if table.empty:
+        return ""
+    lines = [
+        "## Paired comparisons",
+        "",
+        f"Per seed A − B (the seeds share datasets), mean and 95% bootstrap CI over seeds; **bold** when "
+        f"the CI excludes 0. `N_p` to {100 - epsilon:g} counts a seed that never reached it as its budget "
+        "(a lower bound), so a negative Δ favours A.",
+        "",
+        "| env | dataset | labeller | A | B | seeds | Δ N_p to ε (A − B) | Δ final score (A − B) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for _, row in table.iterrows():
+        cells = []
+        for measure, digits in (("np_censored", 0), ("final_score", 1)):
+            cell = (f"{row[f'{measure}_diff']:.{digits}f} [{row[f'{measure}_low']:.{digits}f}, "
+                    f"{row[f'{measure}_high']:.{digits}f}]")
+            cells.append(f"**{cell}**" if row[f"{measure}_significant"] else cell)
+        lines.append(f"| {row.env} | {row.dataset} | {row.labeller} | {row.a} | {row.b} | {row.seeds} | "
+                     f"{cells[0]} | {cells[1]} |")
+    return "\n".join([*lines, ""])
+
+
 def to_markdown(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int, ...] = ()) -> str:
     """Markdown leaderboard: per (env, dataset), strategies (offline, then online) and references.
 

@@ -157,7 +157,8 @@ def _leaderboard(args) -> int:
     except ValueError:
         raise PbrlBenchError(f"--budgets must be comma-separated integers, got {args.budgets!r}") from None
     curves = pd.concat(frames, ignore_index=True)
-    board = leaderboard.to_markdown(curves, args.epsilon, budgets)
+    board = leaderboard.to_markdown(curves, args.epsilon, budgets) + "\n" + leaderboard.paired_markdown(
+        curves, args.epsilon)
     print(board)
     if args.out:
         from pbrl_bench.report.plots import plot_curves, plot_sweeps
@@ -178,6 +179,8 @@ def _leaderboard(args) -> int:
         plots = [f"![{p.stem}]({p.name})" for p in pngs]
         args.out.with_suffix(".md").write_text("\n".join([*header, "", board, *plots, ""]))
         leaderboard.summary(curves, args.epsilon, budgets).to_csv(args.out.with_suffix(".csv"), index=False)
+        leaderboard.paired(curves, args.epsilon).to_csv(args.out.with_name(f"{args.out.name}-paired.csv"),
+                                                        index=False)
     return 0
 
 

@@ -128,7 +128,7 @@ def paired(curves: pd.DataFrame, epsilon: float = 20.0, seed: int = 0) -> pd.Dat
     bootstrap CIs. A difference whose CI excludes 0 is ``significant``."""
     seeds = per_seed(curves, epsilon)
     rng = np.random.default_rng(seed)
-    rows = []
+    rows: list[dict[str, object]] = []
     if seeds.empty:
         return pd.DataFrame(rows)
     seeds = seeds.assign(np_censored=seeds["np_to_eps"].fillna(seeds["budget"].astype(float)))

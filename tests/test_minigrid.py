@@ -241,3 +241,12 @@ def test_a_short_trial_is_reproducible():
     first, second = run_trial(config), run_trial(config)
     assert list(first["n_prefs"]) == [0, 10] and np.isfinite(first["score"]).all()
     assert first.equals(second)
+
+
+def test_feasibility_follows_the_true_moves_and_rejects_impossible_states():
+    goal = (3, 1)
+    obs = np.array([[[1, 1, 0, *goal], [1, 1, 0, *goal], [9, 3, 0, *goal], [18, 5, 0, *goal]]])
+    nxt = np.array([[[2, 1, 0, *goal], [3, 1, 0, *goal], [10, 3, 0, *goal], [18, 5, 0, *goal]]])
+    actions = np.full((1, 4), 2)  # forward: a true move, a jump of two, from inside a wall, from the border
+    assert ENV.feasible(obs, actions, nxt).tolist() == [[True, False, False, False]]
+    assert ENV.terminal(obs, actions, np.array([[[3, 1, 0, *goal]] * 4])).all()

@@ -205,12 +205,17 @@ class MiniGridFourRooms(Environment):
         return (s[..., 0] == s[..., 3]) & (s[..., 1] == s[..., 4])
 
     def feasible(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
-        """The dynamics are deterministic: a step is feasible iff it is the true move (walls,
-        turns) with the goal unchanged."""
-        obs, next_obs = np.asarray(obs, np.int64), np.asarray(next_obs, np.int64)
-        shape = obs.shape[:-1]
-        true_next = step_compact(obs.reshape(-1, 5), np.asarray(actions).reshape(-1), free_cells())
-        return (true_next.reshape(*shape, 5) == next_obs).all(axis=-1)
+        """The dynamics are deterministic: a step is feasible iff the agent stands on a free cell
+        and the next observation is the true move (walls, turns) with the goal unchanged."""
+        obs = np.asarray(obs, np.int64).reshape(-1, 5)
+        next_obs = np.asarray(next_obs, np.int64).reshape(-1, 5)
+        free = free_cells()
+        inside = ((obs[:, :2] >= 0) & (obs[:, :2] < SIZE)).all(axis=1)
+        on_free = inside & free[np.clip(obs[:, 0], 0, SIZE - 1), np.clip(obs[:, 1], 0, SIZE - 1)]
+        ok = np.zeros(len(obs), bool)
+        true_next = step_compact(obs[on_free], np.asarray(actions).reshape(-1)[on_free], free)
+        ok[on_free] = (true_next == next_obs[on_free]).all(axis=1)
+        return ok.reshape(np.shape(actions))
 
     def optimal_policy(self) -> Policy:
         return ShortestPathPolicy()

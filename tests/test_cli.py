@@ -162,3 +162,15 @@ def test_list_kind_filter_and_table(capsys, monkeypatch):
         for name in names:
             assert name in table
     assert "pbrl-bench" in table
+
+
+def test_a_misspelt_labeller_override_is_one_line(capsys):
+    line = fails_with_one_line(capsys, ["run", "--suite", "smoke", "--labeller", "determinstic"])
+    assert "unknown labeller 'determinstic'" in line and "did you mean: deterministic" in line
+
+
+def test_the_labeller_override_reaches_every_trial():
+    from pbrl_bench.experiment.suite import expand, get_suite
+
+    trials = expand(get_suite("smoke"), labeller="deterministic", seeds=1)
+    assert trials and {t.labeller for t in trials} == {"deterministic"}

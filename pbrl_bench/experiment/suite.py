@@ -111,12 +111,14 @@ def expand(
     strategies: list[str] | None = None,
     seeds: int | None = None,
     budget: int | None = None,
+    labeller: str | None = None,
 ) -> list[TrialConfig]:
     """The suite's trials, with the CLI's overrides.
 
     envs: keep only these environments' experiments (each must be in the suite).
     strategies: run exactly these (installed) strategies instead of the suite's.
     seeds, budget: override the suite's seed count and every experiment's budget.
+    labeller: every trial's labeller (with its default parameters) instead of the suite's.
     Every plugin name is checked against the registry before anything runs.
     Trials are ordered strategy-major (all seeds' references first), so the
     trials running side by side are mostly different seeds and the later ones
@@ -140,6 +142,8 @@ def expand(
         fields = {k: v for k, v in experiment.items() if k != "strategies"}
         if budget is not None:
             fields["budget"] = budget
+        if labeller is not None:
+            fields["labeller"], fields["labeller_params"] = labeller, {}
         _check_names(fields)
         names = strategies or experiment["strategies"]
         for name in names:

@@ -36,6 +36,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--strategy", action="append", help="run this strategy instead of the suite's (repeatable)")
     p.add_argument("--seeds", help="run seeds 0..N-1 (overrides the suite)")
     p.add_argument("--budget", help="preference budget of every trial (overrides the suite)")
+    p.add_argument("--labeller", help="labeller of every trial (overrides the suite)")
     p.add_argument("--output", type=Path, help="run folder (default runs/SUITE)")
     p.add_argument("--address", help="an existing Ray cluster (default: RAY_ADDRESS, else local)")
     p.add_argument("--workers", help="CPUs of the local Ray (default: all)")
@@ -94,7 +95,8 @@ def _run(args) -> int:
     seeds = None if args.seeds is None else check_positive_int("--seeds", args.seeds)
     budget = None if args.budget is None else check_positive_int("--budget", args.budget)
     workers = None if args.workers is None else check_positive_int("--workers", args.workers)
-    trials = suite.expand(chosen, envs=args.env, strategies=args.strategy, seeds=seeds, budget=budget)
+    trials = suite.expand(chosen, envs=args.env, strategies=args.strategy, seeds=seeds, budget=budget,
+                          labeller=args.labeller)
     output = args.output or Path("runs") / chosen.name
     if args.resume:
         missing = {t.trial_id for t in trials} - finished_trials(output)

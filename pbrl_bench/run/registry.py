@@ -82,7 +82,14 @@ Registry = dict[str, dict[str, PluginInfo]]
 
 
 def _check_hook_names(pm: pluggy.PluginManager, origins: Mapping[int, Origin]) -> None:
-    """A ``@hookimpl`` whose name matches no hook specification is an error naming its module."""
+    """A ``@hookimpl`` whose name matches no hook specification is an error naming its module
+    (pluggy's ``check_pending``, reworded as one line with the closest hook)."""
+    try:
+        pm.check_pending()
+    except pluggy.PluginValidationError as exc:
+        pending = str(exc)
+    else:
+        return
     known = sorted(HOOKS.values())
     for name, caller in vars(pm.hook).items():
         if not isinstance(caller, pluggy.HookCaller) or caller.spec is not None:
@@ -96,6 +103,7 @@ def _check_hook_names(pm: pluggy.PluginManager, origins: Mapping[int, Origin]) -
                 f"plugin module {module}: hook {name!r} matches no hook specification{hint}; "
                 f"known hooks: {', '.join(known)}"
             )
+    raise PbrlBenchError(pending)
 
 
 def build_registry(pm: pluggy.PluginManager, origins: Mapping[int, Origin]) -> Registry:

@@ -30,6 +30,7 @@ import argparse
 import functools
 import sys
 import time
+from typing import cast
 from unittest import mock
 
 import numpy as np
@@ -37,7 +38,7 @@ import pandas as pd
 
 import pbrl_bench
 import pbrl_bench.experiment.loop as loop
-from pbrl_bench.models.reward import RewardEnsemble
+from pbrl_bench.models.reward import RefitMode, RewardEnsemble
 from pbrl_bench.report.leaderboard import first_staying, mean_ci
 
 MODES = ("restart", "fixed", "warm", "default")
@@ -48,7 +49,7 @@ def run(env: str, dataset: str, budget: int, strategy: str, seed: int, mode: str
               "learner": "tabular-dp", "strategy": strategy, "seed": seed}
     if mode == "default":
         return pbrl_bench.run_trial(config)
-    with mock.patch.object(loop, "RewardEnsemble", functools.partial(RewardEnsemble, refit=mode)):
+    with mock.patch.object(loop, "RewardEnsemble", functools.partial(RewardEnsemble, refit=cast(RefitMode, mode))):
         return pbrl_bench.run_trial(config)
 
 

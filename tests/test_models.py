@@ -8,6 +8,7 @@ import pytest
 import pbrl_bench
 from pbrl_bench import RewardEnsemble, preference_uncertainty, reward_uncertainty
 from pbrl_bench.experiment.datasets import episodes_to_trajectories
+from pbrl_bench.models.reward import RefitMode
 from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble
 from pbrl_bench_plugins.models.tabular_model import TabularModel
 
@@ -164,7 +165,7 @@ def near_preferences(n: int, seed: int = 0):
     return eye[s1], mask, eye[s2], mask, (s1.sum(1) > s2.sum(1)).astype(np.int64)
 
 
-def far_changes(refit: str, seed: int = 0) -> float:
+def far_changes(refit: RefitMode, seed: int = 0) -> float:
     """Mean |change| of the member rewards of FAR over 4 refits that each add one preference."""
     data = near_preferences(24, seed)
     ensemble = RewardEnsemble(8, kind="mlp", scale=20.0, seed=seed, refit=refit)

@@ -84,21 +84,23 @@ class RewardEnsemble:
         self.net_ = EnsembleMLP(n_members, feature_dim, 1, layers, gen, bias=kind != "linear")
         self._init_state = {k: v.clone() for k, v in self.net_.state_dict().items()}
         self.n_fits = 0
-        # warm refits: the preferences seen so far and their (E, n_seen) bootstrap multiplicities
+        # the preferences of the last fit (warm and fixed refits) and their (E, N) bootstrap multiplicities
         self._seen: tuple[np.ndarray, ...] = ()
         self.weights_ = np.zeros((n_members, 0), dtype=np.float32)
 
     @property
     def n_seen(self) -> int:
-        """Number of preferences whose bootstrap weights are drawn (warm refits)."""
+        """Number of preferences in the last fit (whose bootstrap weights ``weights_`` holds)."""
         return self.weights_.shape[1]
 
-    def _weights(self, data: tuple[np.ndarray, ...], rng: np.random.Generator) -> np.ndarray:
-        """(E, N) bootstrap multiplicities of ``data``'s preferences (and, warm, the start point)."""
+    def _prepare(self, data: tuple[np.ndarray, ...], rng: np.random.Generator) -> np.ndarray:
+        """Set the parameters a fit on ``data`` starts from; return its (E, N) bootstrap multiplicities."""
         n = len(data[-1])
         if self.refit == "restart":
             self.net_.load_state_dict(self._init_state)
-            return bootstrap_weights(n, self.n_members, self.bootstrap, rng) if n else self.weights_[:, :0]
+            self.weights_ = (bootstrap_weights(n, self.n_members, self.bootstrap, rng) if n
+                             else self.weights_[:, :0])
+            return self.weights_
         k = self.n_seen
         if self.refit == "fixed":
             self.net_.load_state_dict(self._init_state)
@@ -127,7 +129,7 @@ class RewardEnsemble:
         """
         self.n_fits += 1
         n = len(labels)
-        weights_np = self._weights((first, first_mask, second, second_mask, labels), rng)
+        weights_np = self._prepare((first, first_mask, second, second_mask, labels), rng)
         if n == 0:
             return self
         weights = torch.from_numpy(weights_np)

@@ -207,6 +207,7 @@ def _true_model() -> TabularModel:
     ensemble.P_ = np.stack([MDP.P, MDP.P])
     ensemble.mean_, ensemble.disagreement_ = MDP.P, np.zeros((S, A))
     ensemble.init_, ensemble.terminal_ = MDP.init, MDP.terminal
+    ensemble.visits_ = np.ones((S, A), np.int64)
     return TabularModel(ensemble, ENV.horizon, ENV.r_max, ENV.features, ENV.feature_of)
 
 

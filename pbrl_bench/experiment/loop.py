@@ -94,13 +94,14 @@ def model_spec(env: Environment) -> ModelSpec:
 def checked_family(env: Environment, name: str, factory: Any) -> ModelFamily:
     """The model family ``factory()`` named ``name``, or a one-line error when it does not
     support ``env``'s spaces (naming the installed families that do)."""
-    problem = factory.unsupported(env.observation_space, env.action_space)
+    family: ModelFamily = factory()
+    problem = family.unsupported(env.observation_space, env.action_space)
     if problem:
         fitting = [n for n, info in registry.registry()["model"].items()
                    if info.factory.unsupported(env.observation_space, env.action_space) is None]
         raise PbrlBenchError(f"transition_model {name!r} {problem} (environment {env.name!r}); "
                              f"models for it: {', '.join(fitting) or 'none'}")
-    return factory()
+    return family
 
 
 def _fit_transitions(plugins: Plugins, seed: int) -> TransitionFit:

@@ -7,11 +7,11 @@ from typing import ClassVar
 
 import gymnasium as gym
 
-from pbrl_bench import LearnedModel, ModelFamily, ModelSpec, Trajectories
+from pbrl_bench import LearnedModel, ModelFamily, ModelSpec, PbrlBenchError, Trajectories
 from pbrl_bench_plugins.models.factored import FactoredTransitionEnsemble
 from pbrl_bench_plugins.models.factored_model import FactoredEnsembleModel
 from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble, TransitionKind
-from pbrl_bench_plugins.models.tabular_model import TabularModel
+from pbrl_bench_plugins.models.tabular_model import UNSEEN, TabularModel
 
 
 class _Tabular(ModelFamily):
@@ -22,8 +22,10 @@ class _Tabular(ModelFamily):
     action_spaces: ClassVar[tuple[type[gym.Space], ...]] = (gym.spaces.Discrete,)
     kind: ClassVar[TransitionKind]
 
-    def __init__(self, steps: int = 500, refit_steps: int = 200):
-        self.steps, self.refit_steps = steps, refit_steps
+    def __init__(self, steps: int = 500, refit_steps: int = 200, unseen: str = "max"):
+        if unseen not in UNSEEN:
+            raise PbrlBenchError(f"unseen must be one of {', '.join(UNSEEN)}, got {unseen!r}")
+        self.steps, self.refit_steps, self.unseen = steps, refit_steps, unseen
 
     def fit(self, data: Trajectories, spec: ModelSpec, seed: int, previous: LearnedModel | None = None,
             cache_dir: Path | None = None) -> TabularModel:
@@ -35,7 +37,7 @@ class _Tabular(ModelFamily):
             ensemble.fit(data, warm_start=previous.ensemble)
         else:
             ensemble.fit(data, cache_dir=cache_dir)
-        return TabularModel(ensemble, spec.horizon, spec.r_max, spec.featurize, spec.feature_of)
+        return TabularModel(ensemble, spec.horizon, spec.r_max, spec.featurize, spec.feature_of, self.unseen)
 
 
 class Counts(_Tabular):

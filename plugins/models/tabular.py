@@ -48,7 +48,8 @@ class TabularTransitionEnsemble:
 
     Fitted attributes: ``P_`` (E, S, A, S), ``mean_`` (S, A, S), ``disagreement_``
     (S, A) max pairwise L1 distance, ``init_`` (S,) empirical start distribution,
-    ``terminal_`` (S,) states where an offline episode ended early, ``params_``
+    ``terminal_`` (S,) states where an offline episode ended early, ``visits_`` (S, A)
+    how often the data took each (s, a), ``params_``
     the trained tensors of a classifier (empty for ``counts``).
     """
 
@@ -134,6 +135,9 @@ class TabularTransitionEnsemble:
         ended = data.lengths < data.horizon
         self.terminal_ = np.zeros(S, bool)
         self.terminal_[data.observations[ended, data.lengths[ended]].astype(int)] = True
+        mask = data.mask
+        self.visits_ = np.zeros((S, self.n_actions), np.int64)
+        np.add.at(self.visits_, (data.observations[:, :-1][mask].astype(int), data.actions[mask].astype(int)), 1)
 
     def _initial_params(self, rng: np.random.Generator) -> list[torch.Tensor]:
         S, A, E = self.n_states, self.n_actions, self.n_members

@@ -47,8 +47,9 @@ def test_transition_ensemble_recovers_the_true_p_where_visited(fitted):
 
 
 def test_u_t_is_larger_where_the_data_says_nothing(fitted):
+    """The members' disagreement alone (``unseen="disagreement"``) is larger off the data."""
     kind, ensemble = fitted
-    model = TabularModel(ensemble, STAR.horizon, STAR.r_max, STAR.features, STAR.feature_of)
+    model = TabularModel(ensemble, STAR.horizon, STAR.r_max, STAR.features, STAR.feature_of, unseen="disagreement")
     u = model.u_T(np.arange(5)[:, None], np.arange(4)[None])
     assert u.shape == (5, 4) and (u >= 0).all()
     np.testing.assert_allclose(u, STAR.r_max * ensemble.disagreement_)
@@ -59,6 +60,19 @@ def test_u_t_is_larger_where_the_data_says_nothing(fitted):
     assert min(u[s, a] for s in (2, 4) for a in range(4)) > visited.max(), kind
     if kind != "mlp":  # per-(s, a) parameters: every unseen pair is uncertain
         assert unseen.min() > visited.max(), kind
+
+
+def test_unseen_pairs_get_the_largest_u_t(fitted):
+    """``unseen="max"`` (the default): an (s, a) the data never took gets ``2·r_max`` whatever the
+    members say; visited pairs keep their disagreement."""
+    kind, ensemble = fitted
+    model = TabularModel(ensemble, STAR.horizon, STAR.r_max, STAR.features, STAR.feature_of)
+    u = model.u_T(np.arange(5)[:, None], np.arange(4)[None])
+    never = ensemble.visits_ == 0
+    assert never.any() and (~never).any()
+    np.testing.assert_array_equal(u[never], 2 * STAR.r_max)
+    np.testing.assert_allclose(u[~never], STAR.r_max * ensemble.disagreement_[~never])
+    assert all(ensemble.visits_[sa] > 0 for sa in VISITED) and all(ensemble.visits_[sa] == 0 for sa in UNSEEN)
 
 
 def test_u_t_is_zero_when_members_agree():

@@ -176,6 +176,11 @@ def paired_markdown(curves: pd.DataFrame, epsilon: float = 20.0) -> str:
     return "\n".join([*lines, ""])
 
 
+def page(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int, ...] = ()) -> str:
+    """The leaderboard page of a run: :func:`to_markdown` then :func:`paired_markdown`."""
+    return to_markdown(curves, epsilon, budgets) + "\n" + paired_markdown(curves, epsilon)
+
+
 def to_markdown(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int, ...] = ()) -> str:
     """Markdown leaderboard: per (env, dataset), strategies (offline, then online) and references.
 

@@ -107,7 +107,7 @@ def _run(args) -> int:
     log.info("suite %s: %d trials into %s", chosen.name, len(trials), output)
     result = run_trials(trials, output, address=args.address, workers=workers, resume=args.resume)
     write_run_record(output, sys.argv[1:], result.wall_time_s, len(trials))
-    board = leaderboard.to_markdown(result.curves, args.epsilon)
+    board = leaderboard.page(result.curves, args.epsilon)
     (Path(output) / "leaderboard.md").write_text(board)
     print(board)
     failed = result.trials[result.trials["status"] == "failed"]
@@ -159,8 +159,7 @@ def _leaderboard(args) -> int:
     except ValueError:
         raise PbrlBenchError(f"--budgets must be comma-separated integers, got {args.budgets!r}") from None
     curves = pd.concat(frames, ignore_index=True)
-    board = leaderboard.to_markdown(curves, args.epsilon, budgets) + "\n" + leaderboard.paired_markdown(
-        curves, args.epsilon)
+    board = leaderboard.page(curves, args.epsilon, budgets)
     print(board)
     if args.out:
         from pbrl_bench.report.plots import plot_curves, plot_sweeps

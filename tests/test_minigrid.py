@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections import deque
 
 import gymnasium as gym
@@ -238,7 +239,8 @@ def test_ppo_trains_in_the_learned_model_and_warm_starts(expert):
 def test_a_short_trial_is_reproducible():
     config = dict(env="minigrid-fourrooms", dataset="expert", strategy="sim-oprl", seed=0, budget=10,
                   learner="factored-dp")
-    first, second = run_trial(config), run_trial(config)
+    short_fit = {"model": functools.partial(pbrl_bench.model_families()["factored"], steps=300)}
+    first, second = run_trial(config, plugins=short_fit), run_trial(config, plugins=short_fit)
     assert list(first["n_prefs"]) == [0, 10] and np.isfinite(first["score"]).all()
     assert first.equals(second)
 

@@ -63,15 +63,17 @@ def test_u_t_is_larger_where_the_data_says_nothing(fitted):
 
 
 def test_unseen_pairs_get_the_largest_u_t(fitted):
-    """``unseen="max"`` (the default): an (s, a) the data never took gets ``2·r_max`` whatever the
-    members say; visited pairs keep their disagreement."""
+    """``unseen="max"`` (the default): an action the data never took in a state it acted in gets
+    ``2·r_max`` whatever the members say; tried pairs, and states never acted in, keep their
+    disagreement."""
     kind, ensemble = fitted
     model = TabularModel(ensemble, STAR.horizon, STAR.r_max, STAR.features, STAR.feature_of)
     u = model.u_T(np.arange(5)[:, None], np.arange(4)[None])
-    never = ensemble.visits_ == 0
-    assert never.any() and (~never).any()
-    np.testing.assert_array_equal(u[never], 2 * STAR.r_max)
-    np.testing.assert_allclose(u[~never], STAR.r_max * ensemble.disagreement_[~never])
+    acted = ensemble.visits_.sum(axis=1, keepdims=True) > 0
+    untried = (ensemble.visits_ == 0) & acted
+    assert untried.any() and (~acted).any()
+    np.testing.assert_array_equal(u[untried], 2 * STAR.r_max)
+    np.testing.assert_allclose(u[~untried], STAR.r_max * ensemble.disagreement_[~untried])
     assert all(ensemble.visits_[sa] > 0 for sa in VISITED) and all(ensemble.visits_[sa] == 0 for sa in UNSEEN)
 
 

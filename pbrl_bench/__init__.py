@@ -33,7 +33,8 @@ _EXPORTS = {
     "pbrl_bench.api.labeller": ("Labeller",),
     "pbrl_bench.api.learner": ("PolicyLearner",),
     "pbrl_bench.api.strategy": ("ElicitationContext", "ElicitationStrategy", "OnlineContext"),
-    "pbrl_bench.mdp.tabular": ("TabularEnv", "TabularMDP", "backward_induction", "greedy_probs", "policy_value"),
+    "pbrl_bench.mdp.tabular": ("TabularEnv", "TabularMDP", "backward_induction", "greedy_probs",
+                               "optimal_policy_of", "policy_value"),
     "pbrl_bench.mdp.environment": ("Behaviour", "TabularEnvironment", "collect_episodes", "register_gym"),
     "pbrl_bench.mdp.sampling": ("inverse_cdf",),
     "pbrl_bench.mdp.rollout": ("rollout", "rollout_gym"),
@@ -73,7 +74,14 @@ if TYPE_CHECKING:
     from pbrl_bench.mdp.environment import Behaviour, TabularEnvironment, collect_episodes, register_gym
     from pbrl_bench.mdp.rollout import rollout, rollout_gym
     from pbrl_bench.mdp.sampling import inverse_cdf
-    from pbrl_bench.mdp.tabular import TabularEnv, TabularMDP, backward_induction, greedy_probs, policy_value
+    from pbrl_bench.mdp.tabular import (
+        TabularEnv,
+        TabularMDP,
+        backward_induction,
+        greedy_probs,
+        optimal_policy_of,
+        policy_value,
+    )
     from pbrl_bench.models.cache import fit_key, save_atomically
     from pbrl_bench.models.ensemble import EnsembleMLP, bootstrap_weights, train
     from pbrl_bench.models.enumerable import TableModel

@@ -10,7 +10,7 @@ from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.policy import Policy, TabularPolicy, UniformRandomPolicy
 from pbrl_bench.experiment.oracle import true_returns
 from pbrl_bench.mdp.rollout import rollout_gym
-from pbrl_bench.mdp.tabular import backward_induction, greedy_probs, policy_value
+from pbrl_bench.mdp.tabular import optimal_policy_of, policy_value
 
 
 @dataclass(frozen=True)
@@ -47,8 +47,7 @@ def optimal_policy(env: Environment) -> Policy:
         if policy is None:
             raise NotImplementedError(f"{env.name} has neither an exact model nor an optimal_policy()")
         return policy
-    actions, _ = backward_induction(mdp.P, mdp.expected_reward(), mdp.horizon, mdp.terminal)
-    return TabularPolicy(greedy_probs(actions, mdp.n_actions))
+    return optimal_policy_of(mdp)
 
 
 def reference_values(env: Environment) -> ReferenceValues:

@@ -8,6 +8,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from pbrl_bench.api.policy import TabularPolicy
 from pbrl_bench.mdp.sampling import inverse_cdf
 
 
@@ -68,6 +69,13 @@ def backward_induction(
 def greedy_probs(actions: np.ndarray, n_actions: int) -> np.ndarray:
     """(H, S) action indices -> (H, S, A) one-hot action probabilities."""
     return np.eye(n_actions)[actions]
+
+
+def optimal_policy_of(mdp: TabularMDP) -> TabularPolicy:
+    """The optimal time-dependent greedy policy of ``mdp`` (its own reward, terminal states
+    respected; ties to the lowest action), by :func:`backward_induction`."""
+    actions, _ = backward_induction(mdp.P, mdp.expected_reward(), mdp.horizon, mdp.terminal)
+    return TabularPolicy(greedy_probs(actions, mdp.n_actions))
 
 
 def policy_value(mdp: TabularMDP, probs: np.ndarray, P: np.ndarray | None = None) -> float:

@@ -19,10 +19,10 @@ from pbrl_bench.api.labeller import Labeller
 from pbrl_bench.api.learner import PolicyLearner
 from pbrl_bench.api.model import EnumerableModel, LearnedModel, ModelFamily, ModelSpec
 from pbrl_bench.api.objective import Objective
-from pbrl_bench.api.policy import Policy, TabularPolicy
+from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
 from pbrl_bench.mdp.environment import Behaviour, TabularEnvironment, register_gym
-from pbrl_bench.mdp.tabular import TabularEnv, TabularMDP, backward_induction, greedy_probs
+from pbrl_bench.mdp.tabular import TabularEnv, TabularMDP, optimal_policy_of
 from pbrl_bench.models.enumerable import TableModel
 
 CHAIN_STATES, CHAIN_ACTIONS, CHAIN_HORIZON = 4, 2, 4
@@ -101,9 +101,7 @@ class ExactDP(PolicyLearner):
                  seed: int = 0) -> Policy:
         self.check_model(model)
         assert isinstance(model, EnumerableModel)
-        mdp = model.as_mdp(objective)
-        return TabularPolicy(greedy_probs(backward_induction(mdp.P, mdp.expected_reward(), mdp.horizon,
-                                                             mdp.terminal)[0], mdp.n_actions))
+        return optimal_policy_of(model.as_mdp(objective))
 
 
 def toy_plugins(**overrides: Any) -> dict[str, Any]:

@@ -8,9 +8,7 @@ from pbrl_bench import (
     Objective,
     Policy,
     PolicyLearner,
-    TabularPolicy,
-    backward_induction,
-    greedy_probs,
+    optimal_policy_of,
 )
 
 
@@ -23,6 +21,4 @@ class TabularDP(PolicyLearner):
                  seed: int = 0) -> Policy:
         self.check_model(model)
         assert isinstance(model, EnumerableModel)
-        mdp = model.as_mdp(objective)
-        actions, _ = backward_induction(mdp.P, mdp.expected_reward(), mdp.horizon, mdp.terminal)
-        return TabularPolicy(greedy_probs(actions, mdp.n_actions))
+        return optimal_policy_of(model.as_mdp(objective))

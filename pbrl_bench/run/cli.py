@@ -135,7 +135,7 @@ def _leaderboard(args) -> int:
     import pandas as pd
 
     from pbrl_bench.report import leaderboard
-    from pbrl_bench.run.runner import EXPERIMENT, finished_trials
+    from pbrl_bench.run.runner import EXPERIMENT, FINISHED, finished_trials
 
     frames, records, notes = [], [], []
     for folder in args.dirs:
@@ -147,7 +147,8 @@ def _leaderboard(args) -> int:
             total = sum(1 for p in (folder / EXPERIMENT).iterdir() if p.is_dir())
             if not done:
                 raise PbrlBenchError(f"{folder}: no finished trial yet")
-            frames += [pd.read_csv(folder / EXPERIMENT / trial / "curve.csv") for trial in done]
+            frames += [pd.read_csv(folder / FINISHED / trial / "curve.csv") if (folder / FINISHED / trial).is_dir()
+                       else pd.read_csv(folder / EXPERIMENT / trial / "curve.csv") for trial in done]
             notes.append(f"- `{folder}` is incomplete: {len(done)} of its {total} started trials had "
                          "finished when this was written.")
         else:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import logging
 import os
+import shutil
 import subprocess
 import time
 from dataclasses import dataclass
@@ -25,6 +26,10 @@ log = logging.getLogger(__name__)
 EXPERIMENT = "tune"
 DONE = "DONE"
 """Marker a trial writes after its outputs; a restored trial that has it only replays them."""
+FINISHED = "finished"
+"""A copy of every finished trial's outputs, outside Tune's folders (Tune may reset the folder of
+a trial it did not see finish before the driver was killed)."""
+OUTPUTS = ("config.yaml", "curve.csv", "queries.jsonl", DONE)
 
 
 @dataclass(frozen=True)
@@ -46,13 +51,23 @@ def _trainable(param: dict) -> None:
         tune.report({k: v for k, v in row.items() if isinstance(v, (int, float))})
 
     trial_dir = Path(tune.get_context().get_trial_dir())
+    kept = Path(trial["store"]) / trial["id"]
     done = trial_dir / DONE
+    if not done.exists() and (kept / DONE).exists():  # finished before, folder reset by Tune
+        trial_dir.mkdir(parents=True, exist_ok=True)
+        for name in OUTPUTS:
+            if (kept / name).exists():
+                shutil.copy2(kept / name, trial_dir / name)
     if done.exists():
         for row in pd.read_csv(trial_dir / "curve.csv").to_dict("records"):
             report(row)
         return
     run_trial(trial["config"], trial_dir=trial_dir, report=report)
     done.touch()
+    kept.mkdir(parents=True, exist_ok=True)
+    for name in OUTPUTS:
+        if (trial_dir / name).exists():
+            shutil.copy2(trial_dir / name, kept / name)
 
 
 def _trial_dirname(trial) -> str:
@@ -97,7 +112,9 @@ def run_trials(
             runtime_env={"env_vars": _forwarded_env()},
         )
     by_id = {t.trial_id: t for t in trials}
-    space = {"trial": tune.grid_search([{"id": i, "config": t.to_dict()} for i, t in by_id.items()])}
+    store = str(output / FINISHED)
+    space = {"trial": tune.grid_search([{"id": i, "config": t.to_dict(), "store": store}
+                                        for i, t in by_id.items()])}
     callbacks: list[tune.Callback] = [_ProgressCallback(len(by_id))] if progress else []
     trainable = tune.with_resources(_trainable, {"cpu": 1})
     experiment = output / EXPERIMENT
@@ -158,8 +175,8 @@ def write_run_record(output: Path, command: list[str], wall_time_s: float, n_tri
 
 
 def finished_trials(output: Path) -> set[str]:
-    """Ids of the trials in a run folder whose outputs are complete."""
-    return {p.parent.name for p in (Path(output) / EXPERIMENT).glob(f"*/{DONE}")}
+    """Ids of the trials in a run folder whose outputs are complete (in Tune's folders or kept)."""
+    return {p.parent.name for folder in (EXPERIMENT, FINISHED) for p in (Path(output) / folder).glob(f"*/{DONE}")}
 
 
 def collect(output: Path, results) -> tuple[pd.DataFrame, pd.DataFrame]:

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
 import pbrl_bench
 from pbrl_bench import BudgetExceededError, Labeller, PbrlBenchError, PreferencePairs
 from pbrl_bench.api.trajectories import Trajectories
+from pbrl_bench.experiment.config import TrialConfig
+from pbrl_bench.experiment.loop import eval_chunks
 from pbrl_bench.experiment.oracle import Oracle
 
 STAR = pbrl_bench.environments()["star-mdp"]
@@ -122,6 +126,32 @@ def test_trial_n_prefs_is_the_oracle_count(tmp_path):
     assert curve["n_prefs"].tolist() == [0, 3, 6, 7]
     lines = (tmp_path / "queries.jsonl").read_text().splitlines()
     assert len(lines) == 7
+
+
+def test_eval_pairs_checkpoints_inside_a_batch_with_the_same_queries(tmp_path):
+    """``eval_pairs`` evaluates between the pairs of a batch; the strategy's batches, and so the
+    queries asked, are those of the per-batch run."""
+    base = dict(env="star-mdp", strategy="oprl-uniform", budget=7, batch_size=3)
+    fine = pbrl_bench.run_trial({**base, "eval_pairs": 2}, trial_dir=tmp_path / "fine")
+    pbrl_bench.run_trial(base, trial_dir=tmp_path / "batch")
+    assert fine["n_prefs"].tolist() == [0, 2, 4, 6, 7]
+    asked = [[json.loads(line)[k] for k in ("first", "second")]
+             for line in (tmp_path / "fine" / "queries.jsonl").read_text().splitlines()]
+    per_batch = [[json.loads(line)[k] for k in ("first", "second")]
+                 for line in (tmp_path / "batch" / "queries.jsonl").read_text().splitlines()]
+    assert asked == per_batch
+
+
+def test_eval_chunks_cut_where_the_count_crosses_a_multiple():
+    chunks = eval_chunks(done=96, n_pairs=100, every=25)
+    assert [len(c) for c in chunks] == [4, 25, 25, 25, 21]
+    assert np.concatenate(chunks).tolist() == list(range(100))
+    assert [len(c) for c in eval_chunks(0, 4, 4)] == [4]
+
+
+def test_eval_every_and_eval_pairs_are_exclusive():
+    with pytest.raises(PbrlBenchError, match="not both"):
+        TrialConfig(env="star-mdp", strategy="oprl-uniform", budget=4, eval_every=2, eval_pairs=1)
 
 
 def test_an_infeasible_step_is_never_scored():

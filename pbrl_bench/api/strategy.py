@@ -68,11 +68,11 @@ class ElicitationContext:
             self.predicted_returns(pairs.first), self.predicted_returns(pairs.second)
         )
 
-    def optimize(self, objective: Objective, role: Any) -> Policy:
-        """Run the learner, warm-started from its last policy for ``role``."""
-        policy = self.learner.optimize(
-            self.model, objective, warm_start=self._warm.get(role), seed=int(self.rng.integers(2**31))
-        )
+    def optimize(self, objective: Objective, role: Any, rng: np.random.Generator | None = None) -> Policy:
+        """Run the learner, warm-started from its last policy for ``role``; its seed comes from
+        ``rng``, by default the strategy's generator."""
+        seed = int((self.rng if rng is None else rng).integers(2**31))
+        policy = self.learner.optimize(self.model, objective, warm_start=self._warm.get(role), seed=seed)
         self._warm[role] = policy
         return policy
 

@@ -50,6 +50,7 @@ class TrialConfig:
     transition_model: str | None = None
     reward_model: str | None = None
     eval_every: int = 1
+    eval_pairs: int | None = None
     strategy_params: dict[str, Any] = field(default_factory=dict)
     labeller_params: dict[str, Any] = field(default_factory=dict)
     learner_params: dict[str, Any] = field(default_factory=dict)
@@ -57,6 +58,10 @@ class TrialConfig:
     def __post_init__(self) -> None:
         check_positive_int("budget", self.budget)
         check_positive_int("eval_every", self.eval_every)
+        if self.eval_pairs is not None:
+            check_positive_int("eval_pairs", self.eval_pairs)
+            if self.eval_every != 1:
+                raise PbrlBenchError("set eval_every (rounds) or eval_pairs (queries), not both")
         if self.batch_size is not None:
             check_positive_int("batch_size", self.batch_size)
         if self.kind not in TRIAL_KINDS:

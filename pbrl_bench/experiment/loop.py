@@ -79,7 +79,7 @@ class Plugins:
 
 def _seeds(seed: int) -> dict[str, np.random.Generator]:
     """Independent streams per role, all derived from the trial seed."""
-    roles = ("transitions", "rewards", "bootstrap", "strategy", "oracle", "evaluation")
+    roles = ("transitions", "rewards", "bootstrap", "strategy", "oracle", "evaluation", "final")
     children = np.random.SeedSequence(seed).spawn(len(roles))
     return {role: np.random.default_rng(child) for role, child in zip(roles, children)}
 
@@ -248,23 +248,18 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[
         context = ElicitationContext(*args, **kwargs)
 
     def checkpoint() -> None:
-        policy = context.optimize(strategy.final_objective(context), role="final")
+        # the final policy's seed has a stream of its own, so how often a trial evaluates
+        # never changes the queries the strategy asks
+        policy = context.optimize(strategy.final_objective(context), role="final", rng=rngs["final"])
         result = evaluate(env, policy, rngs["evaluation"])
         emit(_row(config, settings, config.strategy, strategy.online, oracle.n_queries, result.value,
                   result.stderr, refs))
     firsts: list[Trajectories] = []
     seconds: list[Trajectories] = []
     labels: list[np.ndarray] = []
-    checkpoint()
-    round_index = 0
-    while oracle.remaining > 0:
-        n_pairs = min(settings.batch_size, oracle.remaining)
-        pairs = strategy.select(context, n_pairs)
-        if not isinstance(pairs, PreferencePairs) or len(pairs) != n_pairs:
-            got = f"{len(pairs)} pairs" if isinstance(pairs, PreferencePairs) else type(pairs).__name__
-            raise PbrlBenchError(
-                f"strategy {config.strategy!r} returned {got}; {n_pairs} PreferencePairs were asked"
-            )
+
+    def learn(pairs: PreferencePairs, round_index: int) -> None:
+        """Label ``pairs`` and refit the reward ensemble on every label so far."""
         labels.append(oracle.label(pairs, round_index))
         judged = oracle.scored(pairs)  # the trajectories as far as the labels judged them
         firsts.append(judged.first)
@@ -276,7 +271,33 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[
             np.concatenate(labels), rngs["bootstrap"],
         )
         context.n_queries = oracle.n_queries
-        round_index += 1
-        if round_index % config.eval_every == 0 or oracle.remaining == 0:
-            checkpoint()
+
+    checkpoint()
+    round_index = 0
+    while oracle.remaining > 0:
+        n_pairs = min(settings.batch_size, oracle.remaining)
+        pairs = strategy.select(context, n_pairs)
+        if not isinstance(pairs, PreferencePairs) or len(pairs) != n_pairs:
+            got = f"{len(pairs)} pairs" if isinstance(pairs, PreferencePairs) else type(pairs).__name__
+            raise PbrlBenchError(
+                f"strategy {config.strategy!r} returned {got}; {n_pairs} PreferencePairs were asked"
+            )
+        if config.eval_pairs is None:
+            learn(pairs, round_index)
+            round_index += 1
+            if round_index % config.eval_every == 0 or oracle.remaining == 0:
+                checkpoint()
+        else:
+            for chunk in eval_chunks(oracle.n_queries, n_pairs, config.eval_pairs):
+                learn(PreferencePairs(pairs.first.take(chunk), pairs.second.take(chunk)), round_index)
+                if oracle.n_queries % config.eval_pairs == 0 or oracle.remaining == 0:
+                    checkpoint()
+            round_index += 1
     return oracle.log
+
+
+def eval_chunks(done: int, n_pairs: int, every: int) -> list[np.ndarray]:
+    """Indices of a batch of ``n_pairs`` split where the query count, ``done`` before the batch,
+    crosses a multiple of ``every`` (``eval_pairs``): the loop refits and evaluates at each cut."""
+    cuts = [k - done for k in range(every * (done // every + 1), done + n_pairs, every)]
+    return np.split(np.arange(n_pairs), cuts)

@@ -111,3 +111,20 @@ def test_a_consistent_paired_difference_is_significant():
     assert row["final_score_significant"] and row["final_score_low"] > 0
     assert row["np_censored_diff"] == pytest.approx(8 - 8)  # x reaches 80 at 8; y never: its budget, 8
     assert "Paired comparisons" in leaderboard.paired_markdown(many, epsilon=20)
+
+
+def test_a_varied_setting_gets_rows_and_references_of_its_own():
+    """A suite varying λ_T (``sensitivity``) gets one row per value, each against the
+    ``pi-star-offline`` of its own setting; a board of one setting shows no setting column."""
+    def at(lambda_T: float, frame: pd.DataFrame) -> pd.DataFrame:
+        return frame.assign(lambda_T=lambda_T, lambda_R=0.1, reward_model="mlp")
+
+    curves = pd.concat([
+        at(0.5, _curve("a", 0, [0, 85])), at(0.5, _refs(0, 50.0)),
+        at(1.0, _curve("a", 0, [0, 40])), at(1.0, _refs(0, 90.0)),
+    ], ignore_index=True)
+    seeds = leaderboard.per_seed(curves, epsilon=20).set_index("setting")
+    assert seeds.loc["λ_T=0.5", "np_to_offline"] == 4 and pd.isna(seeds.loc["λ_T=1", "np_to_offline"])
+    assert "| a | bradley-terry | tabular-dp | λ_T=1 |" in leaderboard.to_markdown(curves, epsilon=20)
+    one = curves[curves["lambda_T"] == 0.5]
+    assert "λ_T" not in leaderboard.to_markdown(one, epsilon=20)

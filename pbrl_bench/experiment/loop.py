@@ -37,8 +37,8 @@ from pbrl_bench.run import registry
 log = logging.getLogger(__name__)
 
 CURVE_COLUMNS = [
-    "env", "dataset", "strategy", "labeller", "learner", "seed", "online",
-    "n_prefs", "score", "value", "stderr",
+    "env", "dataset", "strategy", "labeller", "learner", "lambda_T", "lambda_R", "reward_model", "seed",
+    "online", "n_prefs", "score", "value", "stderr",
 ]
 Reporter = Callable[[dict[str, Any]], None]
 TransitionFit = Callable[[Trajectories, "LearnedModel | None"], LearnedModel]
@@ -136,7 +136,8 @@ def _row(config: TrialConfig, settings: Settings, strategy: str, online: bool, n
          stderr: float, refs: ReferenceValues) -> dict[str, Any]:
     return {
         "env": config.env, "dataset": config.dataset, "strategy": strategy,
-        "labeller": settings.labeller, "learner": settings.learner, "seed": config.seed,
+        "labeller": settings.labeller, "learner": settings.learner, "lambda_T": settings.lambda_T,
+        "lambda_R": settings.lambda_R, "reward_model": settings.reward_model, "seed": config.seed,
         "online": online, "n_prefs": n_prefs, "score": refs.score(value),
         "value": value, "stderr": stderr,
     }

@@ -7,8 +7,33 @@ import pandas as pd
 
 from pbrl_bench.experiment.config import REFERENCE_ROWS
 
-GROUP = ["env", "dataset", "strategy", "labeller", "learner"]
+GROUP = ["env", "dataset", "strategy", "labeller", "learner", "setting"]
+SETTING_COLUMNS = {"lambda_T": "λ_T", "lambda_R": "λ_R", "reward_model": "reward model"}
+"""Curve columns of trial settings a suite may vary (``sensitivity``), and their names in a table."""
 Z_95 = 1.96
+
+
+def with_settings(curves: pd.DataFrame) -> pd.DataFrame:
+    """``curves`` with a ``setting`` column naming the settings that vary within its (env, dataset),
+    e.g. ``"λ_T=1"`` (empty where none does: a board of one setting looks as before).
+
+    Curves written before these columns existed count as one unknown setting.
+    """
+    if "setting" in curves.columns:
+        return curves
+    curves = curves.copy()
+    for column in SETTING_COLUMNS:
+        curves[column] = curves[column].astype(object).where(curves[column].notna(), "?") \
+            if column in curves.columns else "?"
+    curves["setting"] = ""
+    for _, group in curves.groupby(["env", "dataset"], sort=False):
+        varying = [c for c in SETTING_COLUMNS if group[c].nunique() > 1]
+        if varying:
+            curves.loc[group.index, "setting"] = [
+                ", ".join(f"{SETTING_COLUMNS[c]}={v:g}" if isinstance(v, float) else f"{SETTING_COLUMNS[c]}={v}"
+                          for c, v in zip(varying, values))
+                for values in group[varying].itertuples(index=False)]
+    return curves
 
 
 def mean_ci(values: pd.Series) -> tuple[float, float]:
@@ -28,15 +53,16 @@ def first_reaching(curve: pd.DataFrame, threshold: float) -> float:
 
 def per_seed(curves: pd.DataFrame, epsilon: float, budgets: tuple[int, ...] = ()) -> pd.DataFrame:
     """One row per (strategy trial, seed): N_p to ``100 − ε``, N_p to within ε of
-    ``pi-star-offline`` of the same (env, dataset, seed), and the final score."""
+    ``pi-star-offline`` of the same (env, dataset, setting, seed), and the final score."""
+    curves = with_settings(curves)
     refs = curves[curves["strategy"].isin(REFERENCE_ROWS)]
-    offline = refs[refs["strategy"] == "pi-star-offline"].set_index(["env", "dataset", "seed"])["score"]
+    offline = refs[refs["strategy"] == "pi-star-offline"].set_index(["env", "dataset", "setting", "seed"])["score"]
     rows = []
     runs = curves[~curves["strategy"].isin(REFERENCE_ROWS)]
     for key, curve in runs.groupby([*GROUP, "seed"], sort=True):
         record = dict(zip([*GROUP, "seed"], key))
         curve = curve.sort_values("n_prefs")
-        off = offline.get((record["env"], record["dataset"], record["seed"]), np.nan)
+        off = offline.get((record["env"], record["dataset"], record["setting"], record["seed"]), np.nan)
         record.update(
             online=bool(curve["online"].iloc[0]),
             np_to_eps=first_reaching(curve, 100 - epsilon),
@@ -80,7 +106,8 @@ def _score_cell(values: pd.Series) -> str:
 
 
 def summary(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int, ...] = ()) -> pd.DataFrame:
-    """The leaderboard as a frame: one row per (env, dataset, strategy, labeller, learner)."""
+    """The leaderboard as a frame: one row per (env, dataset, strategy, labeller, learner, setting)."""
+    curves = with_settings(curves)
     seeds = per_seed(curves, epsilon, budgets)
     rows = []
     for key, group in seeds.groupby(GROUP, sort=True):
@@ -107,7 +134,7 @@ def summary(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int, ...
     if frame.empty:
         return frame
     frame["_ref"] = frame["strategy"].isin(REFERENCE_ROWS)
-    return frame.sort_values(["env", "dataset", "_ref", "online", "strategy"]).drop(columns="_ref")
+    return frame.sort_values(["env", "dataset", "_ref", "online", "strategy", "setting"]).drop(columns="_ref")
 
 
 PAIRED_BOOTSTRAP = 2000
@@ -132,7 +159,7 @@ def paired(curves: pd.DataFrame, epsilon: float = 20.0, seed: int = 0) -> pd.Dat
     if seeds.empty:
         return pd.DataFrame(rows)
     seeds = seeds.assign(np_censored=seeds["np_to_eps"].fillna(seeds["budget"].astype(float)))
-    for key, group in seeds.groupby(["env", "dataset", "labeller", "learner"], sort=True):
+    for key, group in seeds.groupby(["env", "dataset", "labeller", "learner", "setting"], sort=True):
         table = group.pivot_table(index="seed", columns="strategy", values=["np_censored", "final_score"])
         names = sorted(group["strategy"].unique())
         for i, a in enumerate(names):
@@ -141,7 +168,8 @@ def paired(curves: pd.DataFrame, epsilon: float = 20.0, seed: int = 0) -> pd.Dat
                     table.xs(b, axis=1, level=1).add_suffix("_b")).dropna()
                 if len(both) < 2:
                     continue
-                record = dict(zip(["env", "dataset", "labeller", "learner"], key), a=a, b=b, seeds=len(both))
+                record = dict(zip(["env", "dataset", "labeller", "learner", "setting"], key), a=a, b=b,
+                              seeds=len(both))
                 for measure in ("np_censored", "final_score"):
                     mean, low, high = bootstrap_ci((both[f"{measure}_a"] - both[f"{measure}_b"]).to_numpy(), rng)
                     record.update({f"{measure}_diff": mean, f"{measure}_low": low, f"{measure}_high": high,
@@ -162,8 +190,9 @@ def paired_markdown(curves: pd.DataFrame, epsilon: float = 20.0) -> str:
         f"the CI excludes 0. `N_p` to {100 - epsilon:g} counts a seed that never reached it as its budget "
         "(a lower bound), so a negative Δ favours A.",
         "",
-        "| env | dataset | labeller | A | B | seeds | Δ N_p to ε (A − B) | Δ final score (A − B) |",
-        "|---|---|---|---|---|---|---|---|",
+        "| env | dataset | labeller | " + ("setting | " if table["setting"].any() else "")
+        + "A | B | seeds | Δ N_p to ε (A − B) | Δ final score (A − B) |",
+        "|---|---|---|" + ("---|" if table["setting"].any() else "") + "---|---|---|---|---|",
     ]
     for _, row in table.iterrows():
         cells = []
@@ -171,7 +200,8 @@ def paired_markdown(curves: pd.DataFrame, epsilon: float = 20.0) -> str:
             cell = (f"{row[f'{measure}_diff']:.{digits}f} [{row[f'{measure}_low']:.{digits}f}, "
                     f"{row[f'{measure}_high']:.{digits}f}]")
             cells.append(f"**{cell}**" if row[f"{measure}_significant"] else cell)
-        lines.append(f"| {row.env} | {row.dataset} | {row.labeller} | {row.a} | {row.b} | {row.seeds} | "
+        setting = f"{row.setting} | " if table["setting"].any() else ""
+        lines.append(f"| {row.env} | {row.dataset} | {row.labeller} | {setting}{row.a} | {row.b} | {row.seeds} | "
                      f"{cells[0]} | {cells[1]} |")
     return "\n".join([*lines, ""])
 
@@ -194,6 +224,7 @@ def to_markdown(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int,
     lines = []
     for (env, dataset), group in table.groupby(["env", "dataset"], sort=True):
         refs = group[group["strategy"].isin(REFERENCE_ROWS)]
+        varied = bool(group["setting"].any())
         offline = curves[(curves["env"] == env) & (curves["dataset"] == dataset)
                          & (curves["strategy"] == "pi-star-offline")]["score"]
         gap = f"{100 - offline.mean():.1f}" if len(offline) else "n/a"
@@ -206,17 +237,19 @@ def to_markdown(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int,
             f"`π*_offline` gap ε_T = {gap}; the next column is `N_p` to come within ε of "
             "`pi-star-offline`'s score of the same seed.",
             "",
-            "| strategy | labeller | learner | N_p to ε | N_p to ε, stays | N_p to π*_offline − ε | "
+            "| strategy | labeller | learner | " + ("setting | " if varied else "")
+            + "N_p to ε | N_p to ε, stays | N_p to π*_offline − ε | "
             + "".join(f"score @ {b} | " for b in budgets) + "final score | budget |",
-            "|---|---|---|---|---|---|" + "---|" * len(budgets) + "---|---|",
+            "|---|---|---|---|---|---|" + "---|" * (len(budgets) + varied) + "---|---|",
         ]
         for _, row in pd.concat([group.drop(refs.index), refs]).iterrows():
             name = f"{row.strategy} *(online)*" if row.online else row.strategy
             if row.strategy in REFERENCE_ROWS:
                 name = f"*{row.strategy}* (reference)"
             at = "".join(f"{row[f'score@{b}']} | " for b in budgets)
+            setting = f"{row.setting} | " if varied else ""
             lines.append(
-                f"| {name} | {row.labeller} | {row.learner} | {row.np_to_eps} | {row.np_to_stay} | "
+                f"| {name} | {row.labeller} | {row.learner} | {setting}{row.np_to_eps} | {row.np_to_stay} | "
                 f"{row.np_to_offline} | {at}{row.final_score} | {row.budget or ''} |"
             )
         lines.append("")

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 
 from pbrl_bench.experiment.config import REFERENCE_ROWS
-from pbrl_bench.report.leaderboard import Z_95
+from pbrl_bench.report.leaderboard import Z_95, with_settings
 
 _REFERENCE_STYLE = {"pi-star": ("black", "-"), "pi-star-offline": ("dimgray", "--"), "random": ("silver", ":"),
                     "pessimism-only": ("tan", "-.")}
@@ -45,12 +45,16 @@ def plot_curves(curves: pd.DataFrame, path: Path, title: str = "") -> list[Path]
     import matplotlib.pyplot as plt
 
     written: list[Path] = []
+    curves = with_settings(curves)
     for (env, dataset), group in curves.groupby(["env", "dataset"], sort=True):
         fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=120)
         runs = group[~group["strategy"].isin(REFERENCE_ROWS)]
-        for (strategy, online), curve in runs.groupby(["strategy", "online"], sort=True):
+        several_labellers = runs["labeller"].nunique() > 1
+        for (strategy, online, labeller, setting), curve in runs.groupby(
+                ["strategy", "online", "labeller", "setting"], sort=True):
             stats = _band(curve)
-            label = f"{strategy} (online)" if online else strategy
+            label = " ".join([f"{strategy} (online)" if online else strategy,
+                              *([labeller] if several_labellers else []), *([f"[{setting}]"] if setting else [])])
             (line,) = ax.plot(stats["n_prefs"], stats["mean"], "--" if online else "-", label=label)
             ax.fill_between(
                 stats["n_prefs"], stats["mean"] - stats["half"], stats["mean"] + stats["half"],

@@ -7,7 +7,11 @@ import pytest
 
 import pbrl_bench
 from pbrl_bench import RewardEnsemble, preference_uncertainty, reward_uncertainty
+from pbrl_bench.api.objective import Objective
+from pbrl_bench.api.trajectories import Trajectories
 from pbrl_bench.experiment.datasets import episodes_to_trajectories
+from pbrl_bench.mdp.tabular import policy_value
+from pbrl_bench.models.enumerable import TableModel
 from pbrl_bench.models.reward import RefitMode
 from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble
 from pbrl_bench_plugins.models.tabular_model import TabularModel
@@ -257,3 +261,29 @@ def test_reward_refits_are_deterministic_given_the_rng(refit):
 def test_an_unknown_refit_mode_is_refused():
     with pytest.raises(ValueError, match="refit"):
         RewardEnsemble(8, refit="cold")  # type: ignore[arg-type]
+
+
+def test_trajectories_absorbed_turn_padding_into_decisions():
+    batch = Trajectories(np.array([[0, 2, 2, 2], [0, 1, 1, 3]]), np.array([[1, 0, 0], [1, 1, 2]]),
+                         np.array([1, 3]), "offline")
+    absorbed = batch.absorbed()
+    assert absorbed.lengths.tolist() == [3, 3]
+    assert absorbed.actions[0].tolist() == [1, 1, 1] and absorbed.actions[1].tolist() == [1, 1, 2]
+    assert batch.absorbed(np.array([False, True])).lengths.tolist() == [1, 3]
+
+
+def test_an_absorbing_table_model_loops_on_its_terminal_states_and_charges_them_each_step():
+    """State 1 is terminal: read as absorbing it loops on itself with u_T 0, so an objective paying
+    −1 there is paid on every remaining decision, while the ending model pays it once."""
+    P = np.zeros((3, 1, 3))
+    P[0, 0, 1] = P[1, 0, 0] = P[2, 0, 2] = 1.0
+    model = TableModel(P, np.array([1.0, 0, 0]), np.array([False, True, False]), np.full((3, 1), 0.5), 4,
+                       lambda o, a, n: np.eye(3)[n], "next-state")
+    absorbing = model.absorbing()
+    assert absorbing.P[1, 0].tolist() == [0, 1, 0] and not absorbing.terminal.any()
+    assert absorbing.u_T(np.array([1]), np.array([0])).tolist() == [0.0]
+    assert model.P[1, 0].tolist() == [1, 0, 0] and model.terminal[1]  # the original is unchanged
+    penalty = Objective(table=np.array([[0.0], [-1.0], [0.0]]))
+    ends = policy_value(model.as_mdp(penalty), np.ones((4, 3, 1)))
+    absorbs = policy_value(absorbing.as_mdp(penalty), np.ones((4, 3, 1)))
+    assert ends == pytest.approx(0.0) and absorbs == pytest.approx(-3.0)

@@ -152,6 +152,8 @@ def test_eval_chunks_cut_where_the_count_crosses_a_multiple():
 def test_eval_every_and_eval_pairs_are_exclusive():
     with pytest.raises(PbrlBenchError, match="not both"):
         TrialConfig(env="star-mdp", strategy="oprl-uniform", budget=4, eval_every=2, eval_pairs=1)
+    with pytest.raises(PbrlBenchError, match="termination must be one of end, absorb, got 'loop'"):
+        TrialConfig(env="star-mdp", strategy="oprl-uniform", budget=4, termination="loop")
 
 
 def test_an_infeasible_step_is_never_scored():
@@ -183,6 +185,14 @@ def test_a_simulated_trajectory_through_the_goal_pays_at_most_one_real_return():
     paid = oracle.log[-1]["first_return"]
     assert paid == pytest.approx(1 - 0.9 * 2 / 100) and paid < 1.0
     assert oracle.log[-1]["first_cut"] == "true end after decision 2"
+    # absorbing termination: the trajectory cut at its true end continues on the goal to the horizon
+    # for the reward fit, while one cut before an impossible step keeps only its possible prefix
+    absorbed = oracle.scored(PreferencePairs(sitting, sitting), absorbing=True).first
+    assert absorbed.lengths.tolist() == [sitting.horizon]
+    assert (absorbed.observations[0, 3:] == absorbed.observations[0, 2]).all()
+    impossible = Trajectories(np.array([[0, 1, 3, 3, 3]]), np.zeros((1, 4), np.int64), np.array([4]), "simulated")
+    kept = Oracle(STAR, Spy(), 2, np.random.default_rng(0)).scored(PreferencePairs(impossible, impossible), True)
+    assert kept.first.lengths.tolist() == [1]
 
 
 def test_labellers_call_exact_ties_equal():

@@ -33,6 +33,8 @@ class ElicitationContext:
     learner: the trial's policy learner (for candidate policies).
     lambda_T, lambda_R: pessimism coefficients.
     rng: the strategy's own generator.
+    absorbing: whether an episode's end state is absorbing to the horizon (``termination:
+        absorb``); predicted returns then count it on every remaining decision.
     n_queries: preferences labelled so far.
     """
 
@@ -46,10 +48,11 @@ class ElicitationContext:
         lambda_T: float,
         lambda_R: float,
         rng: np.random.Generator,
+        absorbing: bool = False,
     ):
         self.offline, self.model, self.rewards, self.learner = offline, model, rewards, learner
         self._featurize = featurize
-        self.lambda_T, self.lambda_R, self.rng = lambda_T, lambda_R, rng
+        self.lambda_T, self.lambda_R, self.rng, self.absorbing = lambda_T, lambda_R, rng, absorbing
         self.n_queries = 0
         self._warm: dict[Any, Policy] = {}
 
@@ -60,6 +63,8 @@ class ElicitationContext:
 
     def predicted_returns(self, trajectories: Trajectories) -> np.ndarray:
         """(E, N) return of each trajectory under each reward member."""
+        if self.absorbing:
+            trajectories = trajectories.absorbed()
         return self.rewards.returns(self.features(trajectories), trajectories.mask)
 
     def preference_uncertainty(self, pairs: PreferencePairs) -> np.ndarray:

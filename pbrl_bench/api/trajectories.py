@@ -55,6 +55,31 @@ class Trajectories:
             self.observations[index], self.actions[index], self.lengths[index], self.source
         )
 
+    def cut(self, lengths: np.ndarray) -> Trajectories:
+        """Each trajectory cut to ``lengths`` (N,) decisions (at most its own), padded again by
+        repeating its last observation and action."""
+        lengths = np.minimum(np.asarray(lengths, dtype=self.lengths.dtype), self.lengths)
+        obs, actions = self.observations.copy(), self.actions.copy()
+        for i in np.flatnonzero(lengths < self.lengths):
+            n = int(lengths[i])
+            obs[i, n + 1 :] = obs[i, n]
+            if n:
+                actions[i, n:] = actions[i, n - 1]
+        return Trajectories(obs, actions, lengths, self.source)
+
+    def absorbed(self, where: np.ndarray | None = None) -> Trajectories:
+        """The trajectories ``where`` (N,) bool (default all) that ended before the horizon
+        continued in their last state to it: their padding (the repeated last observation and
+        action) becomes decisions, so every such trajectory has ``H`` decisions. This is the
+        absorbing-state view of termination (``termination: absorb``)."""
+        grow = self.lengths < self.horizon
+        if where is not None:
+            grow &= np.asarray(where, bool)
+        actions = self.actions.copy()
+        for i in np.flatnonzero(grow & (self.lengths > 0)):
+            actions[i, self.lengths[i] :] = actions[i, self.lengths[i] - 1]
+        return Trajectories(self.observations, actions, np.where(grow, self.horizon, self.lengths), self.source)
+
     @staticmethod
     def concatenate(batches: list[Trajectories], source: str | None = None) -> Trajectories:
         """Stack batches of equal horizon; ``source`` defaults to the first batch's."""

@@ -11,6 +11,9 @@ from typing import Any
 from pbrl_bench.api.errors import PbrlBenchError
 
 TRIAL_KINDS = ("elicitation", "references")
+TERMINATIONS = ("end", "absorb")
+"""How the learned side reads an episode's end: ``end`` (nothing accrues after it) or ``absorb``
+(its end state loops to the horizon; docs/algorithms.md, "Termination")."""
 REFERENCE_ROWS = ("pi-star", "pi-star-offline", "random", "pessimism-only")
 
 
@@ -49,6 +52,7 @@ class TrialConfig:
     lambda_R: float | None = None
     transition_model: str | None = None
     reward_model: str | None = None
+    termination: str | None = None
     eval_every: int = 1
     eval_pairs: int | None = None
     strategy_params: dict[str, Any] = field(default_factory=dict)
@@ -64,6 +68,8 @@ class TrialConfig:
                 raise PbrlBenchError("set eval_every (rounds) or eval_pairs (queries), not both")
         if self.batch_size is not None:
             check_positive_int("batch_size", self.batch_size)
+        if self.termination is not None and self.termination not in TERMINATIONS:
+            raise PbrlBenchError(f"termination must be one of {', '.join(TERMINATIONS)}, got {self.termination!r}")
         if self.kind not in TRIAL_KINDS:
             raise PbrlBenchError(f"kind must be one of {', '.join(TRIAL_KINDS)}, got {self.kind!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:

@@ -31,14 +31,15 @@ from pbrl_bench.experiment.evaluation import (
     reference_values,
 )
 from pbrl_bench.experiment.oracle import Oracle
+from pbrl_bench.models.enumerable import TableModel
 from pbrl_bench.models.reward import RewardEnsemble
 from pbrl_bench.run import registry
 
 log = logging.getLogger(__name__)
 
 CURVE_COLUMNS = [
-    "env", "dataset", "strategy", "labeller", "learner", "lambda_T", "lambda_R", "reward_model", "seed",
-    "online", "n_prefs", "score", "value", "stderr",
+    "env", "dataset", "strategy", "labeller", "learner", "lambda_T", "lambda_R", "reward_model",
+    "termination", "seed", "online", "n_prefs", "score", "value", "stderr",
 ]
 Reporter = Callable[[dict[str, Any]], None]
 TransitionFit = Callable[[Trajectories, "LearnedModel | None"], LearnedModel]
@@ -104,18 +105,26 @@ def checked_family(env: Environment, name: str, factory: Any) -> ModelFamily:
     return family
 
 
-def _fit_transitions(plugins: Plugins, seed: int) -> TransitionFit:
+def _fit_transitions(plugins: Plugins, seed: int, absorbing: bool = False) -> TransitionFit:
     """A fit function ``(data, previous) -> learned model`` of the trial's model family.
 
     The first fit (``previous`` None) may be cached beside the datasets; refits
     on growing data (PbOP) are handed the previous model to continue from.
+    absorbing: return each fit with its terminal states absorbing (``termination: absorb``;
+    enumerable models only, else a one-line error).
     """
     env, name = plugins.env, plugins.settings.transition_model
     family = checked_family(env, name, plugins.factories["model"])
     spec, cache = model_spec(env), data_dir() / "models"
 
     def fit(data: Trajectories, previous: LearnedModel | None = None) -> LearnedModel:
-        return family.fit(data, spec, seed, previous=previous, cache_dir=cache)
+        model = family.fit(data, spec, seed, previous=previous, cache_dir=cache)
+        if not absorbing:
+            return model
+        if not isinstance(model, TableModel):
+            raise PbrlBenchError(f"termination 'absorb' needs a tabulated (enumerable) model; transition_model "
+                                 f"{name!r} gives {type(model).__name__} (use termination 'end')")
+        return model.absorbing()
 
     return fit
 
@@ -137,7 +146,8 @@ def _row(config: TrialConfig, settings: Settings, strategy: str, online: bool, n
     return {
         "env": config.env, "dataset": config.dataset, "strategy": strategy,
         "labeller": settings.labeller, "learner": settings.learner, "lambda_T": settings.lambda_T,
-        "lambda_R": settings.lambda_R, "reward_model": settings.reward_model, "seed": config.seed,
+        "lambda_R": settings.lambda_R, "reward_model": settings.reward_model,
+        "termination": settings.termination, "seed": config.seed,
         "online": online, "n_prefs": n_prefs, "score": refs.score(value),
         "value": value, "stderr": stderr,
     }
@@ -232,7 +242,8 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[
     refs = reference_values(env)
 
     offline = load_offline(env, config.dataset, config.seed)
-    fit = _fit_transitions(plugins, int(rngs["transitions"].integers(2**31)))
+    absorbing = settings.termination == "absorb"
+    fit = _fit_transitions(plugins, int(rngs["transitions"].integers(2**31)), absorbing)
     model = fit(offline, None)
     learner = _learner(config, plugins, model)
     rewards = RewardEnsemble(
@@ -242,7 +253,7 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[
     oracle = Oracle(env, labeller, config.budget, rngs["oracle"])
     args = (offline, model, rewards, learner)
     kwargs: dict[str, Any] = dict(featurize=lambda o, a, n: env.features(o, a, n), lambda_T=settings.lambda_T,
-                                  lambda_R=settings.lambda_R, rng=rngs["strategy"])
+                                  lambda_R=settings.lambda_R, rng=rngs["strategy"], absorbing=absorbing)
     if strategy.online:
         context: ElicitationContext = OnlineContext(*args, env=env.make_for_models(), refit=fit, **kwargs)
     else:
@@ -262,7 +273,7 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[
     def learn(pairs: PreferencePairs, round_index: int) -> None:
         """Label ``pairs`` and refit the reward ensemble on every label so far."""
         labels.append(oracle.label(pairs, round_index))
-        judged = oracle.scored(pairs)  # the trajectories as far as the labels judged them
+        judged = oracle.scored(pairs, absorbing)  # the trajectories as far as the labels judged them
         firsts.append(judged.first)
         seconds.append(judged.second)
         first = Trajectories.concatenate(firsts)

@@ -24,17 +24,6 @@ def true_returns(env: Environment, trajectories: Trajectories) -> np.ndarray:
     return (steps * trajectories.mask).sum(axis=1)
 
 
-def _truncate(trajectories: Trajectories, lengths: np.ndarray) -> Trajectories:
-    """``trajectories`` cut to ``lengths`` (N,) decisions, padded again by repetition."""
-    obs, actions = trajectories.observations.copy(), trajectories.actions.copy()
-    for i in np.flatnonzero(lengths < trajectories.lengths):
-        n = int(lengths[i])
-        obs[i, n + 1 :] = obs[i, n]
-        if n:
-            actions[i, n:] = actions[i, n - 1]
-    return Trajectories(obs, actions, lengths, trajectories.source)
-
-
 def admissible(env: Environment, trajectories: Trajectories) -> tuple[Trajectories, list[str | None]]:
     """The part of each trajectory the true dynamics could produce, and why each was cut.
 
@@ -59,7 +48,7 @@ def admissible(env: Environment, trajectories: Trajectories) -> tuple[Trajectori
             reasons.append(f"true end after decision {n}")
         else:
             reasons.append(f"infeasible decision {n + 1}")
-    return _truncate(trajectories, lengths), reasons
+    return trajectories.cut(lengths), reasons
 
 
 class Oracle:
@@ -121,10 +110,21 @@ class Oracle:
         self.n_queries += n
         return labels
 
-    def scored(self, pairs: PreferencePairs) -> PreferencePairs:
+    def scored(self, pairs: PreferencePairs, absorbing: bool = False) -> PreferencePairs:
         """``pairs`` as the oracle judges them: each trajectory cut where the true dynamics could
-        not have continued it (pure; no query is counted)."""
-        return PreferencePairs(admissible(self._env, pairs.first)[0], admissible(self._env, pairs.second)[0])
+        not have continued it (pure; no query is counted).
+
+        absorbing: a trajectory that ended (in the data, the model, or at the true end the oracle
+        cut it at) continues in its end state to the horizon (:meth:`Trajectories.absorbed`); one
+        cut before an impossible step does not.
+        """
+        judged = []
+        for trajectories in (pairs.first, pairs.second):
+            cut, reasons = admissible(self._env, trajectories)
+            if absorbing:
+                cut = cut.absorbed(np.array([r is None or r.startswith("true end") for r in reasons]))
+            judged.append(cut)
+        return PreferencePairs(*judged)
 
 
 def _describe(env: Environment, trajectories: Trajectories, i: int) -> dict[str, Any]:

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from pbrl_bench.api.model import EnumerableModel, Featurizer
@@ -46,6 +48,20 @@ class TableModel(EnumerableModel):
         else:
             s, a = np.meshgrid(states, np.arange(A), indexing="ij")
             self.feature_table = featurize(s, a, s)
+
+    def absorbing(self) -> TableModel:
+        """This model with termination read as absorbing (``termination: absorb``): a terminal
+        state loops on itself for the rest of the horizon, known exactly (``u_T`` 0 there), so
+        its reward and penalties accrue every remaining decision and no episode ends early."""
+        model = copy.copy(self)
+        ends = self._terminal
+        P = self._P.copy()
+        P[ends] = 0.0
+        P[ends, :, np.flatnonzero(ends)] = 1.0
+        u_T = np.array(self.u_T_table, dtype=float)
+        u_T[ends] = 0.0
+        model._P, model._terminal, model.u_T_table = P, np.zeros_like(ends), u_T
+        return model
 
     @property
     def P(self) -> np.ndarray:

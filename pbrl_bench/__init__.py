@@ -30,7 +30,8 @@ _EXPORTS = {
     "pbrl_bench.api.model": ("EnumerableModel", "FactoredModel", "Featurizer", "LearnedModel", "ModelFamily",
                              "ModelSpec", "SteppableModel"),
     "pbrl_bench.api.environment": ("Environment",),
-    "pbrl_bench.api.labeller": ("Labeller",),
+    "pbrl_bench.api.labeller": ("EQUAL", "FIRST", "Labeller", "Queries", "SECOND", "SKIP", "answer_names",
+                                "skipped"),
     "pbrl_bench.api.learner": ("PolicyLearner",),
     "pbrl_bench.api.strategy": ("ElicitationContext", "ElicitationStrategy", "OnlineContext"),
     "pbrl_bench.mdp.tabular": ("TabularEnv", "TabularMDP", "backward_induction", "greedy_probs",
@@ -56,7 +57,7 @@ if TYPE_CHECKING:
         UnknownNameError,
     )
     from pbrl_bench.api.hooks import hookimpl
-    from pbrl_bench.api.labeller import Labeller
+    from pbrl_bench.api.labeller import EQUAL, FIRST, SECOND, SKIP, Labeller, Queries, answer_names, skipped
     from pbrl_bench.api.learner import PolicyLearner
     from pbrl_bench.api.model import (
         EnumerableModel,

@@ -176,5 +176,5 @@ def test_the_oracle_accepts_soft_labels_and_rejects_others():
             return np.full(len(returns), 1 / 3)
 
     assert Oracle(STAR, Half(), 4, np.random.default_rng(0)).label(pairs_of(2)).tolist() == [0.5, 0.5]
-    with pytest.raises(PbrlBenchError, match="outside {0, 0.5, 1}"):
+    with pytest.raises(PbrlBenchError, match="outside {0, 0.5, 1, nan}"):
         Oracle(STAR, Third(), 4, np.random.default_rng(0)).label(pairs_of(2))

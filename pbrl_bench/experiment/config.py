@@ -32,6 +32,8 @@ class TrialConfig:
 
     ``None`` fields take the environment's default (``Environment.defaults``), else the
     harness default (:mod:`pbrl_bench.experiment.defaults`).
+    ``count_skips``: whether a query the labeller skips counts against ``budget`` (harness
+    default true, as B-Pref; when false ``N_p`` counts answered queries only).
     ``kind="references"`` computes the ``pi-star``, ``pi-star-offline``, ``random`` and
     ``pessimism-only`` rows of (env, dataset, seed) instead of running a strategy.
     """
@@ -50,6 +52,7 @@ class TrialConfig:
     transition_model: str | None = None
     reward_model: str | None = None
     eval_every: int = 1
+    count_skips: bool | None = None
     strategy_params: dict[str, Any] = field(default_factory=dict)
     labeller_params: dict[str, Any] = field(default_factory=dict)
     learner_params: dict[str, Any] = field(default_factory=dict)
@@ -59,6 +62,8 @@ class TrialConfig:
         check_positive_int("eval_every", self.eval_every)
         if self.batch_size is not None:
             check_positive_int("batch_size", self.batch_size)
+        if self.count_skips is not None and not isinstance(self.count_skips, bool):
+            raise PbrlBenchError(f"count_skips must be true or false, got {self.count_skips!r}")
         if self.kind not in TRIAL_KINDS:
             raise PbrlBenchError(f"kind must be one of {', '.join(TRIAL_KINDS)}, got {self.kind!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -75,5 +80,6 @@ class TrialConfig:
     def trial_id(self) -> str:
         """A readable id, unique within a run: names, seed and a hash of the whole config."""
         digest = hashlib.sha1(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:8]
-        strategy = self.strategy.replace("/", "~")
-        return f"{self.env}_{self.dataset}_{strategy}_seed{self.seed}_{digest}"
+        names = [self.strategy] + ([self.labeller] if self.labeller else [])
+        readable = "_".join(name.replace("/", "~") for name in names)
+        return f"{self.env}_{self.dataset}_{readable}_seed{self.seed}_{digest}"

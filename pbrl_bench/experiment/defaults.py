@@ -13,7 +13,8 @@ from typing import Any
 from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import PbrlBenchError
 
-HARNESS_DEFAULTS: dict[str, Any] = {"batch_size": 4, "lambda_T": 0.5, "lambda_R": 0.1, "reward_model": "mlp"}
+HARNESS_DEFAULTS: dict[str, Any] = {"batch_size": 4, "lambda_T": 0.5, "lambda_R": 0.1, "reward_model": "mlp",
+                                    "count_skips": True}
 """Used where neither the trial nor the environment sets a value."""
 FROM_ENVIRONMENT = ("transition_model", "labeller", "learner")
 """Plugin names every environment's ``defaults`` must provide."""
@@ -30,6 +31,7 @@ class Settings:
     reward_model: str
     labeller: str
     learner: str
+    count_skips: bool
 
 
 def setting(name: str, value: Any, env: Environment) -> Any:

@@ -16,6 +16,7 @@ import yaml
 
 from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import PbrlBenchError
+from pbrl_bench.api.labeller import skipped
 from pbrl_bench.api.model import LearnedModel, ModelFamily, ModelSpec
 from pbrl_bench.api.objective import TrueReward
 from pbrl_bench.api.strategy import ElicitationContext, ElicitationStrategy, OnlineContext
@@ -238,7 +239,8 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[
         env.feature_dim, kind=settings.reward_model, scale=env.r_max,  # type: ignore[arg-type]
         seed=int(rngs["rewards"].integers(2**31)),
     )
-    oracle = Oracle(env, labeller, config.budget, rngs["oracle"])
+    oracle = Oracle(env, labeller, config.budget, rngs["oracle"], count_skips=settings.count_skips,
+                    references=(refs.random, refs.optimal))
     args = (offline, model, rewards, learner)
     kwargs: dict[str, Any] = dict(featurize=lambda o, a, n: env.features(o, a, n), lambda_T=settings.lambda_T,
                                   lambda_R=settings.lambda_R, rng=rngs["strategy"])
@@ -269,12 +271,14 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[
         judged = oracle.scored(pairs)  # the trajectories as far as the labels judged them
         firsts.append(judged.first)
         seconds.append(judged.second)
-        first = Trajectories.concatenate(firsts)
-        second = Trajectories.concatenate(seconds)
-        rewards.fit(
-            context.features(first), first.mask, context.features(second), second.mask,
-            np.concatenate(labels), rngs["bootstrap"],
-        )
+        if not skipped(labels[-1]).all():  # a round of skips leaves the reward fit as it was
+            answered = np.flatnonzero(~skipped(np.concatenate(labels)))  # skipped pairs are not fit
+            first = Trajectories.concatenate(firsts).take(answered)
+            second = Trajectories.concatenate(seconds).take(answered)
+            rewards.fit(
+                context.features(first), first.mask, context.features(second), second.mask,
+                np.concatenate(labels)[answered], rngs["bootstrap"],
+            )
         context.n_queries = oracle.n_queries
         round_index += 1
         if round_index % config.eval_every == 0 or oracle.remaining == 0:

@@ -8,12 +8,16 @@ import numpy as np
 
 from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import BudgetExceededError, PbrlBenchError
-from pbrl_bench.api.labeller import Labeller
+from pbrl_bench.api.labeller import EQUAL, FIRST, SECOND, Labeller, Queries, answer_names, skipped
 from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
 
+ASK_LIMIT = 10
+"""With ``count_skips`` false, the oracle asks at most ``ASK_LIMIT · budget`` queries in all (a
+labeller that skips everything must not keep a trial asking forever)."""
 
-def true_returns(env: Environment, trajectories: Trajectories) -> np.ndarray:
-    """(N,) sum of the true step rewards over the decisions taken."""
+
+def true_step_rewards(env: Environment, trajectories: Trajectories) -> np.ndarray:
+    """(N, H) true reward of each decision taken, 0 past ``lengths``."""
     obs = trajectories.observations
     step_args = (obs[:, :-1], trajectories.actions, obs[:, 1:])
     if env.time_dependent_reward:
@@ -21,7 +25,12 @@ def true_returns(env: Environment, trajectories: Trajectories) -> np.ndarray:
         steps = env.reward(*step_args, t=t)
     else:
         steps = env.reward(*step_args)
-    return (steps * trajectories.mask).sum(axis=1)
+    return steps * trajectories.mask
+
+
+def true_returns(env: Environment, trajectories: Trajectories) -> np.ndarray:
+    """(N,) sum of the true step rewards over the decisions taken."""
+    return true_step_rewards(env, trajectories).sum(axis=1)
 
 
 def _truncate(trajectories: Trajectories, lengths: np.ndarray) -> Trajectories:
@@ -65,45 +74,76 @@ def admissible(env: Environment, trajectories: Trajectories) -> tuple[Trajectori
 class Oracle:
     """Counts and caps preference queries and logs each one with its provenance.
 
-    ``n_queries`` is the count every table reports as ``N_p``. Asking for
-    more than ``budget`` labels in total raises :class:`BudgetExceededError`
-    and labels nothing. Each trajectory is scored (and shown to the labeller)
-    only as far as the true dynamics could have produced it (:func:`admissible`);
-    :meth:`scored` gives the pairs as they were judged, for the reward fit.
-    Labels are 1 (first preferred), 0 (second) or 0.5 (equal).
+    ``n_queries`` is the count every table reports as ``N_p``: every query asked when
+    ``count_skips`` (the default, as B-Pref), else only the answered ones (labels other than
+    :data:`~pbrl_bench.api.labeller.SKIP`); then at most ``ASK_LIMIT · budget`` queries are
+    asked in all. Asking for more than :attr:`remaining` raises :class:`BudgetExceededError`
+    and labels nothing. Each trajectory is scored (and shown to the labeller) only as far as
+    the true dynamics could have produced it (:func:`admissible`); :meth:`scored` gives the
+    pairs as they were judged, for the reward fit. Labels are 1 (first preferred), 0 (second),
+    0.5 (equal) or NaN (skipped).
+
+    references: ``(random, optimal)`` true policy values, the labellers' return scale
+        (:class:`~pbrl_bench.api.labeller.Queries`); computed from ``env`` when not given.
     """
 
-    def __init__(self, env: Environment, labeller: Labeller, budget: int, rng: np.random.Generator):
+    def __init__(self, env: Environment, labeller: Labeller, budget: int, rng: np.random.Generator,
+                 count_skips: bool = True, references: tuple[float, float] | None = None):
         self._env, self._labeller, self._rng = env, labeller, rng
-        self.budget = budget
+        self.budget, self.count_skips = budget, count_skips
+        self.ask_limit = budget if count_skips else ASK_LIMIT * budget
+        self._references = references
         self.n_queries = 0
+        self.n_asked = 0
         self.log: list[dict[str, Any]] = []
 
     @property
     def remaining(self) -> int:
-        return self.budget - self.n_queries
+        """Queries that may still be asked: the budget left, and the ask limit left."""
+        return min(self.budget - self.n_queries, self.ask_limit - self.n_asked)
+
+    @property
+    def references(self) -> tuple[float, float]:
+        """``(random, optimal)``: true values of the uniform-random and the optimal policy."""
+        if self._references is None:
+            from pbrl_bench.experiment.evaluation import reference_values  # evaluation imports this module
+
+            refs = reference_values(self._env)
+            self._references = (refs.random, refs.optimal)
+        return self._references
 
     def label(self, pairs: PreferencePairs, round_index: int = 0) -> np.ndarray:
         """-> (N,) float labels: 1 when ``pairs.first[i]`` is preferred, 0 when ``pairs.second[i]``,
-        0.5 when they are judged equal."""
+        0.5 when they are judged equal, NaN when the labeller skipped the query."""
         n = len(pairs)
-        if n > self.remaining:
+        if n > self.budget - self.n_queries:
             raise BudgetExceededError(
                 f"query {self.n_queries + n} exceeds the budget of {self.budget} preferences "
-                f"({self.remaining} left, {n} asked)"
+                f"({self.budget - self.n_queries} left, {n} asked)"
+            )
+        if n > self.remaining:
+            raise BudgetExceededError(
+                f"query {self.n_asked + n} exceeds the limit of {self.ask_limit} queries asked when skips "
+                f"are not counted ({self.remaining} left, {n} asked)"
             )
         (first, first_cut), (second, second_cut) = (admissible(self._env, t) for t in (pairs.first, pairs.second))
-        judged = PreferencePairs(first, second)
-        returns = np.stack([true_returns(self._env, first), true_returns(self._env, second)], 1)
-        labels = np.asarray(self._labeller.label(judged, returns, self._rng), dtype=float)
-        if labels.shape != (n,) or not np.isin(labels, (0.0, 0.5, 1.0)).all():
+        steps = np.stack([true_step_rewards(self._env, first), true_step_rewards(self._env, second)], 1)
+        queries = Queries(PreferencePairs(first, second), steps, *self.references)
+        returns = queries.returns
+        labels = np.asarray(self._labeller.answer(queries, self._rng), dtype=float)
+        if labels.shape != (n,) or not (np.isin(labels, (FIRST, SECOND, EQUAL)) | skipped(labels)).all():
             raise PbrlBenchError(
-                f"labeller returned {labels.shape} labels outside {{0, 0.5, 1}}; expected ({n},) of 0, 0.5 or 1"
+                f"labeller returned {labels.shape} labels outside {{0, 0.5, 1, nan}}; "
+                f"expected ({n},) of 0, 0.5, 1 or nan (skip)"
             )
+        names = answer_names(labels)
         for i in range(n):
+            counted = self.count_skips or names[i] != "skip"
+            self.n_asked += 1
+            self.n_queries += counted
             self.log.append(
                 {
-                    "query": self.n_queries + i + 1,
+                    "query": self.n_asked,
                     "round": round_index,
                     "first_source": pairs.first.source,
                     "second_source": pairs.second.source,
@@ -115,10 +155,12 @@ class Oracle:
                     "second_cut": second_cut[i],
                     "first_return": float(returns[i, 0]),
                     "second_return": float(returns[i, 1]),
-                    "label": float(labels[i]),
+                    "label": None if names[i] == "skip" else float(labels[i]),
+                    "answer": names[i],
+                    "counted": bool(counted),
+                    "n_prefs": self.n_queries,
                 }
             )
-        self.n_queries += n
         return labels
 
     def scored(self, pairs: PreferencePairs) -> PreferencePairs:

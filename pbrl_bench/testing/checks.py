@@ -39,7 +39,7 @@ import pandas as pd
 
 from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import PbrlBenchError
-from pbrl_bench.api.labeller import Labeller
+from pbrl_bench.api.labeller import Labeller, Queries
 from pbrl_bench.api.learner import PolicyLearner
 from pbrl_bench.api.objective import Objective, TrueReward
 from pbrl_bench.api.policy import Policy, TabularPolicy
@@ -479,34 +479,45 @@ def _dummy_pairs(n: int) -> PreferencePairs:
     return PreferencePairs(batch, batch)
 
 
-def labeller_checks(factory: Callable[..., Labeller]) -> Iterator[Check]:
-    """The rules of a labeller factory (called with no arguments).
+CHECK_REFERENCES = (0.0, 10.0)
+"""``(random, optimal)`` return scale of the labeller checks' queries."""
 
-    ``outcomes``: ``label(pairs, returns, rng)`` gives ``(N,)`` values in {0, 0.5, 1}.
+
+def _queries(returns: np.ndarray) -> Queries:
+    """Queries of one-step pairs paying ``returns`` (N, 2) on the scale ``CHECK_REFERENCES``."""
+    return Queries(_dummy_pairs(len(returns)), np.asarray(returns, float)[..., None], *CHECK_REFERENCES)
+
+
+def labeller_checks(factory: Callable[..., Labeller]) -> Iterator[Check]:
+    """The rules of a labeller factory (called with no arguments), asked through
+    :meth:`~pbrl_bench.Labeller.answer` with one-step queries on the return scale
+    ``CHECK_REFERENCES`` (random 0, optimal 10).
+
+    ``outcomes``: ``answer(queries, rng)`` gives ``(N,)`` values in {0, 0.5, 1, NaN (skip)}.
     ``deterministic``: the same labels for the same ``rng`` seed. ``prefers-higher``:
     the higher of two returns far apart (+100 vs −100) wins in at least 90% of 200 queries.
     """
     label = f"labeller {getattr(factory, '__qualname__', factory)!r}"
     name = getattr(factory, "__qualname__", str(factory))
     n = 200
-    pairs = _dummy_pairs(n)
-    returns = np.random.default_rng(0).normal(scale=3.0, size=(n, 2))
-    outcomes = _once(lambda: [np.asarray(factory().label(pairs, returns, np.random.default_rng(7)))
+    queries = _queries(np.random.default_rng(0).normal(scale=3.0, size=(n, 2)))
+    outcomes = _once(lambda: [np.asarray(factory().answer(queries, np.random.default_rng(7)), dtype=float)
                               for _ in range(2)])
 
     def shape() -> None:
         first = outcomes()[0]
         _require(first.shape == (n,), f"{label}: label() of {n} pairs has shape {first.shape}, expected ({n},)")
-        _require(np.isin(first, (0.0, 0.5, 1.0)).all(),
-                 f"{label}: label() returned values outside {{0, 0.5, 1}}")
+        _require((np.isin(first, (0.0, 0.5, 1.0)) | np.isnan(first)).all(),
+                 f"{label}: label() returned values outside {{0, 0.5, 1, nan}}")
 
     def deterministic() -> None:
-        _require(np.array_equal(*outcomes()), f"{label}: label() is not deterministic for the same rng seed")
+        _require(np.array_equal(*outcomes(), equal_nan=True),
+                 f"{label}: label() is not deterministic for the same rng seed")
 
     def prefers_higher() -> None:
         first_better = np.random.default_rng(1).random(n) < 0.5
         far = np.where(first_better[:, None], [100.0, -100.0], [-100.0, 100.0])
-        labels = np.asarray(factory().label(pairs, far, np.random.default_rng(2)))
+        labels = np.asarray(factory().answer(_queries(far), np.random.default_rng(2)))
         agreement = float((labels == first_better).mean())
         _require(agreement >= 0.9, f"{label}: preferred the higher return (+100 vs -100) in only "
                  f"{agreement:.0%} of {n} queries; expected >= 90%")

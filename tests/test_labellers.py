@@ -140,3 +140,139 @@ def test_a_round_of_skips_does_not_refit(monkeypatch):
                                  plugins={"labeller": AnswersOnce})
     assert fits == [3] and curve["n_prefs"].tolist() == [0, 3, 6, 9]
     assert curve["score"].iloc[1:].nunique() == 1  # the rounds of skips leave the first round's reward
+
+
+# --------------------------------------------------------------------------- B-Pref teachers
+
+LABELLERS = pbrl_bench.labellers()
+BPREF = LABELLERS["bpref"]
+
+
+def queries(step_rewards, random_return: float = 0.0, optimal_return: float = 10.0) -> pbrl_bench.Queries:
+    """Queries paying ``step_rewards`` (N, 2, H) on the return scale [random, optimal]."""
+    steps = np.asarray(step_rewards, float)
+    n, horizon = steps.shape[0], steps.shape[-1]
+    batch = pbrl_bench.Trajectories(np.zeros((n, horizon + 1), np.int64), np.zeros((n, horizon), np.int64),
+                                    np.full(n, horizon), "offline")
+    return pbrl_bench.Queries(pbrl_bench.PreferencePairs(batch, batch), steps, random_return, optimal_return)
+
+
+def one_step(returns) -> pbrl_bench.Queries:
+    return queries(np.asarray(returns, float)[:, :, None])
+
+
+def within_binomial(hits: np.ndarray, p: float) -> bool:
+    """The frequency of ``hits`` is within 4 binomial standard errors of ``p``."""
+    return abs(hits.mean() - p) <= 4 * np.sqrt(p * (1 - p) / len(hits))
+
+
+RANDOM_RETURNS = np.round(np.random.default_rng(3).normal(scale=3, size=(300, 2))).clip(-4, 4)  # many ties
+
+
+def test_beta_infinity_is_the_deterministic_labeller():
+    q = one_step(RANDOM_RETURNS)
+    expected = LABELLERS["deterministic"]().label(q.pairs, q.returns, np.random.default_rng(0))
+    assert (expected == 0.5).sum() > 20  # the case has ties
+    for teacher in (BPREF(), LABELLERS["teacher/oracle"](), BPREF(beta="inf")):
+        np.testing.assert_array_equal(teacher.answer(q, np.random.default_rng(1)), expected)
+
+
+def test_mistake_one_flips_every_deterministic_label():
+    q = one_step(RANDOM_RETURNS)
+    exact = BPREF().answer(q, np.random.default_rng(0))
+    flipped = BPREF(mistake=1.0).answer(q, np.random.default_rng(0))
+    np.testing.assert_array_equal(flipped, 1 - exact)  # ties (0.5) stay 0.5
+
+
+def test_mistake_rate_is_epsilon():
+    q = one_step(np.tile([[2.0, 1.0]], (20000, 1)))
+    wrong = LABELLERS["teacher/mistake"]().answer(q, np.random.default_rng(5)) == 0
+    assert within_binomial(wrong, 0.1) and not within_binomial(wrong, 0.08)
+
+
+@pytest.mark.parametrize("beta, units, difference, p", [
+    (1.0, "return", 1.0, 1 / (1 + np.exp(-1.0))),      # σ(1) = 0.731
+    (1.0, "return", -2.0, 1 / (1 + np.exp(2.0))),      # σ(-2) = 0.119
+    (10.0, "range", 1.0, 1 / (1 + np.exp(-1.0))),      # σ(10 · 1 / 10): the range is 10
+    (0.5, "range", 4.0, 1 / (1 + np.exp(-0.2))),       # σ(0.5 · 4 / 10) = 0.550
+])
+def test_beta_samples_bradley_terry(beta, units, difference, p):
+    q = one_step(np.tile([[difference, 0.0]], (20000, 1)))
+    first = BPREF(beta=beta, beta_units=units).answer(q, np.random.default_rng(11)) == 1
+    assert within_binomial(first, p)
+
+
+def test_the_noisy_preset_is_beta_one_per_unit_of_return():
+    q = one_step(np.tile([[1.0, 0.0]], (20000, 1)))
+    first = LABELLERS["teacher/noisy"]().answer(q, np.random.default_rng(2)) == 1
+    assert within_binomial(first, 1 / (1 + np.exp(-1.0)))
+
+
+def test_skip_exactly_when_both_returns_are_at_most_the_threshold():
+    # scale [-2, 8]: δ_skip = 0.1 is a return of -2 + 0.1 · 10 = -1
+    returns = np.array([[-1.0, -1.0], [-1.0, -5.0], [-0.999, -5.0], [-5.0, -0.999], [3.0, 4.0]])
+    q = queries(returns[:, :, None], random_return=-2.0, optimal_return=8.0)
+    labels = LABELLERS["teacher/skip"]().answer(q, np.random.default_rng(0))
+    assert np.isnan(labels).tolist() == [True, True, False, False, False]
+    assert labels[2:].tolist() == [1.0, 0.0, 0.0]
+    assert not np.isnan(BPREF().answer(q, np.random.default_rng(0))).any()  # skip=None never skips
+
+
+def test_equal_exactly_when_the_returns_are_closer_than_the_threshold():
+    # range 10: δ_equal = 0.1 is a return difference of 1
+    q = one_step(np.array([[3.0, 2.01], [3.0, 2.0], [2.0, 2.99], [-4.0, 4.0]]))
+    labels = LABELLERS["teacher/equal"]().answer(q, np.random.default_rng(0))
+    assert labels.tolist() == [0.5, 1.0, 0.5, 0.0]
+    assert BPREF(equal=0.1, mistake=1.0).answer(q, np.random.default_rng(0)).tolist() == [0.5, 0.0, 0.5, 1.0]
+
+
+def test_myopia_weighs_step_t_by_gamma_to_the_steps_left():
+    """H = 3: first pays 1 at t = 0 (weight 0.9² = 0.81), second 0.9 at t = 2 (weight 1): the
+    rational teacher prefers the first (1 > 0.9), the myopic one the second (0.81 < 0.9)."""
+    steps = np.array([[[1.0, 0.0, 0.0], [0.0, 0.0, 0.9]]])
+    assert BPREF().answer(queries(steps), np.random.default_rng(0)).tolist() == [1.0]
+    assert LABELLERS["teacher/myopic"]().answer(queries(steps), np.random.default_rng(0)).tolist() == [0.0]
+    many = queries(np.tile(steps, (20000, 1, 1)))
+    first = BPREF(beta=10.0, gamma=0.9).answer(many, np.random.default_rng(4)) == 1
+    assert within_binomial(first, 1 / (1 + np.exp(-10.0 * (0.81 - 0.9))))
+
+
+def test_presets_change_one_knob_each():
+    neutral = {"beta": np.inf, "gamma": 1.0, "mistake": 0.0, "skip": None, "equal": 0.0}
+    changed = {"teacher/oracle": {}, "teacher/noisy": {"beta": 1.0}, "teacher/mistake": {"mistake": 0.1},
+               "teacher/skip": {"skip": 0.1}, "teacher/myopic": {"gamma": 0.9}, "teacher/equal": {"equal": 0.1}}
+    for name, knobs in changed.items():
+        teacher = LABELLERS[name]()
+        assert {k: getattr(teacher, k) for k in neutral} == {**neutral, **knobs}, name
+    assert LABELLERS["teacher/noisy"](beta=2.0, beta_units="range").beta == 2.0  # presets take parameters
+
+
+@pytest.mark.parametrize("params, message", [
+    ({"beta": -1}, "bpref beta must be a positive number or inf, got -1"),
+    ({"beta": "high"}, "bpref beta must be a positive number or inf, got 'high'"),
+    ({"gamma": 0.0}, "bpref gamma must be in (0, 1], got 0.0"),
+    ({"mistake": 1.5}, "bpref mistake must be a probability in [0, 1], got 1.5"),
+    ({"equal": -0.1}, "bpref equal must be a non-negative fraction of the return range, got -0.1"),
+    ({"beta_units": "nats"}, "bpref beta_units must be one of return, range, got 'nats'"),
+])
+def test_bad_bpref_parameters_are_one_line(params, message):
+    with pytest.raises(PbrlBenchError) as info:
+        BPREF(**params)
+    assert str(info.value) == message
+
+
+def test_a_teacher_name_with_a_slash_runs_a_trial(tmp_path):
+    config = TrialConfig(env="star-mdp", strategy="oprl-uniform", budget=8, labeller="teacher/skip")
+    assert "_oprl-uniform_teacher~skip_seed0_" in config.trial_id and "/" not in config.trial_id
+    curve = pbrl_bench.run_trial(config, trial_dir=tmp_path / config.trial_id)
+    assert set(curve["labeller"]) == {"teacher/skip"} and curve["n_prefs"].iloc[-1] == 8
+    log = [json.loads(line) for line in (tmp_path / config.trial_id / "queries.jsonl").read_text().splitlines()]
+    assert len(log) == 8 and {q["answer"] for q in log} <= {"first", "second", "equal", "skip"}
+
+
+def test_the_cli_labeller_override_takes_a_teacher():
+    from pbrl_bench.experiment.suite import expand, get_suite
+
+    trials = expand(get_suite("smoke"), labeller="teacher/myopic", seeds=1)
+    assert {t.labeller for t in trials} == {"teacher/myopic"}
+    assert all("teacher~myopic" in t.trial_id for t in trials)

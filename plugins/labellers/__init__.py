@@ -1,10 +1,12 @@
-"""Labeller plugins: simulated experts answering from the true return."""
+"""Labeller plugins: simulated experts answering from the true return, and B-Pref's teachers."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from pbrl_bench import Labeller, PbrlBenchError, PreferencePairs, hookimpl
+
+from .bpref import PRESETS, BPref, p_first
 
 TIES = ("sample", "equal")
 
@@ -26,8 +28,7 @@ class BradleyTerry(Labeller):
         self.beta, self.ties = beta, _check_ties(ties)
 
     def label(self, pairs: PreferencePairs, returns: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        p_first = 0.5 * (1.0 + np.tanh(0.5 * self.beta * (returns[:, 0] - returns[:, 1])))
-        labels = (rng.random(len(returns)) < p_first).astype(float)
+        labels = (rng.random(len(returns)) < p_first(self.beta, returns[:, 0] - returns[:, 1])).astype(float)
         if self.ties == "equal":
             labels[returns[:, 0] == returns[:, 1]] = 0.5
         return labels
@@ -48,4 +49,4 @@ class Deterministic(Labeller):
 
 @hookimpl
 def pbrl_bench_labellers():
-    return {"bradley-terry": BradleyTerry, "deterministic": Deterministic}
+    return {"bradley-terry": BradleyTerry, "deterministic": Deterministic, "bpref": BPref, **PRESETS}

@@ -276,3 +276,47 @@ def test_the_cli_labeller_override_takes_a_teacher():
     trials = expand(get_suite("smoke"), labeller="teacher/myopic", seeds=1)
     assert {t.labeller for t in trials} == {"teacher/myopic"}
     assert all("teacher~myopic" in t.trial_id for t in trials)
+
+
+# --------------------------------------------------------------------------- suites of teachers
+
+
+def test_the_teachers_suite_runs_every_strategy_under_every_preset_with_references_once():
+    from pbrl_bench.experiment.suite import expand, get_suite
+
+    trials = expand(get_suite("teachers"))
+    refs = [t for t in trials if t.kind == "references"]
+    runs = [t for t in trials if t.kind == "elicitation"]
+    seeds = get_suite("teachers").seeds
+    assert len(refs) == 2 * seeds and {t.labeller for t in refs} == {None}
+    assert {t.labeller for t in runs} == {name for name in LABELLERS if name.startswith("teacher/")}
+    assert len(runs) == 2 * 3 * 6 * seeds and len({t.trial_id for t in trials}) == len(trials)
+    single = expand(get_suite("teachers"), labeller="teacher/noisy")
+    assert {t.labeller for t in single if t.kind == "elicitation"} == {"teacher/noisy"}
+    assert len(single) == 2 * seeds + 2 * 3 * seeds
+
+
+@pytest.mark.parametrize("extra, message", [
+    ("labeller: deterministic\nlabellers: [teacher/noisy]\n", "set labeller or labellers, not both"),
+    ("labellers: teacher/noisy\n", "labellers: expected a non-empty list of labeller names"),
+    ("labellers: []\n", "labellers: expected a non-empty list of labeller names"),
+])
+def test_bad_labellers_in_a_suite_are_one_line(tmp_path, extra, message):
+    from pbrl_bench import SuiteError
+    from pbrl_bench.experiment.suite import load_suite
+
+    path = tmp_path / "bad.yaml"
+    path.write_text("name: bad\nstrategies: [oprl-uniform]\n" + extra + "experiments:\n  - env: star-mdp\n    budget: 4\n")
+    with pytest.raises(SuiteError, match=message.replace("[", r"\[")):
+        load_suite(path)
+
+
+def test_an_unknown_teacher_in_a_suite_names_the_close_match(tmp_path):
+    from pbrl_bench import UnknownNameError
+    from pbrl_bench.experiment.suite import expand, load_suite
+
+    path = tmp_path / "typo.yaml"
+    path.write_text("name: typo\nstrategies: [oprl-uniform]\nlabellers: [teacher/oracle, teacher/misstake]\n"
+                    "experiments:\n  - env: star-mdp\n    budget: 4\n")
+    with pytest.raises(UnknownNameError, match="teacher/misstake.*did you mean: teacher/mistake"):
+        expand(load_suite(path))

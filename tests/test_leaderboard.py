@@ -111,3 +111,47 @@ def test_a_consistent_paired_difference_is_significant():
     assert row["final_score_significant"] and row["final_score_low"] > 0
     assert row["np_censored_diff"] == pytest.approx(8 - 8)  # x reaches 80 at 8; y never: its budget, 8
     assert "Paired comparisons" in leaderboard.paired_markdown(many, epsilon=20)
+
+
+def _teacher_curves() -> pd.DataFrame:
+    """Strategies a and b under labellers 'perfect' (a first) and 'noisy' (b first), 2 seeds."""
+    scores = {("a", "perfect"): [0, 90, 95], ("b", "perfect"): [0, 10, 85],
+              ("a", "noisy"): [0, 10, 30], ("b", "noisy"): [0, 81, 82]}
+    return pd.concat([_curve(s, seed, values).assign(labeller=lab)
+                      for (s, lab), values in scores.items() for seed in (0, 1)]
+                     + [_refs(0, 50.0), _refs(1, 50.0)], ignore_index=True)
+
+
+def test_robustness_ranks_strategies_per_labeller():
+    table = leaderboard.robustness(_teacher_curves(), epsilon=20).set_index(["labeller", "strategy"])
+    assert table.loc[("perfect", "a"), "rank"] == 1 and table.loc[("perfect", "b"), "rank"] == 2
+    assert table.loc[("noisy", "b"), "rank"] == 1 and table.loc[("noisy", "a"), "np_to_eps"] == "✗ (0/2)"
+    assert table.loc[("noisy", "a"), "np_censored"] == 8  # never reached: its budget
+    assert table.loc[("perfect", "b"), "np_to_eps"] == "8 ± 0 (2/2)"
+    text = leaderboard.robustness_markdown(_teacher_curves(), epsilon=20, reference="perfect")
+    assert "| noisy | b, a | -1.00 |" in text and "| perfect | a, b | +1.00 |" in text
+    assert "Kendall τ to `perfect`" in text
+
+
+def test_one_labeller_has_no_robustness_section(curves):
+    assert leaderboard.robustness(curves).empty and leaderboard.robustness_markdown(curves) == ""
+    assert "Robustness" not in leaderboard.page(curves)
+
+
+def test_kendall_tau():
+    assert leaderboard.kendall_tau(["a", "b", "c"], ["a", "b", "c"]) == 1.0
+    assert leaderboard.kendall_tau(["a", "b", "c"], ["c", "b", "a"]) == -1.0
+    assert leaderboard.kendall_tau(["a", "b", "c"], ["b", "a", "c"]) == pytest.approx(1 / 3)
+
+
+def test_leaderboard_of_several_labellers_draws_panels_and_robustness(tmp_path, capsys):
+    run = tmp_path / "run"
+    run.mkdir()
+    _teacher_curves().to_csv(run / "curves.csv", index=False)
+    out = tmp_path / "boards" / "teach"
+    assert main(["leaderboard", str(run), "--reference-labeller", "perfect", "--out", str(out)]) == 0
+    assert "Robustness to the labeller" in capsys.readouterr().out
+    assert (tmp_path / "boards" / "teach-star-mdp-paper-labellers.png").stat().st_size > 10_000
+    assert (tmp_path / "boards" / "teach-star-mdp-paper.png").stat().st_size > 10_000
+    assert "--reference-labeller perfect" in out.with_suffix(".md").read_text()
+    assert set(pd.read_csv(tmp_path / "boards" / "teach-robustness.csv")["labeller"]) == {"perfect", "noisy"}

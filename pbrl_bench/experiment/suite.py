@@ -13,9 +13,11 @@ A suite file::
       - env: gridworld
         budget: 24
         strategies: [sim-oprl]    # an experiment may name its own strategies
+        labellers: [teacher/oracle, teacher/noisy]   # ... and several labellers
 
-Each experiment yields one trial per (strategy, seed) plus one
-``references`` trial per seed.
+Each experiment yields one trial per (strategy, labeller, seed) plus one
+``references`` trial per seed. ``labellers`` (instead of ``labeller``) runs every
+strategy under each of them; the references then take the ``labeller`` default.
 """
 
 from __future__ import annotations
@@ -33,8 +35,9 @@ from pbrl_bench.experiment.defaults import setting
 from pbrl_bench.run import registry
 
 _TRIAL_FIELDS = {f.name for f in dataclasses.fields(TrialConfig)} - {"seed", "strategy", "kind"}
-_SUITE_FIELDS = {"name", "description", "seeds", "strategies", "experiments"} | _TRIAL_FIELDS
-_EXPERIMENT_FIELDS = _TRIAL_FIELDS | {"strategies"}
+_LISTS = ("strategies", "labellers")
+_SUITE_FIELDS = {"name", "description", "seeds", "experiments", *_LISTS} | _TRIAL_FIELDS
+_EXPERIMENT_FIELDS = _TRIAL_FIELDS | set(_LISTS)
 
 
 @dataclass(frozen=True)
@@ -77,7 +80,7 @@ def load_suite(path: Path) -> Suite:
         seeds = check_positive_int("seeds", data.get("seeds", 1))
     except PbrlBenchError as exc:
         raise _fail(path, "seeds", str(exc)) from None
-    shared = {k: v for k, v in data.items() if k in _TRIAL_FIELDS or k == "strategies"}
+    shared = {k: v for k, v in data.items() if k in _TRIAL_FIELDS or k in _LISTS}
     if not isinstance(data["experiments"], list) or not data["experiments"]:
         raise _fail(path, "experiments", "expected a non-empty list of experiments")
     experiments = []
@@ -88,10 +91,14 @@ def load_suite(path: Path) -> Suite:
         for key in ("env", "budget", "strategies"):
             if key not in experiment:
                 raise _fail(path, f"{where}.{key}", "missing required field")
-        if not isinstance(experiment["strategies"], list) or not experiment["strategies"]:
-            raise _fail(path, f"{where}.strategies", "expected a non-empty list of strategy names")
+        for key, kind in zip(_LISTS, ("strategy", "labeller")):
+            names = experiment.get(key, [kind])
+            if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
+                raise _fail(path, f"{where}.{key}", f"expected a non-empty list of {kind} names")
+        if "labellers" in experiment and experiment.get("labeller") is not None:
+            raise _fail(path, where, "set labeller or labellers, not both")
         try:
-            TrialConfig(strategy="check", seed=0, **{k: v for k, v in experiment.items() if k != "strategies"})
+            TrialConfig(strategy="check", seed=0, **{k: v for k, v in experiment.items() if k not in _LISTS})
         except PbrlBenchError as exc:
             raise _fail(path, where, str(exc)) from None
         except TypeError as exc:
@@ -118,7 +125,8 @@ def expand(
     envs: keep only these environments' experiments (each must be in the suite).
     strategies: run exactly these (installed) strategies instead of the suite's.
     seeds, budget: override the suite's seed count and every experiment's budget.
-    labeller: every trial's labeller (with its default parameters) instead of the suite's.
+    labeller: every trial's labeller (with its default parameters) instead of the suite's
+        ``labeller`` or ``labellers``.
     Every plugin name is checked against the registry before anything runs.
     Trials are ordered strategy-major (all seeds' references first), so the
     trials running side by side are mostly different seeds and the later ones
@@ -139,12 +147,17 @@ def expand(
     for experiment in suite.experiments:
         if envs and experiment["env"] not in envs:
             continue
-        fields = {k: v for k, v in experiment.items() if k != "strategies"}
+        fields = {k: v for k, v in experiment.items() if k not in _LISTS}
         if budget is not None:
             fields["budget"] = budget
+        labellers = [fields.get("labeller")]
         if labeller is not None:
             fields["labeller"], fields["labeller_params"] = labeller, {}
-        _check_names(fields)
+            labellers = [labeller]
+        elif "labellers" in experiment:
+            labellers = experiment["labellers"]
+        for name in labellers:
+            _check_names({**fields, "labeller": name})
         names = strategies or experiment["strategies"]
         for name in names:
             registry.get("strategy", name)
@@ -152,7 +165,8 @@ def expand(
         trials.extend(
             TrialConfig(strategy="references", kind="references", seed=seed, **fields) for seed in range(n_seeds)
         )
-        trials.extend(TrialConfig(strategy=name, seed=seed, **fields) for name in names for seed in range(n_seeds))
+        trials.extend(TrialConfig(strategy=name, seed=seed, **{**fields, "labeller": teacher})
+                      for name in names for teacher in labellers for seed in range(n_seeds))
     return trials
 
 

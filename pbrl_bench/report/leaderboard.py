@@ -176,9 +176,98 @@ def paired_markdown(curves: pd.DataFrame, epsilon: float = 20.0) -> str:
     return "\n".join([*lines, ""])
 
 
-def page(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int, ...] = ()) -> str:
-    """The leaderboard page of a run: :func:`to_markdown` then :func:`paired_markdown`."""
-    return to_markdown(curves, epsilon, budgets) + "\n" + paired_markdown(curves, epsilon)
+def page(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int, ...] = (),
+         reference_labeller: str | None = None) -> str:
+    """The leaderboard page of a run: :func:`to_markdown`, :func:`robustness_markdown` (when some
+    environment ran under several labellers) and :func:`paired_markdown`."""
+    return (to_markdown(curves, epsilon, budgets) + "\n" + robustness_markdown(curves, epsilon, reference_labeller)
+            + paired_markdown(curves, epsilon))
+
+
+def kendall_tau(first: list[str], second: list[str]) -> float:
+    """Kendall's τ-a of two orders of the same names (1: same order, −1: reversed)."""
+    pairs = [(a, b) for i, a in enumerate(first) for b in first[i + 1 :]]
+    if not pairs:
+        return float("nan")
+    place = {name: i for i, name in enumerate(second)}
+    return sum(1 if place[a] < place[b] else -1 for a, b in pairs) / len(pairs)
+
+
+def robustness(curves: pd.DataFrame, epsilon: float = 20.0) -> pd.DataFrame:
+    """Per (env, dataset, learner) run under two or more labellers: one row per (labeller,
+    strategy) with ``np_to_eps`` and ``final_score`` cells (as :func:`summary`), the mean ``N_p``
+    to ``100 − ε`` censored at the budget (a seed that never reached it counts as its budget),
+    the mean final score (each with its 95% half-width ``np_half``, ``score_half``), and the
+    strategy's ``rank`` under that labeller (1 = fewest preferences, ties by the higher final
+    score)."""
+    seeds = per_seed(curves, epsilon)
+    if seeds.empty:
+        return pd.DataFrame()
+    seeds = seeds.assign(np_censored=seeds["np_to_eps"].fillna(seeds["budget"].astype(float)))
+    rows = []
+    for key, group in seeds.groupby(["env", "dataset", "learner"], sort=True):
+        if group["labeller"].nunique() < 2:
+            continue
+        for labeller, runs in group.groupby("labeller", sort=True):
+            stats = runs.groupby("strategy").agg(online=("online", "first"), seeds=("seed", "nunique"),
+                                                 censored=("np_censored", "mean"),
+                                                 score=("final_score", "mean"))
+            order = stats.sort_values(["censored", "score"], ascending=[True, False]).index.tolist()
+            for strategy, stat in stats.iterrows():
+                one = runs[runs["strategy"] == strategy]
+                rows.append(dict(zip(["env", "dataset", "learner"], key), labeller=labeller, strategy=strategy,
+                                 online=bool(stat.online), seeds=int(stat.seeds),
+                                 np_to_eps=_np_cell(one["np_to_eps"]), final_score=_score_cell(one["final_score"]),
+                                 np_censored=float(stat.censored), np_half=mean_ci(one["np_censored"])[1],
+                                 mean_score=float(stat.score), score_half=mean_ci(one["final_score"])[1],
+                                 rank=order.index(strategy) + 1))
+    return pd.DataFrame(rows)
+
+
+def robustness_markdown(curves: pd.DataFrame, epsilon: float = 20.0, reference: str | None = None) -> str:
+    """:func:`robustness` as markdown, per (env, dataset): ``N_p`` to ε and the final score of each
+    strategy (rows) under each labeller (columns), then each labeller's order of the strategies
+    and its Kendall τ to the ``reference`` labeller's order (default: the order by ``N_p``
+    censored at the budget, averaged over all labellers)."""
+    table = robustness(curves, epsilon)
+    if table.empty:
+        return ""
+    lines = []
+    for (env, dataset, learner), group in table.groupby(["env", "dataset", "learner"], sort=True):
+        labellers = sorted(group["labeller"].unique())
+        strategies = (group.groupby("strategy")[["np_censored", "mean_score"]].mean()
+                      .sort_values(["np_censored", "mean_score"], ascending=[True, False]).index.tolist())
+        online = group.groupby("strategy")["online"].first()
+        cell = group.set_index(["strategy", "labeller"])
+        pooled = "the order pooled over labellers"
+        if reference is not None and reference in labellers:
+            ref = group[group["labeller"] == reference].sort_values("rank")["strategy"].tolist()
+            against = f"`{reference}`"
+        else:
+            ref, against = strategies, pooled
+        head = "| strategy | " + " | ".join(labellers) + " |"
+        rule = "|---|" + "---|" * len(labellers)
+        lines += [f"## Robustness to the labeller: {env} — dataset `{dataset}`, learner `{learner}`", "",
+                  f"`N_p` to reach {100 - epsilon:g} (reached/seeds; `✗` when at most half did), then the final "
+                  "score, of each strategy under each labeller. Strategies are listed by `N_p` censored at the "
+                  "budget, averaged over labellers.", ""]
+        for measure in ("np_to_eps", "final_score"):
+            lines += [f"**{'N_p to ε' if measure == 'np_to_eps' else 'final score'}**", "", head, rule]
+            for strategy in strategies:
+                name = f"{strategy} *(online)*" if online[strategy] else strategy
+                values = [cell[measure].get((strategy, lab), "–") for lab in labellers]
+                lines.append(f"| {name} | " + " | ".join(values) + " |")
+            lines.append("")
+        lines += [f"**Order of the strategies**, best first (fewest `N_p` to ε, censored at the budget; ties by "
+                  f"the higher final score), and Kendall τ to {against}", "",
+                  "| labeller | order | τ |", "|---|---|---|"]
+        for labeller in labellers:
+            order = group[group["labeller"] == labeller].sort_values("rank")["strategy"].tolist()
+            common = [s for s in ref if s in order]
+            tau = kendall_tau(common, [s for s in order if s in common])
+            lines.append(f"| {labeller} | {', '.join(order)} | {tau:+.2f} |")
+        lines.append("")
+    return "\n".join([*lines, ""])
 
 
 def to_markdown(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int, ...] = ()) -> str:

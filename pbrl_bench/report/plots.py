@@ -36,7 +36,8 @@ def _band(curves: pd.DataFrame) -> pd.DataFrame:
 def plot_curves(curves: pd.DataFrame, path: Path, title: str = "") -> list[Path]:
     """One PNG per (env, dataset) at ``path`` with the suffix ``-<env>-<dataset>.png``.
 
-    Online strategies are drawn dashed; reference rows are horizontal lines.
+    Online strategies are drawn dashed; reference rows are horizontal lines. Strategies run
+    under several labellers get one panel per labeller (a strategy keeps its colour).
     Returns the written paths.
     """
     import matplotlib
@@ -46,26 +47,76 @@ def plot_curves(curves: pd.DataFrame, path: Path, title: str = "") -> list[Path]
 
     written: list[Path] = []
     for (env, dataset), group in curves.groupby(["env", "dataset"], sort=True):
-        fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=120)
         runs = group[~group["strategy"].isin(REFERENCE_ROWS)]
-        for (strategy, online), curve in runs.groupby(["strategy", "online"], sort=True):
-            stats = _band(curve)
-            label = f"{strategy} (online)" if online else strategy
-            (line,) = ax.plot(stats["n_prefs"], stats["mean"], "--" if online else "-", label=label)
-            ax.fill_between(
-                stats["n_prefs"], stats["mean"] - stats["half"], stats["mean"] + stats["half"],
-                color=line.get_color(), alpha=0.2, linewidth=0,
-            )
+        labellers = sorted(runs["labeller"].unique()) if runs["labeller"].nunique() > 1 else [None]
+        cols = min(3, len(labellers))
+        rows = -(-len(labellers) // cols)
+        size = (6.4, 4.2) if len(labellers) == 1 else (4.6 * cols, 3.6 * rows)
+        fig, axes = plt.subplots(rows, cols, figsize=size, dpi=120, squeeze=False, sharey=True)
+        colours = {name: f"C{i}" for i, name in enumerate(sorted(runs["strategy"].unique()))}
         refs = group[group["strategy"].isin(REFERENCE_ROWS)]
-        for strategy, ref in refs.groupby("strategy"):
-            color, style = _REFERENCE_STYLE[strategy]
-            ax.axhline(ref["score"].mean(), color=color, linestyle=style, linewidth=1.2, label=strategy)
-        ax.set_xlabel("preferences queried $N_p$")
-        ax.set_ylabel("normalised return (0 = random, 100 = $\\pi^*$)")
-        ax.set_title(title or f"{env} — dataset {dataset}")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="best")
+        for ax, labeller in zip(axes.flat, labellers):
+            shown = runs if labeller is None else runs[runs["labeller"] == labeller]
+            for (strategy, online), curve in shown.groupby(["strategy", "online"], sort=True):
+                stats = _band(curve)
+                label = f"{strategy} (online)" if online else strategy
+                ax.plot(stats["n_prefs"], stats["mean"], "--" if online else "-", label=label,
+                        color=colours[strategy])
+                ax.fill_between(
+                    stats["n_prefs"], stats["mean"] - stats["half"], stats["mean"] + stats["half"],
+                    color=colours[strategy], alpha=0.2, linewidth=0,
+                )
+            for strategy, ref in refs.groupby("strategy"):
+                color, style = _REFERENCE_STYLE[strategy]
+                ax.axhline(ref["score"].mean(), color=color, linestyle=style, linewidth=1.2, label=strategy)
+            ax.set_xlabel("preferences queried $N_p$")
+            ax.set_title(title or f"{env} — dataset {dataset}" if labeller is None else f"{env}: {labeller}",
+                         fontsize=None if labeller is None else 10)
+            ax.grid(alpha=0.3)
+        for ax in axes.flat[len(labellers):]:
+            ax.set_visible(False)
+        for ax in axes[:, 0]:
+            ax.set_ylabel("normalised return (0 = random, 100 = $\\pi^*$)")
+        axes.flat[0].legend(fontsize=7, loc="best")
         written.append(_save(fig, path, f"{env}-{dataset}"))
+    return written
+
+
+def plot_robustness(curves: pd.DataFrame, path: Path, epsilon: float) -> list[Path]:
+    """One PNG per (env, dataset, learner) run under several labellers, suffix
+    ``-<env>-<dataset>-labellers.png``: per labeller (x) and strategy (marker), left the mean
+    ``N_p`` to ``100 − ε`` censored at the budget, right the mean final score, each with its 95%
+    interval over seeds (:func:`pbrl_bench.report.leaderboard.robustness`)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from pbrl_bench.report.leaderboard import robustness
+
+    table = robustness(curves, epsilon)
+    written: list[Path] = []
+    if table.empty:
+        return written
+    for (env, dataset, learner), group in table.groupby(["env", "dataset", "learner"], sort=True):
+        labellers = sorted(group["labeller"].unique())
+        strategies = sorted(group["strategy"].unique())
+        x = {name: i for i, name in enumerate(labellers)}
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), dpi=120)
+        panels = (("np_censored", "np_half", f"$N_p$ to {100 - epsilon:g} (never reached: the budget)"),
+                  ("mean_score", "score_half", "final score (0 = random, 100 = $\\pi^*$)"))
+        for ax, (mean, half, label) in zip(axes, panels):
+            for k, strategy in enumerate(strategies):
+                rows = group[group["strategy"] == strategy]
+                offset = (k - (len(strategies) - 1) / 2) * 0.12
+                ax.errorbar([x[lab] + offset for lab in rows["labeller"]], rows[mean], yerr=rows[half], fmt="o",
+                            capsize=3, label=strategy, color=f"C{k}")
+            ax.set_xticks(range(len(labellers)), labellers, rotation=30, ha="right", fontsize=8)
+            ax.set_ylabel(label)
+            ax.grid(alpha=0.3)
+        axes[0].legend(fontsize=7)
+        fig.suptitle(f"{env} — dataset {dataset}: robustness to the labeller (learner {learner})")
+        written.append(_save(fig, path, f"{env}-{dataset}-labellers"))
     return written
 
 

@@ -55,6 +55,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--epsilon", type=float, default=20.0)
     p.add_argument("--budgets", default="", help="comma-separated N_p for the score-at-budget columns")
     p.add_argument("--out", type=Path, help="write OUT.md, OUT.csv and OUT-*.png (e.g. leaderboards/NAME)")
+    p.add_argument("--reference-labeller", help="rank strategies against this labeller's order (robustness)")
     return parser
 
 
@@ -160,13 +161,14 @@ def _leaderboard(args) -> int:
     except ValueError:
         raise PbrlBenchError(f"--budgets must be comma-separated integers, got {args.budgets!r}") from None
     curves = pd.concat(frames, ignore_index=True)
-    board = leaderboard.page(curves, args.epsilon, budgets)
+    board = leaderboard.page(curves, args.epsilon, budgets, args.reference_labeller)
     print(board)
     if args.out:
-        from pbrl_bench.report.plots import plot_curves, plot_sweeps
+        from pbrl_bench.report.plots import plot_curves, plot_robustness, plot_sweeps
 
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        pngs = plot_curves(curves, args.out) + plot_sweeps(curves, args.out, args.epsilon)
+        pngs = (plot_curves(curves, args.out) + plot_sweeps(curves, args.out, args.epsilon)
+                + plot_robustness(curves, args.out, args.epsilon))
         header = [f"# {args.out.name}", "", "Produced by:", ""]
         for record in records:
             header.append(
@@ -175,7 +177,9 @@ def _leaderboard(args) -> int:
             )
         header.append(
             f"- `pbrl-bench leaderboard {' '.join(map(str, args.dirs))} --epsilon {args.epsilon:g}"
-            + (f" --budgets {args.budgets}" if budgets else "") + f" --out {args.out}`"
+            + (f" --budgets {args.budgets}" if budgets else "")
+            + (f" --reference-labeller {args.reference_labeller}" if args.reference_labeller else "")
+            + f" --out {args.out}`"
         )
         header += notes
         plots = [f"![{p.stem}]({p.name})" for p in pngs]
@@ -183,6 +187,9 @@ def _leaderboard(args) -> int:
         leaderboard.summary(curves, args.epsilon, budgets).to_csv(args.out.with_suffix(".csv"), index=False)
         leaderboard.paired(curves, args.epsilon).to_csv(args.out.with_name(f"{args.out.name}-paired.csv"),
                                                         index=False)
+        robust = leaderboard.robustness(curves, args.epsilon)
+        if not robust.empty:
+            robust.to_csv(args.out.with_name(f"{args.out.name}-robustness.csv"), index=False)
     return 0
 
 

@@ -306,7 +306,8 @@ def test_bad_labellers_in_a_suite_are_one_line(tmp_path, extra, message):
     from pbrl_bench.experiment.suite import load_suite
 
     path = tmp_path / "bad.yaml"
-    path.write_text("name: bad\nstrategies: [oprl-uniform]\n" + extra + "experiments:\n  - env: star-mdp\n    budget: 4\n")
+    path.write_text("name: bad\nstrategies: [oprl-uniform]\n" + extra
+                    + "experiments:\n  - env: star-mdp\n    budget: 4\n")
     with pytest.raises(SuiteError, match=message.replace("[", r"\[")):
         load_suite(path)
 

@@ -47,8 +47,8 @@ def test_strategy_contract(name):
     assert curve["n_prefs"].tolist() == [0, 3, 6, 8]
 
 
-@pytest.mark.parametrize("name", sorted(LABELLERS))
-def test_labeller_contract(name):
+@pytest.mark.parametrize("name", sorted(n for n, f in LABELLERS.items() if not getattr(f, "interactive", False)))
+def test_labeller_contract(name):  # a person's labeller (interactive) has its own tests
     check_labeller(LABELLERS[name])
 
 

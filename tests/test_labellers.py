@@ -6,12 +6,12 @@ import json
 
 import numpy as np
 import pytest
+from test_oracle import STAR, pairs_of
 
 import pbrl_bench
 from pbrl_bench import SKIP, BudgetExceededError, Labeller, PbrlBenchError, RewardEnsemble
 from pbrl_bench.experiment.config import TrialConfig
 from pbrl_bench.experiment.oracle import ASK_LIMIT, Oracle
-from test_oracle import STAR, pairs_of
 
 
 class EveryOther(Labeller):

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from abc import ABC
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -18,7 +18,8 @@ ANSWERS = {FIRST: "first", SECOND: "second", EQUAL: "equal"}
 
 def skipped(labels: np.ndarray) -> np.ndarray:
     """labels (N,) -> (N,) bool: the queries answered :data:`SKIP`."""
-    return np.isnan(np.asarray(labels, dtype=float))
+    mask: np.ndarray = np.isnan(np.asarray(labels, dtype=float))
+    return mask
 
 
 def answer_names(labels: np.ndarray) -> list[str]:
@@ -49,7 +50,8 @@ class Queries:
     @property
     def returns(self) -> np.ndarray:
         """(N, 2) true returns of the pairs."""
-        return self.step_rewards.sum(axis=-1)
+        returns: np.ndarray = self.step_rewards.sum(axis=-1)
+        return returns
 
     @property
     def return_range(self) -> float:
@@ -61,7 +63,7 @@ class Queries:
         return (np.asarray(returns) - self.random_return) / self.return_range
 
 
-class Labeller(ABC):
+class Labeller:
     """Turns queries into labels; only ever called by the :class:`~pbrl_bench.Oracle`.
 
     Implement :meth:`label` (judging by the true returns) or, for a labeller that needs more
@@ -70,7 +72,13 @@ class Labeller(ABC):
     soft label the reward fit uses as such) or :data:`SKIP` (NaN: no label; the pair is not
     used by the reward fit, and counts against the budget unless the trial's
     ``count_skips`` is false).
+
+    ``interactive``: a person answers (run with ``pbrl-bench elicit``, which passes the
+    answers file and the environment's ``describe``); the simulated-labeller contract
+    checks do not apply.
     """
+
+    interactive: ClassVar[bool] = False
 
     def answer(self, queries: Queries, rng: np.random.Generator) -> np.ndarray:
         """-> (N,) labels of ``queries``. Default: :meth:`label` of their pairs and true returns."""

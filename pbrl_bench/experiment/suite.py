@@ -150,14 +150,14 @@ def expand(
         fields = {k: v for k, v in experiment.items() if k not in _LISTS}
         if budget is not None:
             fields["budget"] = budget
-        labellers = [fields.get("labeller")]
+        labellers: list[str | None] = [fields.get("labeller")]
         if labeller is not None:
             fields["labeller"], fields["labeller_params"] = labeller, {}
             labellers = [labeller]
         elif "labellers" in experiment:
             labellers = experiment["labellers"]
-        for name in labellers:
-            _check_names({**fields, "labeller": name})
+        for teacher in labellers:
+            _check_names({**fields, "labeller": teacher})
         names = strategies or experiment["strategies"]
         for name in names:
             registry.get("strategy", name)

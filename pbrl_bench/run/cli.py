@@ -43,6 +43,17 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--epsilon", type=float, default=20.0, help="gap of the leaderboard (default 20)")
     p.add_argument("--resume", action="store_true", help="finish an interrupted run in --output")
 
+    p = sub.add_parser("elicit", help="one trial in-process, e.g. a person answering (--labeller human-terminal)")
+    p.add_argument("--env", required=True)
+    p.add_argument("--strategy", required=True)
+    p.add_argument("--labeller", required=True, help="e.g. human-terminal (a person) or any installed labeller")
+    p.add_argument("--budget", required=True, help="preference budget")
+    p.add_argument("--seed", default="0")
+    p.add_argument("--dataset", default="paper")
+    p.add_argument("--batch-size", help="queries per round (default: the environment's)")
+    p.add_argument("--output", type=Path, help="run folder (default runs/elicit/TRIAL_ID)")
+    p.add_argument("--resume", action="store_true", help="go on from the answers already in --output")
+
     p = sub.add_parser("datasets", help="offline datasets")
     dsub = p.add_subparsers(dest="action", required=True, parser_class=_Parser)
     b = dsub.add_parser("build", help="generate and cache a dataset")
@@ -121,6 +132,52 @@ def _run(args) -> int:
     return 1 if len(failed) else 0
 
 
+def _elicit(args) -> int:
+    import functools
+
+    import pandas as pd
+
+    from pbrl_bench.experiment.config import TrialConfig, check_positive_int
+    from pbrl_bench.experiment.datasets import check_variant
+    from pbrl_bench.experiment.loop import run_trial
+    from pbrl_bench.report import leaderboard
+    from pbrl_bench.report.plots import plot_curves
+    from pbrl_bench.run import registry
+
+    budget = check_positive_int("--budget", args.budget)
+    batch_size = None if args.batch_size is None else check_positive_int("--batch-size", args.batch_size)
+    if not args.seed.isdigit():
+        raise PbrlBenchError(f"--seed must be a non-negative integer, got {args.seed!r}")
+    env = registry.environment(args.env)
+    check_variant(env, args.dataset)
+    registry.get("strategy", args.strategy)
+    factory = registry.get("labeller", args.labeller).factory
+    fields = dict(env=args.env, budget=budget, seed=int(args.seed), dataset=args.dataset, batch_size=batch_size)
+    config = TrialConfig(strategy=args.strategy, labeller=args.labeller, **fields)
+    output = args.output or Path("runs") / "elicit" / config.trial_id
+    answers = output / "answers.jsonl"
+    if answers.exists() and not args.resume:
+        raise PbrlBenchError(f"{output} already holds answers; pass --resume to go on from them, "
+                             "or choose another --output")
+    output.mkdir(parents=True, exist_ok=True)
+    plugins = None
+    if getattr(factory, "interactive", False):
+        plugins = {"labeller": functools.partial(factory, answers=answers, describe=env.describe, budget=budget)}
+        print(f"{config.trial_id}: answers are kept in {answers} as they are given")
+    curve = run_trial(config, trial_dir=output / "trial", plugins=plugins)
+    refs = run_trial(TrialConfig(strategy="references", kind="references", **fields),
+                     trial_dir=output / "references")
+    curves = pd.concat([curve, refs], ignore_index=True)
+    curves.to_csv(output / "curves.csv", index=False)
+    board = leaderboard.page(curves)
+    (output / "leaderboard.md").write_text(board)
+    plot_curves(curves, output / "elicit")
+    print(board)
+    print(f"finished: {curve['n_prefs'].iloc[-1]} preferences, final score {curve['score'].iloc[-1]:.1f}; "
+          f"outputs in {output}")
+    return 0
+
+
 def _datasets(args) -> int:
     from pbrl_bench.experiment.datasets import data_dir, dataset_id, ensure_dataset
     from pbrl_bench.run import registry
@@ -196,7 +253,7 @@ def _leaderboard(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     args = _parser().parse_args(argv)
-    handlers = {"list": _list, "run": _run, "datasets": _datasets, "leaderboard": _leaderboard}
+    handlers = {"list": _list, "run": _run, "elicit": _elicit, "datasets": _datasets, "leaderboard": _leaderboard}
     try:
         return handlers[args.command](args)
     except PbrlBenchError as exc:

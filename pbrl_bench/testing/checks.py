@@ -511,7 +511,8 @@ def labeller_checks(factory: Callable[..., Labeller]) -> Iterator[Check]:
                  f"{label}: label() returned values outside {{0, 0.5, 1, nan}}")
 
     def deterministic() -> None:
-        _require(np.array_equal(*outcomes(), equal_nan=True),
+        first, second = outcomes()
+        _require(np.array_equal(first, second, equal_nan=True),
                  f"{label}: label() is not deterministic for the same rng seed")
 
     def prefers_higher() -> None:

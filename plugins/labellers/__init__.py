@@ -7,6 +7,7 @@ import numpy as np
 from pbrl_bench import Labeller, PbrlBenchError, PreferencePairs, hookimpl
 
 from .bpref import PRESETS, BPref, p_first
+from .human import HumanTerminal
 
 TIES = ("sample", "equal")
 
@@ -49,4 +50,5 @@ class Deterministic(Labeller):
 
 @hookimpl
 def pbrl_bench_labellers():
-    return {"bradley-terry": BradleyTerry, "deterministic": Deterministic, "bpref": BPref, **PRESETS}
+    return {"bradley-terry": BradleyTerry, "deterministic": Deterministic, "bpref": BPref, **PRESETS,
+            "human-terminal": HumanTerminal}

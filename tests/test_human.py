@@ -1,0 +1,79 @@
+"""A person answering in a terminal (``human-terminal``) through ``pbrl-bench elicit``: answers
+kept as given, replayed on ``--resume`` without asking again."""
+
+from __future__ import annotations
+
+import io
+import json
+
+import numpy as np
+import pytest
+from test_labellers import queries
+
+import pbrl_bench
+from pbrl_bench import PbrlBenchError
+from pbrl_bench.run.cli import main
+
+HUMAN = pbrl_bench.labellers()["human-terminal"]
+ELICIT = ["elicit", "--env", "star-mdp", "--strategy", "oprl-uniform", "--labeller", "human-terminal",
+          "--budget", "6", "--batch-size", "2"]
+
+
+def ask(path, typed: str, q, budget=None):
+    out = io.StringIO()
+    human = HUMAN(answers=path, budget=budget, stdin=io.StringIO(typed), stdout=out)
+    labels = human.answer(q, np.random.default_rng(0))
+    return labels, out.getvalue()
+
+
+def test_keys_give_first_second_equal_skip_and_undo(tmp_path):
+    q = queries(np.arange(4 * 2 * 3, dtype=float).reshape(4, 2, 3))
+    labels, shown = ask(tmp_path / "answers.jsonl", "1\n?\n2\nu\n=\n2\ns\n", q, budget=9)
+    assert np.array_equal(labels, [1.0, 0.5, 0.0, np.nan], equal_nan=True)
+    assert "query 1 of 9" in shown and "unknown answer '?'" in shown and shown.count("query 2 of 9") == 2
+    lines = [json.loads(line) for line in (tmp_path / "answers.jsonl").read_text().splitlines()]
+    assert [e["answer"] for e in lines] == ["first", "equal", "second", "skip"]
+
+
+def test_answers_on_file_are_replayed_not_asked(tmp_path):
+    q = queries(np.ones((3, 2, 2)))
+    ask(tmp_path / "a.jsonl", "2\n=\n", queries(np.ones((2, 2, 2))))
+    labels, shown = ask(tmp_path / "a.jsonl", "1\n", q)  # two replayed, one asked
+    assert labels.tolist() == [0.0, 0.5, 1.0] and shown.count("query ") == 1 and "query 3" in shown
+
+
+def test_an_answer_given_to_other_trajectories_is_refused(tmp_path):
+    q = queries(np.ones((1, 2, 2)))
+    ask(tmp_path / "a.jsonl", "1\n", q)
+    moved = pbrl_bench.Trajectories(q.pairs.first.observations + 1, q.pairs.first.actions, q.pairs.first.lengths,
+                                    "simulated")
+    other = pbrl_bench.Queries(pbrl_bench.PreferencePairs(moved, q.pairs.second), q.step_rewards, 0.0, 10.0)
+    with pytest.raises(PbrlBenchError, match="answer 1 was given to other trajectories"):
+        ask(tmp_path / "a.jsonl", "1\n", other)
+
+
+def test_without_a_person_it_says_how_to_run_it():
+    with pytest.raises(PbrlBenchError, match="run it with pbrl-bench elicit"):
+        HUMAN().answer(queries(np.ones((1, 2, 2))), np.random.default_rng(0))
+
+
+def test_elicit_stops_when_the_input_closes_and_resumes_without_asking_again(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "run"
+    typed = ["1", "2", "s"]  # the first session answers three and is cut off
+    monkeypatch.setattr("sys.stdin", io.StringIO("\n".join(typed) + "\n"))
+    assert main([*ELICIT, "--output", str(out)]) == 2
+    first = capsys.readouterr()
+    assert first.err.strip().splitlines() == [
+        "pbrl-bench: error: no answer to query 4: the input closed; rerun with --resume to go on from there"]
+    assert main([*ELICIT, "--output", str(out)]) == 2  # answers on file: --resume is needed
+    assert "already holds answers; pass --resume" in capsys.readouterr().err
+    more = ["=", "2", "1"]
+    monkeypatch.setattr("sys.stdin", io.StringIO("\n".join(more) + "\n"))
+    assert main([*ELICIT, "--output", str(out), "--resume"]) == 0
+    second = capsys.readouterr().out
+    assert second.count("answer: 1 first") == 3 and "query 4 of 6" in second and "query 3 of 6" not in second
+    log = [json.loads(line) for line in (out / "trial" / "queries.jsonl").read_text().splitlines()]
+    assert [q["answer"] for q in log] == ["first", "second", "skip", "equal", "second", "first"]
+    curve = (out / "curves.csv").read_text()
+    assert "human-terminal" in curve and "pi-star" in curve and (out / "leaderboard.md").exists()
+    assert (out / "elicit-star-mdp-paper.png").stat().st_size > 10_000

@@ -77,3 +77,80 @@ def test_elicit_stops_when_the_input_closes_and_resumes_without_asking_again(tmp
     curve = (out / "curves.csv").read_text()
     assert "human-terminal" in curve and "pi-star" in curve and (out / "leaderboard.md").exists()
     assert (out / "elicit-star-mdp-paper.png").stat().st_size > 10_000
+
+
+# --------------------------------------------------------------------------- the web page (labeller human)
+
+pytest.importorskip("fastapi")
+pytest.importorskip("uvicorn")
+
+
+def http(url: str, method: str = "GET") -> tuple[int, str]:
+    import urllib.error
+    import urllib.request
+
+    opener = urllib.request.build_opener(urllib.request.ProxyHandler({}))
+    try:
+        with opener.open(urllib.request.Request(url, method=method), timeout=10) as response:
+            return response.status, response.read().decode()
+    except urllib.error.HTTPError as exc:
+        return exc.code, exc.read().decode()
+    except urllib.error.URLError:
+        return 0, "no connection"
+
+
+def outward_address() -> str | None:
+    """This host's address on its outward interface, when it has one (no packet is sent)."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.connect(("10.255.255.255", 1))
+        except OSError:
+            return None
+        address = probe.getsockname()[0]
+    return None if address.startswith("127.") else address
+
+
+def test_the_page_takes_answers_by_token_on_loopback_only(tmp_path):
+    import socket
+    import threading
+    import time
+    from urllib.parse import urlsplit
+
+    urls: list[str] = []
+    person = pbrl_bench.labellers()["human"](answers=tmp_path / "answers.jsonl", budget=7, announce=urls.append)
+    q = queries(np.arange(3 * 2 * 2, dtype=float).reshape(3, 2, 2))
+    result: list[np.ndarray] = []
+    trial = threading.Thread(target=lambda: result.append(person.answer(q, np.random.default_rng(0))))
+    trial.start()
+    try:
+        for _ in range(100):
+            if urls and http(urls[0].replace("/?", "/state?"))[0] == 200:
+                break
+            time.sleep(0.05)
+        url = urls[0]
+        base, token = url.split("/?token=")
+        host, port = urlsplit(url).hostname, urlsplit(url).port
+        assert host == "127.0.0.1" and len(token) >= 20
+        assert http(f"{base}/")[0] == 403 and http(f"{base}/?token=wrong")[0] == 403
+        assert http(f"{base}/answer/first", "POST")[0] == 403
+        status, page = http(url)
+        assert status == 200 and "Which trajectory is better?" in page
+        state = json.loads(http(f"{base}/state?token={token}")[1])
+        assert state["query"] == 1 and state["budget"] == 7 and len(state["pair"]["first"]) == 3
+        for answer in ("1", "undo", "second", "=", "skip"):
+            status, body = http(f"{base}/answer/{answer}?token={token}", "POST")
+            assert status == 200, body
+        assert http(f"{base}/answer/sideways?token={token}", "POST")[0] == 409
+        outward = outward_address()
+        if outward is not None:  # not reachable on any address but loopback
+            with pytest.raises(OSError), socket.create_connection((outward, port), timeout=2):
+                pass
+        trial.join(timeout=10)
+        assert result and np.array_equal(result[0], [0.0, 0.5, np.nan], equal_nan=True)
+        answers = [json.loads(line)["answer"] for line in (tmp_path / "answers.jsonl").read_text().splitlines()]
+        assert answers == ["second", "equal", "skip"]
+    finally:
+        person.close()
+        trial.join(timeout=1)

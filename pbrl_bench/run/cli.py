@@ -133,6 +133,7 @@ def _run(args) -> int:
 
 
 def _elicit(args) -> int:
+    """One trial in-process; a person's (``interactive``) labeller keeps its answers in the run folder."""
     import functools
 
     import pandas as pd
@@ -160,11 +161,21 @@ def _elicit(args) -> int:
         raise PbrlBenchError(f"{output} already holds answers; pass --resume to go on from them, "
                              "or choose another --output")
     output.mkdir(parents=True, exist_ok=True)
-    plugins = None
+    plugins, made = None, []
     if getattr(factory, "interactive", False):
-        plugins = {"labeller": functools.partial(factory, answers=answers, describe=env.describe, budget=budget)}
+        person = functools.partial(factory, answers=answers, describe=env.describe, budget=budget)
+
+        def make(**params: Any) -> Any:
+            made.append(person(**params))
+            return made[-1]
+
+        plugins = {"labeller": make}
         print(f"{config.trial_id}: answers are kept in {answers} as they are given")
-    curve = run_trial(config, trial_dir=output / "trial", plugins=plugins)
+    try:
+        curve = run_trial(config, trial_dir=output / "trial", plugins=plugins)
+    finally:
+        for labeller in made:
+            getattr(labeller, "close", lambda: None)()
     refs = run_trial(TrialConfig(strategy="references", kind="references", **fields),
                      trial_dir=output / "references")
     curves = pd.concat([curve, refs], ignore_index=True)

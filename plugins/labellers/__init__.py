@@ -8,6 +8,7 @@ from pbrl_bench import Labeller, PbrlBenchError, PreferencePairs, hookimpl
 
 from .bpref import PRESETS, BPref, p_first
 from .human import HumanTerminal
+from .web import HumanWeb
 
 TIES = ("sample", "equal")
 
@@ -51,4 +52,4 @@ class Deterministic(Labeller):
 @hookimpl
 def pbrl_bench_labellers():
     return {"bradley-terry": BradleyTerry, "deterministic": Deterministic, "bpref": BPref, **PRESETS,
-            "human-terminal": HumanTerminal}
+            "human": HumanWeb, "human-terminal": HumanTerminal}

@@ -24,6 +24,7 @@ from pbrl_bench import EQUAL, FIRST, SECOND, SKIP, Labeller, PbrlBenchError, Que
 KEYS = {"1": FIRST, "2": SECOND, "=": EQUAL, "s": SKIP}
 """What a person types: first (1), second (2), equal (=), skip (s); ``u`` undoes."""
 LABELS = {"first": FIRST, "second": SECOND, "equal": EQUAL, "skip": SKIP}
+KEY_NAMES = {"1": "first", "2": "second", "=": "equal", "s": "skip", "u": "undo"}
 
 
 def query_key(queries: Queries, i: int) -> str:

@@ -321,3 +321,4 @@ def test_an_unknown_teacher_in_a_suite_names_the_close_match(tmp_path):
                     "experiments:\n  - env: star-mdp\n    budget: 4\n")
     with pytest.raises(UnknownNameError, match="teacher/misstake.*did you mean: teacher/mistake"):
         expand(load_suite(path))
+

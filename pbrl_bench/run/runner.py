@@ -183,12 +183,13 @@ def collect(output: Path, results) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Gather the finished trials' curves and every trial's status into the output folder."""
     curves, statuses = [], []
     for result in results:
-        trial = result.config["trial"]
         path = Path(result.path)
+        # a trial whose worker never started has no config: its folder is named by its id
+        trial = (result.config or {}).get("trial") or {"id": path.name, "config": {}}
         curve_file = path / "curve.csv"
         error = None if result.error is None else str(result.error).strip().splitlines()[-1]
         ok = error is None and (path / DONE).exists()
-        config = trial["config"]
+        config = {key: None for key in ("env", "dataset", "strategy", "seed")} | trial["config"]
         statuses.append(
             {"trial_id": trial["id"], "env": config["env"], "dataset": config["dataset"],
              "strategy": config["strategy"], "seed": config["seed"],

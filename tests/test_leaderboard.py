@@ -155,3 +155,10 @@ def test_leaderboard_of_several_labellers_draws_panels_and_robustness(tmp_path, 
     assert (tmp_path / "boards" / "teach-star-mdp-paper.png").stat().st_size > 10_000
     assert "--reference-labeller perfect" in out.with_suffix(".md").read_text()
     assert set(pd.read_csv(tmp_path / "boards" / "teach-robustness.csv")["labeller"]) == {"perfect", "noisy"}
+
+
+def test_kendall_tau_needs_two_strategies_in_common():
+    partial = _teacher_curves()
+    partial = partial[~((partial["labeller"] == "noisy") & (partial["strategy"] == "b"))]
+    text = leaderboard.robustness_markdown(partial, epsilon=20, reference="perfect")
+    assert "| noisy | a | – |" in text

@@ -265,7 +265,8 @@ def robustness_markdown(curves: pd.DataFrame, epsilon: float = 20.0, reference: 
             order = group[group["labeller"] == labeller].sort_values("rank")["strategy"].tolist()
             common = [s for s in ref if s in order]
             tau = kendall_tau(common, [s for s in order if s in common])
-            lines.append(f"| {labeller} | {', '.join(order)} | {tau:+.2f} |")
+            shown = "–" if np.isnan(tau) else f"{tau:+.2f}"  # fewer than two strategies in common
+            lines.append(f"| {labeller} | {', '.join(order)} | {shown} |")
         lines.append("")
     return "\n".join([*lines, ""])
 

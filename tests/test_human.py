@@ -81,10 +81,6 @@ def test_elicit_stops_when_the_input_closes_and_resumes_without_asking_again(tmp
 
 # --------------------------------------------------------------------------- the web page (labeller human)
 
-pytest.importorskip("fastapi")
-pytest.importorskip("uvicorn")
-
-
 def http(url: str, method: str = "GET") -> tuple[int, str]:
     import urllib.error
     import urllib.request
@@ -113,6 +109,8 @@ def outward_address() -> str | None:
 
 
 def test_the_page_takes_answers_by_token_on_loopback_only(tmp_path):
+    pytest.importorskip("fastapi")
+    pytest.importorskip("uvicorn")
     import socket
     import threading
     import time

@@ -35,6 +35,8 @@ class TrialConfig:
 
     ``None`` fields take the environment's default (``Environment.defaults``), else the
     harness default (:mod:`pbrl_bench.experiment.defaults`).
+    ``count_skips``: whether a query the labeller skips counts against ``budget`` (harness
+    default true, as B-Pref; when false ``N_p`` counts answered queries only).
     ``kind="references"`` computes the ``pi-star``, ``pi-star-offline``, ``random`` and
     ``pessimism-only`` rows of (env, dataset, seed) instead of running a strategy.
     """
@@ -55,6 +57,7 @@ class TrialConfig:
     termination: str | None = None
     eval_every: int = 1
     eval_pairs: int | None = None
+    count_skips: bool | None = None
     strategy_params: dict[str, Any] = field(default_factory=dict)
     labeller_params: dict[str, Any] = field(default_factory=dict)
     learner_params: dict[str, Any] = field(default_factory=dict)
@@ -70,6 +73,8 @@ class TrialConfig:
             check_positive_int("batch_size", self.batch_size)
         if self.termination is not None and self.termination not in TERMINATIONS:
             raise PbrlBenchError(f"termination must be one of {', '.join(TERMINATIONS)}, got {self.termination!r}")
+        if self.count_skips is not None and not isinstance(self.count_skips, bool):
+            raise PbrlBenchError(f"count_skips must be true or false, got {self.count_skips!r}")
         if self.kind not in TRIAL_KINDS:
             raise PbrlBenchError(f"kind must be one of {', '.join(TRIAL_KINDS)}, got {self.kind!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -86,5 +91,6 @@ class TrialConfig:
     def trial_id(self) -> str:
         """A readable id, unique within a run: names, seed and a hash of the whole config."""
         digest = hashlib.sha1(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:8]
-        strategy = self.strategy.replace("/", "~")
-        return f"{self.env}_{self.dataset}_{strategy}_seed{self.seed}_{digest}"
+        names = [self.strategy] + ([self.labeller] if self.labeller else [])
+        readable = "_".join(name.replace("/", "~") for name in names)
+        return f"{self.env}_{self.dataset}_{readable}_seed{self.seed}_{digest}"

@@ -15,6 +15,7 @@ from pbrl_bench.api.errors import PbrlBenchError
 
 HARNESS_DEFAULTS: dict[str, Any] = {
     "batch_size": 4, "lambda_T": 0.5, "lambda_R": 0.1, "reward_model": "mlp", "termination": "end",
+    "count_skips": True,
 }
 """Used where neither the trial nor the environment sets a value."""
 FROM_ENVIRONMENT = ("transition_model", "labeller", "learner")
@@ -33,6 +34,7 @@ class Settings:
     labeller: str
     learner: str
     termination: str
+    count_skips: bool
 
 
 def setting(name: str, value: Any, env: Environment) -> Any:

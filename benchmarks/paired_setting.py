@@ -1,6 +1,7 @@
 """One trial setting at two values, on the same seeds, in one invocation.
 
-Usage: ``python benchmarks/paired_setting.py ENV SEEDS BUDGET SETTING A B [WORKERS]``, e.g.
+Usage: ``python benchmarks/paired_setting.py ENV SEEDS BUDGET SETTING A B [WORKERS [STRATEGIES]]``
+(STRATEGIES comma-separated, default the three below), e.g.
 ``sepsis 6 500 termination end absorb 2`` or ``sepsis 6 500 lambda_R 1 0.1``; or
 ``python benchmarks/paired_setting.py FILE.csv`` to report an earlier invocation's curves again.
 
@@ -57,8 +58,9 @@ if __name__ == "__main__":
     env, n_seeds, budget, setting = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
     values = [yaml.safe_load(v) for v in sys.argv[5:7]]
     workers = int(sys.argv[7]) if len(sys.argv) > 7 else 2
+    strategies = sys.argv[8].split(",") if len(sys.argv) > 8 else list(STRATEGIES)
     jobs = [(env, s, seed, budget, setting, v) for v in values
-            for s in ("references", *STRATEGIES) for seed in range(n_seeds)]
+            for s in ("references", *strategies) for seed in range(n_seeds)]
     with Pool(workers) as pool:
         curves = pd.concat(pool.map(trial, jobs, chunksize=1), ignore_index=True)
     curves.to_csv(f"paired-{env}-{setting}.csv", index=False)

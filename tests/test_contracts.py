@@ -29,16 +29,32 @@ SUITES = pbrl_bench.suites()
 
 
 def test_first_party_plugins_are_registered():
-    assert {"star-mdp", "gridworld", "sepsis", "minigrid-fourrooms"} <= set(ENVIRONMENTS)
+    assert {"star-mdp", "gridworld", "sepsis", "minigrid-fourrooms", "halfcheetah"} <= set(ENVIRONMENTS)
     assert {"oprl-uniform", "oprl-uncertainty", "sim-oprl", "pbop"} <= set(STRATEGIES)
     assert {"bradley-terry", "deterministic"} <= set(LABELLERS)
     assert {"tabular-dp", "sb3-ppo", "factored-dp"} <= set(LEARNERS)
     assert {"smoke", "paper-tabular", "paper-sepsis", "paper-minigrid"} <= set(SUITES)
 
 
-@pytest.mark.parametrize("name", sorted(ENVIRONMENTS))
-def test_environment_contract(name):
-    check_environment(ENVIRONMENTS[name])
+# Environments whose full-size datasets take minutes to generate: checked here on a small
+# instance, and at full size only with ``-m heavy``.
+SMALL = {"halfcheetah": {"dataset_steps": 2000}}
+
+
+def environment_cases():
+    for name in sorted(ENVIRONMENTS):
+        if name in SMALL:
+            yield pytest.param(name, SMALL[name], id=f"{name}-small")
+        yield pytest.param(name, {}, id=name, marks=[pytest.mark.heavy] if name in SMALL else [])
+
+
+@pytest.mark.parametrize("name, params", list(environment_cases()))
+def test_environment_contract(name, params):
+    env = ENVIRONMENTS[name]
+    if params:
+        env = type(env)(**params)
+        env.name = name
+    check_environment(env)
 
 
 @pytest.mark.parametrize("name", sorted(STRATEGIES))

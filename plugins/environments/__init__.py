@@ -10,4 +10,5 @@ def pbrl_bench_environments():
         "gridworld": "pbrl_bench_plugins.environments.gridworld:Gridworld",
         "sepsis": "pbrl_bench_plugins.environments.sepsis:Sepsis",
         "minigrid-fourrooms": "pbrl_bench_plugins.environments.minigrid_fourrooms:MiniGridFourRooms",
+        "halfcheetah": "pbrl_bench_plugins.environments.halfcheetah.environment:HalfCheetah",
     }

@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pbrl_bench import PbrlBenchError
 from pbrl_bench_plugins.environments.halfcheetah.actor import SquashedGaussianActor
+from pbrl_bench_plugins.environments.halfcheetah.environment import HalfCheetah
 
 
 @pytest.fixture(scope="module")
@@ -30,3 +32,96 @@ def test_numpy_actor_reproduces_the_jax_actor(sbx_model, tmp_path):
     mean, log_std = actor.gaussian(obs)
     np.testing.assert_allclose(mean, np.asarray(dist.mean()), atol=1e-5)
     np.testing.assert_allclose(np.exp(log_std), np.asarray(dist.stddev()), rtol=1e-5)
+
+
+@pytest.fixture(scope="module")
+def small():
+    """The registered environment with 2000-step datasets (two episodes per behaviour policy)."""
+    env = HalfCheetah(dataset_steps=2000)
+    env.name = "halfcheetah"
+    return env
+
+
+@pytest.fixture(scope="module")
+def random_episodes(small):
+    return small.generate_episodes("random", seed=0)
+
+
+def test_random_dataset_is_deterministic_for_a_seed(small, random_episodes):
+    again = small.generate_episodes("random", seed=0)
+    other = small.generate_episodes("random", seed=1)
+    assert len(random_episodes) == 2
+    for a, b in zip(random_episodes, again):
+        np.testing.assert_array_equal(a.observations, b.observations)
+        np.testing.assert_array_equal(a.actions, b.actions)
+        np.testing.assert_array_equal(a.infos["qpos"], b.infos["qpos"])
+    assert not np.array_equal(random_episodes[0].observations, other[0].observations)
+    actions = np.concatenate([ep.actions for ep in random_episodes])
+    assert actions.shape == (2000, 6) and actions.dtype == np.float32
+    assert actions.min() >= -1 and actions.max() <= 1 and actions.std() > 0.5  # uniform on [-1, 1]: 0.58
+
+
+def test_episode_infos_put_any_step_back_into_the_simulator(small, random_episodes):
+    episode = random_episodes[1]
+    qpos, qvel = episode.infos["qpos"], episode.infos["qvel"]
+    assert qpos.shape == qvel.shape == (1001, 9)
+    np.testing.assert_array_equal(np.concatenate([qpos[:, 1:], qvel], axis=1), episode.observations)
+    env = small.make()
+    env.reset(seed=0)
+    t = 500  # re-simulate a 50-step segment from its recorded state
+    env.unwrapped.set_state(qpos[t], qvel[t])
+    replay = [env.step(a)[0] for a in episode.actions[t:t + 50]]
+    np.testing.assert_allclose(replay, episode.observations[t + 1:t + 51], atol=1e-8)
+
+
+def test_datasets_are_minari_datasets_read_back_without_rewards(small, random_episodes):
+    from pbrl_bench.experiment.datasets import ensure_dataset, load_offline
+
+    stored = ensure_dataset(small, "random", 0)
+    assert stored.total_episodes == 2 and stored.total_steps == 2000
+    first = next(stored.iterate_episodes())
+    np.testing.assert_array_equal(first.observations, random_episodes[0].observations)
+    np.testing.assert_array_equal(first.infos["qvel"], random_episodes[0].infos["qvel"])
+    data = load_offline(small, "random", 0)
+    assert data.observations.shape == (2, 1001, 17) and data.actions.shape == (2, 1000, 6)
+    assert not hasattr(data, "rewards")
+
+
+def test_an_unknown_variant_is_one_line(small):
+    from pbrl_bench.experiment.datasets import ensure_dataset
+
+    with pytest.raises(PbrlBenchError, match="unknown dataset 'expert' for environment 'halfcheetah'; allowed: "
+                                             "random, medium, medium-expert$"):
+        ensure_dataset(small, "expert", 0)
+
+
+def test_reward_from_observations_tracks_the_simulators(small, random_episodes):
+    """The simulator pays the x displacement, which observations omit: on 50-step segments the
+    error of the velocity-based reward stays a few percent of the segment's return."""
+    errors, sizes = [], []
+    for episode in random_episodes:
+        obs, actions = episode.observations, episode.actions
+        approx = small.reward(obs[:-1], actions, obs[1:])
+        for t in range(0, 1000, 50):
+            errors.append(abs(approx[t:t + 50].sum() - episode.rewards[t:t + 50].sum()))
+            sizes.append(abs(episode.rewards[t:t + 50].sum()))
+    assert np.mean(errors) < 0.05 * np.mean(sizes)
+
+
+def test_no_step_is_terminal_and_feasibility_is_the_action_box(small, random_episodes):
+    obs, actions = random_episodes[0].observations, random_episodes[0].actions
+    assert not small.terminal(obs[:-1], actions, obs[1:]).any()
+    assert small.feasible(obs[:-1], actions, obs[1:]).all()
+    bad_action, bad_obs = actions.copy(), obs.copy()
+    bad_action[3, 2] = 1.5
+    bad_obs[8, 0] = np.nan
+    assert np.flatnonzero(~small.feasible(obs[:-1], bad_action, obs[1:])).tolist() == [3]
+    assert np.flatnonzero(~small.feasible(bad_obs[:-1], actions, bad_obs[1:])).tolist() == [7, 8]
+
+
+def test_features_are_obs_action_next_obs(small, random_episodes):
+    obs, actions = random_episodes[0].observations, random_episodes[0].actions
+    features = small.features(obs[:-1], actions, obs[1:])
+    assert features.shape == (1000, small.feature_dim) and features.dtype == np.float32
+    np.testing.assert_allclose(features[:, 17:23], actions)
+    np.testing.assert_allclose(features[:, 23:], obs[1:], rtol=1e-6)

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from pbrl_bench import PbrlBenchError
-from pbrl_bench_plugins.environments.halfcheetah.actor import SquashedGaussianActor
-from pbrl_bench_plugins.environments.halfcheetah.environment import HalfCheetah
+from pbrl_bench_plugins.environments.halfcheetah.actor import SquashedGaussianActor, episode_returns, policy_record
+from pbrl_bench_plugins.environments.halfcheetah.environment import POLICY_DIR, HalfCheetah, behaviour_actor
 
 
 @pytest.fixture(scope="module")
@@ -125,3 +125,21 @@ def test_features_are_obs_action_next_obs(small, random_episodes):
     assert features.shape == (1000, small.feature_dim) and features.dtype == np.float32
     np.testing.assert_allclose(features[:, 17:23], actions)
     np.testing.assert_allclose(features[:, 23:], obs[1:], rtol=1e-6)
+
+
+COMMITTED = sorted(path.stem for path in POLICY_DIR.glob("*.npz"))
+D4RL_RANDOM, D4RL_EXPERT = -280.178953, 12135.0
+
+
+@pytest.mark.parametrize("name", COMMITTED)
+def test_committed_policy_returns_are_what_their_records_say(name):
+    record = policy_record(POLICY_DIR / f"{name}.npz")
+    assert record["name"] == name and record["episodes"] >= 10
+    returns = episode_returns(behaviour_actor(name), record["episodes"], record["eval_seed"], stochastic=True)
+    assert returns.mean() == pytest.approx(record["return_mean"], rel=1e-3)
+
+
+def test_medium_is_about_a_third_of_an_expert():
+    """Medium's D4RL-normalised score (D4RL's own medium policy: about 40) is near a third."""
+    medium = policy_record(POLICY_DIR / "medium.npz")["return_mean"]
+    assert 25 <= 100 * (medium - D4RL_RANDOM) / (D4RL_EXPERT - D4RL_RANDOM) <= 45

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -32,6 +34,30 @@ def test_numpy_actor_reproduces_the_jax_actor(sbx_model, tmp_path):
     mean, log_std = actor.gaussian(obs)
     np.testing.assert_allclose(mean, np.asarray(dist.mean()), atol=1e-5)
     np.testing.assert_allclose(np.exp(log_std), np.asarray(dist.stddev()), rtol=1e-5)
+
+
+def test_training_resumes_from_its_last_checkpoint(sbx_model, tmp_path, monkeypatch):
+    import gymnasium as gym
+
+    from pbrl_bench_plugins.environments.halfcheetah import train
+
+    monkeypatch.setattr(train, "EVAL_EPISODES", 2)
+    train.run(tmp_path, total=600, every=300, seed=0)
+    train.run(tmp_path, total=900, every=300, seed=0)  # a second start resumes at 600
+    state = json.loads((tmp_path / "state.json").read_text())
+    assert state["num_timesteps"] == 900 and state["model"] == "model_0000900.zip"
+    assert [p.name for p in tmp_path.glob("model_*.zip")] == ["model_0000900.zip"]
+    assert state["buffer_chunks"] == ["buffer_0000000_0000300.npz", "buffer_0000300_0000600.npz",
+                                      "buffer_0000600_0000900.npz"]
+    model, _ = train.resume(tmp_path, gym.make("HalfCheetah-v5"), 0, 900)
+    buffer = model.replay_buffer
+    assert model.num_timesteps == buffer.pos == 900
+    obs, next_obs = buffer.observations[:900, 0], buffer.next_observations[:900, 0]
+    np.testing.assert_array_equal(obs[1:600], next_obs[:599])  # one episode across two checkpoints
+    assert not np.array_equal(obs[600], next_obs[599])  # the resumed run reset the env
+    np.testing.assert_array_equal(obs[601:899], next_obs[600:898])
+    record = json.loads((tmp_path / "snapshots" / "step_0000900.json").read_text())
+    assert record["training_steps"] == 900 and record["episodes"] == 2
 
 
 @pytest.fixture(scope="module")

@@ -102,13 +102,12 @@ class HalfCheetah(Environment):
         """``dataset_steps // 1000`` full episodes per behaviour policy of ``variant``, with a
         progress bar; policy ``p``'s actions and reset seeds come from ``default_rng([seed, STREAM[p]])``,
         so ``medium-expert`` starts with exactly the episodes of ``medium``."""
-        behaviours = BEHAVIOUR[variant]
+        actors = {name: None if name == "random" else behaviour_actor(name) for name in BEHAVIOUR[variant]}
         episodes: list[EpisodeBuffer] = []
         columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
         with Progress(*columns) as progress:
-            for name in behaviours:
+            for name, actor in actors.items():
                 task = progress.add_task(f"halfcheetah-{variant} ({name} policy) steps", total=self.dataset_steps)
-                actor = None if name == "random" else behaviour_actor(name)
                 rng = np.random.default_rng([seed, STREAM[name]])
                 env = self.make()
                 for _ in range(self.dataset_steps // HORIZON):

@@ -169,3 +169,15 @@ def test_medium_is_about_a_third_of_an_expert():
     """Medium's D4RL-normalised score (D4RL's own medium policy: about 40) is near a third."""
     medium = policy_record(POLICY_DIR / "medium.npz")["return_mean"]
     assert 25 <= 100 * (medium - D4RL_RANDOM) / (D4RL_EXPERT - D4RL_RANDOM) <= 45
+
+
+def test_medium_expert_is_medium_then_expert_episodes():
+    env = HalfCheetah(dataset_steps=1000)
+    medium, mixed = env.generate_episodes("medium", seed=3), env.generate_episodes("medium-expert", seed=3)
+    assert len(medium) == 1 and len(mixed) == 2
+    np.testing.assert_array_equal(mixed[0].observations, medium[0].observations)
+    np.testing.assert_array_equal(mixed[0].actions, medium[0].actions)
+    expert_actions = behaviour_actor("expert").gaussian(mixed[1].observations[:-1])[0]
+    medium_actions = behaviour_actor("medium").gaussian(mixed[1].observations[:-1])[0]
+    taken = np.arctanh(np.clip(mixed[1].actions, -1 + 1e-6, 1 - 1e-6))  # pre-tanh samples
+    assert np.abs(taken - expert_actions).mean() < np.abs(taken - medium_actions).mean()

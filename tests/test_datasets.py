@@ -11,7 +11,7 @@ from pbrl_bench.experiment.datasets import COMPLETE, data_dir, dataset_id, ensur
 def test_fractional_variant_names_make_valid_minari_ids():
     env = pbrl_bench.environments()["star-mdp"]
     dataset = ensure_dataset(env, "mix-0.25", seed=3)
-    assert dataset_id("star-mdp", "mix-0.25", 3) == "pbrl-bench/star-mdp-mix-0p25-seed3-v0"
+    assert dataset_id("star-mdp", "mix-0.25", 3) == "pbrl-bench/star-mdp-mix-0-25-7f651068-seed3-v0"
     assert dataset.total_episodes == 40
 
 

@@ -90,12 +90,11 @@ def test_a_raising_plugin_fails_only_its_own_trial(plugins, run_cli, tmp_path):
                      env=with_path(plugins), cwd=tmp_path)
     assert result.returncode == 1, result.stderr[-3000:]  # completed, with failed trials
     trials = pd.read_csv(out / "trials.csv").fillna("")
-    status = dict(zip(trials["trial_id"], trials["status"], strict=True))
-    broken = trials[trials["trial_id"].str.contains("fixture~broken")]
+    broken = trials[trials["strategy"] == "fixture/broken"]
     assert len(broken) == 1 and broken["status"].item() == "failed"
     assert BROKEN_MESSAGE in broken["error"].item()
-    others = {k: v for k, v in status.items() if "fixture~broken" not in k}
-    assert len(others) == 2 and set(others.values()) == {"finished"}  # oprl-uniform + references
+    others = trials[trials["strategy"] != "fixture/broken"]
+    assert len(others) == 2 and set(others["status"]) == {"finished"}  # oprl-uniform + references
     curves = pd.read_csv(out / "curves.csv")
     assert curves.loc[curves["strategy"] == "oprl-uniform", "n_prefs"].tolist() == [0, 4, 8]
     assert "fixture/broken" not in set(curves["strategy"])

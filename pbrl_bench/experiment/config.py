@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -12,6 +13,18 @@ from pbrl_bench.api.errors import PbrlBenchError
 
 TRIAL_KINDS = ("elicitation", "references")
 REFERENCE_ROWS = ("pi-star", "pi-star-offline", "random", "pessimism-only")
+_FILE_SAFE = re.compile(r"[A-Za-z0-9_-]+")
+
+
+def file_name(name: str) -> str:
+    """``name`` (of a plugin or a dataset variant) as it appears in file names, trial ids and
+    dataset ids: unchanged when it is only ASCII letters, digits, ``-`` and ``_``; otherwise each run
+    of other characters becomes ``-`` and 8 hex digits of the name's SHA-1 are appended, so two names
+    never share a file (``mix-0.25`` -> ``mix-0-25-7f651068``)."""
+    if _FILE_SAFE.fullmatch(name):
+        return name
+    readable = re.sub(r"[^A-Za-z0-9_-]+", "-", name).strip("-") or "name"
+    return f"{readable}-{hashlib.sha1(name.encode()).hexdigest()[:8]}"
 
 
 def check_positive_int(name: str, value: Any) -> int:
@@ -75,5 +88,5 @@ class TrialConfig:
     def trial_id(self) -> str:
         """A readable id, unique within a run: names, seed and a hash of the whole config."""
         digest = hashlib.sha1(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:8]
-        strategy = self.strategy.replace("/", "~")
-        return f"{self.env}_{self.dataset}_{strategy}_seed{self.seed}_{digest}"
+        names = "_".join(file_name(n) for n in (self.env, self.dataset, self.strategy))
+        return f"{names}_seed{self.seed}_{digest}"

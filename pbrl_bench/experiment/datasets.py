@@ -13,6 +13,7 @@ import numpy as np
 from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.trajectories import Trajectories
+from pbrl_bench.experiment.config import file_name
 
 log = logging.getLogger(__name__)
 COMPLETE = "pbrl-bench-complete"
@@ -29,9 +30,10 @@ def data_dir() -> Path:
 def dataset_id(env_name: str, variant: str, seed: int) -> str:
     """Minari id of one generated dataset, e.g. ``pbrl-bench/star-mdp-paper-seed0-v0``.
 
-    Minari ids allow no ``.``, so ``mix-0.25`` is stored as ``mix-0p25``.
+    Names pass through :func:`~pbrl_bench.experiment.config.file_name` (Minari ids allow only
+    letters, digits, ``-`` and ``_``), so ``mix-0.25`` is stored as ``mix-0-25-7f651068``.
     """
-    return f"pbrl-bench/{env_name}-{variant.replace('.', 'p')}-seed{seed}-v0"
+    return f"pbrl-bench/{file_name(env_name)}-{file_name(variant)}-seed{seed}-v0"
 
 
 def check_variant(env: Environment, variant: str) -> None:

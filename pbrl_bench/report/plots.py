@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pbrl_bench.experiment.config import REFERENCE_ROWS
+from pbrl_bench.experiment.config import REFERENCE_ROWS, file_name
 from pbrl_bench.report.leaderboard import Z_95
 
 _REFERENCE_STYLE = {"pi-star": ("black", "-"), "pi-star-offline": ("dimgray", "--"), "random": ("silver", ":"),
@@ -19,7 +19,7 @@ def _save(fig, path: Path, suffix: str) -> Path:
     import matplotlib.pyplot as plt
 
     fig.tight_layout()
-    out = path.with_name(f"{path.name}-{suffix}.png")
+    out = path.with_name(f"{path.name}-{file_name(suffix)}.png")
     fig.savefig(out)
     plt.close(fig)
     return out

@@ -37,7 +37,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", help="run seeds 0..N-1 (overrides the suite)")
     p.add_argument("--budget", help="preference budget of every trial (overrides the suite)")
     p.add_argument("--labeller", help="labeller of every trial (overrides the suite)")
-    p.add_argument("--output", type=Path, help="run folder (default runs/SUITE)")
+    p.add_argument("--output", type=Path, help="run folder (default runs/SUITE, the name made file-safe)")
     p.add_argument("--address", help="an existing Ray cluster (default: RAY_ADDRESS, else local)")
     p.add_argument("--workers", help="CPUs of the local Ray (default: all)")
     p.add_argument("--epsilon", type=float, default=20.0, help="gap of the leaderboard (default 20)")
@@ -87,7 +87,7 @@ def _list(args) -> int:
 
 def _run(args) -> int:
     from pbrl_bench.experiment import suite
-    from pbrl_bench.experiment.config import check_positive_int
+    from pbrl_bench.experiment.config import check_positive_int, file_name
     from pbrl_bench.report import leaderboard
     from pbrl_bench.run.runner import finished_trials, run_trials, write_run_record
 
@@ -97,7 +97,7 @@ def _run(args) -> int:
     workers = None if args.workers is None else check_positive_int("--workers", args.workers)
     trials = suite.expand(chosen, envs=args.env, strategies=args.strategy, seeds=seeds, budget=budget,
                           labeller=args.labeller)
-    output = args.output or Path("runs") / chosen.name
+    output = args.output or Path("runs") / file_name(chosen.name)
     if args.resume:
         missing = {t.trial_id for t in trials} - finished_trials(output)
         if not missing:

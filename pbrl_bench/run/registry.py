@@ -106,6 +106,16 @@ def _check_hook_names(pm: pluggy.PluginManager, origins: Mapping[int, Origin]) -
     raise PbrlBenchError(pending)
 
 
+def _check_name(kind: str, name: Any, origin: Origin) -> None:
+    """A plugin name is a non-empty printable string without surrounding whitespace; any such name
+    works everywhere (file names take it through ``experiment.config.file_name``)."""
+    if not isinstance(name, str) or not name or not name.isprintable() or name.strip() != name:
+        raise PbrlBenchError(
+            f"plugin module {origin.module}: {kind} name {name!r} is not allowed; a name must be a "
+            "non-empty printable string without leading or trailing spaces"
+        )
+
+
 def build_registry(pm: pluggy.PluginManager, origins: Mapping[int, Origin]) -> Registry:
     """Call every hook of ``pm`` and index the results by kind and name.
 
@@ -126,6 +136,7 @@ def build_registry(pm: pluggy.PluginManager, origins: Mapping[int, Origin]) -> R
                 raise PbrlBenchError(f"plugin module {origin.module}: {hook_name}() must return a "
                                      f"mapping {{name: factory}}, got {type(provided).__name__}")
             for name, target in provided.items():
+                _check_name(kind, name, origin)
                 if name in registry[kind]:
                     other = registry[kind][name]
                     raise DuplicatePluginError(

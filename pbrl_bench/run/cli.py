@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -13,6 +14,8 @@ from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.run.registry import KINDS
 
 log = logging.getLogger("pbrl_bench")
+PIPE_CLOSED = 1
+"""Exit status when the reader of stdout went away (``| head``), as rich's own console ends then."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -188,13 +191,31 @@ def _leaderboard(args) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    args = _parser().parse_args(argv)
     handlers = {"list": _list, "run": _run, "datasets": _datasets, "leaderboard": _leaderboard}
     try:
-        return handlers[args.command](args)
+        try:
+            args = _parser().parse_args(argv)
+        except SystemExit as exc:  # --help, or a usage error already printed
+            status = exc.code if isinstance(exc.code, int) else 0
+        else:
+            status = handlers[args.command](args)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's last flush
+        return status
     except PbrlBenchError as exc:
         print(f"pbrl-bench: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        _drop_stdout()
+        return PIPE_CLOSED
+
+
+def _drop_stdout() -> None:
+    """Point stdout at /dev/null, so the interpreter's last flush finds no closed pipe."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # stdout is not a file descriptor (a test's capture)
+        pass
 
 
 if __name__ == "__main__":

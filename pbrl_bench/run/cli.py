@@ -91,8 +91,7 @@ def _list(args) -> int:
 def _run(args) -> int:
     from pbrl_bench.experiment import suite
     from pbrl_bench.experiment.config import check_positive_int, file_name
-    from pbrl_bench.report import leaderboard
-    from pbrl_bench.run.runner import finished_trials, run_trials, write_run_record
+    from pbrl_bench.run.runner import lock_output
 
     chosen = suite.get_suite(args.suite)
     seeds = None if args.seeds is None else check_positive_int("--seeds", args.seeds)
@@ -101,13 +100,22 @@ def _run(args) -> int:
     trials = suite.expand(chosen, envs=args.env, strategies=args.strategy, seeds=seeds, budget=budget,
                           labeller=args.labeller)
     output = args.output or Path("runs") / file_name(chosen.name)
+    with lock_output(output):
+        return _run_locked(args, chosen.name, trials, output, workers)
+
+
+def _run_locked(args, suite_name: str, trials, output: Path, workers: int | None) -> int:
+    """``run`` once ``output`` is this process's alone."""
+    from pbrl_bench.report import leaderboard
+    from pbrl_bench.run.runner import finished_trials, run_trials, write_run_record
+
     if args.resume:
         missing = {t.trial_id for t in trials} - finished_trials(output)
         if not missing:
             print(f"nothing to resume: all {len(trials)} trials in {output} already finished")
             return 0
         print(f"resuming {output}: {len(missing)} of {len(trials)} trials to run")
-    log.info("suite %s: %d trials into %s", chosen.name, len(trials), output)
+    log.info("suite %s: %d trials into %s", suite_name, len(trials), output)
     result = run_trials(trials, output, address=args.address, workers=workers, resume=args.resume)
     write_run_record(output, sys.argv[1:], result.wall_time_s, len(trials))
     board = leaderboard.page(result.curves, args.epsilon)

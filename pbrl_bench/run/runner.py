@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import logging
 import os
@@ -17,6 +19,7 @@ import ray
 from ray import tune
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.config import TrialConfig
 from pbrl_bench.experiment.datasets import ensure_dataset
 from pbrl_bench.experiment.loop import CURVE_COLUMNS
@@ -30,6 +33,37 @@ FINISHED = "finished"
 """A copy of every finished trial's outputs, outside Tune's folders (Tune may reset the folder of
 a trial it did not see finish before the driver was killed)."""
 OUTPUTS = ("config.yaml", "curve.csv", "queries.jsonl", DONE)
+LOCK = "run.lock"
+"""Held (``flock``) by the run writing a folder; it holds the run's pid. The kernel drops the lock
+when that process dies, however it dies, so a killed run's lock is taken over by the next."""
+
+
+@contextlib.contextmanager
+def lock_output(output: Path):
+    """Hold ``output``'s lock while the block runs; a one-line error naming the holder's pid when
+    another run holds it."""
+    output = Path(output)
+    output.mkdir(parents=True, exist_ok=True)
+    with open(output / LOCK, "a+") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.seek(0)
+            holder = handle.read().strip() or "unknown"
+            raise PbrlBenchError(
+                f"{output} is in use by another pbrl-bench run (pid {holder}); wait for it to end "
+                "or choose another --output"
+            ) from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"{os.getpid()}\n")
+        handle.flush()
+        try:
+            yield
+        finally:
+            handle.seek(0)
+            handle.truncate()
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 @dataclass(frozen=True)

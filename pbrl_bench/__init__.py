@@ -41,7 +41,7 @@ _EXPORTS = {
     "pbrl_bench.models.ensemble": ("EnsembleMLP", "bootstrap_weights", "train"),
     "pbrl_bench.models.uncertainty": ("max_pairwise", "preference_uncertainty", "reward_uncertainty"),
     "pbrl_bench.models.reward": ("RewardEnsemble",),
-    "pbrl_bench.models.cache": ("fit_key", "save_atomically"),
+    "pbrl_bench.models.cache": ("fit_key", "load_cached", "save_atomically"),
     "pbrl_bench.models.enumerable": ("TableModel",),
 }
 _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
@@ -82,7 +82,7 @@ if TYPE_CHECKING:
         optimal_policy_of,
         policy_value,
     )
-    from pbrl_bench.models.cache import fit_key, save_atomically
+    from pbrl_bench.models.cache import fit_key, load_cached, save_atomically
     from pbrl_bench.models.ensemble import EnsembleMLP, bootstrap_weights, train
     from pbrl_bench.models.enumerable import TableModel
     from pbrl_bench.models.reward import RewardEnsemble

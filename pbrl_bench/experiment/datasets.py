@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import json
 import logging
 import os
 import shutil
@@ -14,10 +17,12 @@ from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.trajectories import Trajectories
 from pbrl_bench.experiment.config import file_name
+from pbrl_bench.models.cache import sha256_file, stamp
 
 log = logging.getLogger(__name__)
 COMPLETE = "pbrl-bench-complete"
-"""Marker written once a dataset is fully built; a folder without it is rebuilt."""
+"""Record written once a dataset is fully built: the cache stamp and the SHA-256 of every file.
+A folder without it, or whose files no longer hash as it says, is rebuilt."""
 
 
 def data_dir() -> Path:
@@ -54,34 +59,88 @@ def _minari():
 
 
 def ensure_dataset(env: Environment, variant: str, seed: int):
-    """The cached Minari dataset for (env, variant, seed), generated if missing."""
+    """The cached Minari dataset for (env, variant, seed), generated if missing.
+
+    A cached dataset is used only when its files hash as its :data:`COMPLETE` record says and
+    the record's stamp is this harness's (:func:`~pbrl_bench.models.cache.stamp`); otherwise the
+    problem is logged in one line and the dataset rebuilt (deterministically, from the seed).
+    Builds hold a lock per dataset, so concurrent processes build it once.
+    """
     check_variant(env, variant)
     minari = _minari()
     ds_id = dataset_id(env.name, variant, seed)
     folder = data_dir() / ds_id
-    if (folder / COMPLETE).exists():
+    if verify_dataset(folder) is None:
         return minari.load_dataset(ds_id)
-    shutil.rmtree(folder, ignore_errors=True)  # what an interrupted build left
-    log.info("building dataset %s in %s", ds_id, data_dir())
-    episodes = env.generate_episodes(variant, seed)
-    gym_env = env.make()
-    try:
-        with warnings.catch_warnings():
-            warnings.filterwarnings("ignore", category=UserWarning, module="minari")
-            dataset = minari.create_dataset_from_buffers(
-                dataset_id=ds_id,
-                buffer=episodes,
-                env=gym_env,
-                algorithm_name=f"{env.name} behaviour policy '{variant}'",
-                author="pbrl-bench",
-                description=f"Locally generated offline dataset {variant!r} of {env.name} "
-                f"(seed {seed}) for pbrl-bench.",
-                data_format="hdf5",
-            )
-    finally:
-        gym_env.close()
-    (folder / COMPLETE).touch()
+    with _build_lock(ds_id):
+        problem = verify_dataset(folder)  # another process may have built it meanwhile
+        if problem is None:
+            return minari.load_dataset(ds_id)
+        if folder.exists():
+            log.warning("dataset %s: %s; rebuilding it", ds_id, problem)
+        shutil.rmtree(folder, ignore_errors=True)
+        log.info("building dataset %s in %s", ds_id, data_dir())
+        episodes = env.generate_episodes(variant, seed)
+        gym_env = env.make()
+        try:
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", category=UserWarning, module="minari")
+                dataset = minari.create_dataset_from_buffers(
+                    dataset_id=ds_id,
+                    buffer=episodes,
+                    env=gym_env,
+                    algorithm_name=f"{env.name} behaviour policy '{variant}'",
+                    author="pbrl-bench",
+                    description=f"Locally generated offline dataset {variant!r} of {env.name} "
+                    f"(seed {seed}) for pbrl-bench.",
+                    data_format="hdf5",
+                )
+        finally:
+            gym_env.close()
+        files = {str(p.relative_to(folder)): sha256_file(p) for p in sorted(folder.rglob("*")) if p.is_file()}
+        partial = folder / f"{COMPLETE}.partial"
+        partial.write_text(json.dumps({**stamp(), "files": files}, indent=1) + "\n")
+        os.replace(partial, folder / COMPLETE)
     return dataset
+
+
+def verify_dataset(folder: Path) -> str | None:
+    """What is wrong with a dataset folder (one phrase), or ``None`` when every file hashes as its
+    :data:`COMPLETE` record says."""
+    if not folder.is_dir():
+        return "missing"
+    try:
+        record = json.loads((folder / COMPLETE).read_text())
+    except FileNotFoundError:
+        return "incomplete (its build was interrupted)"
+    except ValueError:
+        record = None
+    if not isinstance(record, dict) or not isinstance(record.get("files"), dict):
+        return "no content hashes (written by an older version)"
+    written = {k: record.get(k) for k in stamp()}
+    if written != stamp():
+        return f"written by {written}, this is {stamp()}"
+    present = {str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file() and p.name != COMPLETE}
+    odd = sorted(present ^ set(record["files"]))
+    if odd:
+        return f"files differ from its record (missing or extra: {', '.join(odd)})"
+    for name, digest in record["files"].items():
+        if sha256_file(folder / name) != digest:
+            return f"{name}: content hash differs (truncated or corrupted)"
+    return None
+
+
+@contextlib.contextmanager
+def _build_lock(ds_id: str):
+    """An exclusive ``flock`` per dataset under ``<data dir>/locks`` (released when the holder dies)."""
+    path = data_dir() / "locks" / f"{ds_id.rpartition('/')[2]}.lock"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 def load_offline(env: Environment, variant: str, seed: int) -> Trajectories:

@@ -14,6 +14,7 @@ from pbrl_bench import (
     Trajectories,
     fit_key,
     inverse_cdf,
+    load_cached,
     max_pairwise,
     save_atomically,
 )
@@ -127,8 +128,9 @@ class FactoredTransitionEnsemble:
         path = None
         if cache_dir is not None and warm_start is None:
             path = Path(cache_dir) / f"{fit_key('factored-transitions', self.hyperparameters, data)}.pt"
-            if path.exists():
-                self.params_ = torch.load(path)
+            cached = load_cached(path)
+            if cached is not None:
+                self.params_ = cached
                 return self
         rng = np.random.default_rng(self.seed)
         gen = torch.Generator().manual_seed(int(rng.integers(2**31)))

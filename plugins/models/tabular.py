@@ -8,7 +8,16 @@ from typing import Literal
 import numpy as np
 import torch
 
-from pbrl_bench import EnsembleMLP, Trajectories, bootstrap_weights, fit_key, max_pairwise, save_atomically, train
+from pbrl_bench import (
+    EnsembleMLP,
+    Trajectories,
+    bootstrap_weights,
+    fit_key,
+    load_cached,
+    max_pairwise,
+    save_atomically,
+    train,
+)
 
 TransitionKind = Literal["counts", "linear", "mlp"]
 TRANSITION_KINDS = ("counts", "linear", "mlp")
@@ -103,8 +112,9 @@ class TabularTransitionEnsemble:
         else:
             key = fit_key(f"transitions-{self.kind}", self.hyperparameters, data)
             path = None if cache_dir is None else Path(cache_dir) / f"{key}.pt"
-            if path is not None and path.exists():
-                self.load(torch.load(path))
+            cached = None if path is None else load_cached(path)
+            if cached is not None:
+                self.load(cached)
             else:
                 self.load(self._train(sas, weights, rng, None))
                 if path is not None:

@@ -27,16 +27,32 @@ def file_name(name: str) -> str:
     return f"{readable}-{hashlib.sha1(name.encode()).hexdigest()[:8]}"
 
 
-def check_positive_int(name: str, value: Any) -> int:
-    """``value`` as a positive int, or a one-line error naming ``name``."""
+MAX_COUNT = 10**7
+"""Largest budget, batch size, evaluation interval or seed count a trial or suite may ask for."""
+
+
+def check_positive_int(name: str, value: Any, maximum: int = MAX_COUNT) -> int:
+    """``value`` as an int in ``1..maximum``, or a one-line error naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, int):
-        if isinstance(value, str) and value.strip().lstrip("+").isdigit():
+        digits = value.strip().lstrip("+") if isinstance(value, str) else ""
+        if digits.isascii() and digits.isdigit() and len(digits) < 20:
             value = int(value)
         else:
-            raise PbrlBenchError(f"{name} must be a positive integer, got {value!r}")
-    if value <= 0:
-        raise PbrlBenchError(f"{name} must be a positive integer, got {value!r}")
+            raise PbrlBenchError(f"{name} must be a positive integer, got {_short(value)}")
+    if not 0 < value <= maximum:
+        raise PbrlBenchError(f"{name} must be a positive integer up to {maximum}, got {_short(value)}")
     return value
+
+
+def _short(value: Any) -> str:
+    """``repr(value)`` cut to 60 characters, so an error stays one readable line."""
+    text = repr(value)
+    return text if len(text) <= 60 else f"{text[:57]}..."
+
+
+def _check_type(name: str, value: Any, allowed: tuple[type, ...], what: str) -> None:
+    if isinstance(value, bool) and bool not in allowed or not isinstance(value, allowed):
+        raise PbrlBenchError(f"{name} must be {what}, got {_short(value)} ({type(value).__name__})")
 
 
 @dataclass(frozen=True)
@@ -68,14 +84,29 @@ class TrialConfig:
     learner_params: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        for name in ("env", "strategy", "dataset"):
+            _check_type(name, getattr(self, name), (str,), "a name (a string)")
+        for name in ("labeller", "learner", "transition_model", "reward_model"):
+            _check_type(name, getattr(self, name), (str, type(None)), "a name (a string) or left out")
         check_positive_int("budget", self.budget)
         check_positive_int("eval_every", self.eval_every)
         if self.batch_size is not None:
             check_positive_int("batch_size", self.batch_size)
         if self.kind not in TRIAL_KINDS:
-            raise PbrlBenchError(f"kind must be one of {', '.join(TRIAL_KINDS)}, got {self.kind!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise PbrlBenchError(f"seed must be a non-negative integer, got {self.seed!r}")
+            raise PbrlBenchError(f"kind must be one of {', '.join(TRIAL_KINDS)}, got {_short(self.kind)}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**32:
+            raise PbrlBenchError(f"seed must be an integer in 0..2**32-1, got {_short(self.seed)}")
+        for name in ("lambda_T", "lambda_R"):
+            value = getattr(self, name)
+            _check_type(name, value, (int, float, type(None)), "a number >= 0 or left out")
+            if value is not None and not 0 <= value < float("inf"):
+                raise PbrlBenchError(f"{name} must be a finite number >= 0, got {_short(value)}")
+        for name in ("strategy_params", "labeller_params", "learner_params"):
+            value = getattr(self, name)
+            _check_type(name, value, (dict,), "a mapping of keyword arguments")
+            bad = [k for k in value if not isinstance(k, str) or not k.isidentifier()]
+            if bad:
+                raise PbrlBenchError(f"{name}: keys must be argument names, got {_short(bad[0])}")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -80,7 +80,13 @@ def ensure_dataset(env: Environment, variant: str, seed: int):
             log.warning("dataset %s: %s; rebuilding it", ds_id, problem)
         shutil.rmtree(folder, ignore_errors=True)
         log.info("building dataset %s in %s", ds_id, data_dir())
-        episodes = env.generate_episodes(variant, seed)
+        try:
+            episodes = env.generate_episodes(variant, seed)
+        except PbrlBenchError:
+            raise
+        except Exception as exc:  # a plugin refusing the variant or seed: bad input, one line
+            raise PbrlBenchError(f"environment {env.name!r} cannot build dataset {variant!r} (seed {seed}): "
+                                 f"{type(exc).__name__}: {' '.join(str(exc).split())[:200]}") from None
         gym_env = env.make()
         try:
             with warnings.catch_warnings():

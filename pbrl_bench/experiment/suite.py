@@ -29,12 +29,17 @@ import yaml
 
 from pbrl_bench.api.errors import PbrlBenchError, SuiteError, UnknownNameError
 from pbrl_bench.experiment.config import TrialConfig, check_positive_int
+from pbrl_bench.experiment.datasets import check_variant
 from pbrl_bench.experiment.defaults import setting
 from pbrl_bench.run import registry
 
 _TRIAL_FIELDS = {f.name for f in dataclasses.fields(TrialConfig)} - {"seed", "strategy", "kind"}
 _SUITE_FIELDS = {"name", "description", "seeds", "strategies", "experiments"} | _TRIAL_FIELDS
 _EXPERIMENT_FIELDS = _TRIAL_FIELDS | {"strategies"}
+MAX_SEEDS = 1000
+"""Most seeds a suite (or ``--seeds``) may ask for."""
+MAX_DEPTH = 20
+"""Deepest nesting of lists and mappings a suite file may have."""
 
 
 @dataclass(frozen=True)
@@ -60,21 +65,44 @@ def _check_fields(path: Path, where: str, data: Any, allowed: set[str]) -> None:
             raise _fail(path, where, f"unknown field {key!r} (allowed: {', '.join(sorted(allowed))})")
 
 
+def _check_depth(path: Path, text: str) -> None:
+    """Refuse YAML nested deeper than :data:`MAX_DEPTH`, read as an event stream (which does not
+    recurse, unlike building the document)."""
+    depth = 0
+    for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        if isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
+            depth += 1
+            if depth > MAX_DEPTH:
+                raise _fail(path, f"line {event.start_mark.line + 1}", f"nested deeper than {MAX_DEPTH} levels")
+        elif isinstance(event, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
+            depth -= 1
+
+
 def load_suite(path: Path) -> Suite:
     """Parse and validate one suite file; errors name the file and the field."""
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text())
+        text = path.read_text(encoding="utf-8")
+        _check_depth(path, text)
+        data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark else "YAML"
-        raise _fail(path, where, f"not valid YAML ({getattr(exc, 'problem', exc)})") from None
+        problem = " ".join(str(getattr(exc, "problem", None) or exc).split())
+        raise _fail(path, where, f"not valid YAML ({problem})") from None
+    except UnicodeDecodeError as exc:
+        raise _fail(path, "YAML", f"not UTF-8 text (byte {exc.start})") from None
+    except OSError as exc:
+        raise SuiteError(f"{path}: cannot read ({exc.strerror or exc})") from None
     _check_fields(path, "top level", data, _SUITE_FIELDS)
     for key in ("name", "experiments"):
         if key not in data:
             raise _fail(path, key, "missing required field")
+    for key in ("name", "description"):
+        if key in data and (not isinstance(data[key], str) or not data[key].strip() and key == "name"):
+            raise _fail(path, key, f"expected a non-empty string, got {type(data[key]).__name__}")
     try:
-        seeds = check_positive_int("seeds", data.get("seeds", 1))
+        seeds = check_positive_int("seeds", data.get("seeds", 1), MAX_SEEDS)
     except PbrlBenchError as exc:
         raise _fail(path, "seeds", str(exc)) from None
     shared = {k: v for k, v in data.items() if k in _TRIAL_FIELDS or k == "strategies"}
@@ -88,20 +116,22 @@ def load_suite(path: Path) -> Suite:
         for key in ("env", "budget", "strategies"):
             if key not in experiment:
                 raise _fail(path, f"{where}.{key}", "missing required field")
-        if not isinstance(experiment["strategies"], list) or not experiment["strategies"]:
+        names = experiment["strategies"]
+        if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
             raise _fail(path, f"{where}.strategies", "expected a non-empty list of strategy names")
         try:
             TrialConfig(strategy="check", seed=0, **{k: v for k, v in experiment.items() if k != "strategies"})
-        except PbrlBenchError as exc:
-            raise _fail(path, where, str(exc)) from None
-        except TypeError as exc:
+        except (PbrlBenchError, TypeError) as exc:
             raise _fail(path, where, str(exc)) from None
         experiments.append(experiment)
-    return Suite(str(data["name"]), str(data.get("description", "")), seeds, tuple(experiments), path)
+    return Suite(data["name"], data.get("description", ""), seeds, tuple(experiments), path)
 
 
 def get_suite(name: str) -> Suite:
-    """The installed suite ``name`` (from the ``pbrl_bench_suites`` hook)."""
+    """The installed suite ``name`` (from the ``pbrl_bench_suites`` hook), or the suite file at
+    path ``name`` when it ends in ``.yaml`` or ``.yml``."""
+    if name.endswith((".yaml", ".yml")) and name not in registry.registry()["suite"]:
+        return load_suite(Path(name))
     return load_suite(registry.get("suite", name).factory)
 
 
@@ -125,7 +155,7 @@ def expand(
     of a seed reuse its cached transition fit.
     """
     if seeds is not None:
-        seeds = check_positive_int("--seeds", seeds)
+        seeds = check_positive_int("--seeds", seeds, MAX_SEEDS)
     if budget is not None:
         budget = check_positive_int("--budget", budget)
     in_suite = [e["env"] for e in suite.experiments]
@@ -147,7 +177,7 @@ def expand(
         _check_names(fields)
         names = strategies or experiment["strategies"]
         for name in names:
-            registry.get("strategy", name)
+            _check_params("strategy", name, fields.get("strategy_params") or {})
         n_seeds = seeds or suite.seeds
         trials.extend(
             TrialConfig(strategy="references", kind="references", seed=seed, **fields) for seed in range(n_seeds)
@@ -161,7 +191,22 @@ def _check_names(fields: dict[str, Any]) -> None:
     from pbrl_bench.experiment.loop import checked_family
 
     env = registry.environment(fields["env"])
-    registry.get("labeller", setting("labeller", fields.get("labeller"), env))
-    registry.get("learner", setting("learner", fields.get("learner"), env))
+    check_variant(env, fields.get("dataset", "paper"))
+    for kind in ("labeller", "learner"):
+        name = setting(kind, fields.get(kind), env)
+        _check_params(kind, name, fields.get(f"{kind}_params") or {})
     name = setting("transition_model", fields.get("transition_model"), env)
     checked_family(env, name, registry.get("model", name).factory)
+
+
+def _check_params(kind: str, name: str, params: dict[str, Any]) -> None:
+    """The plugin ``name`` is installed and its constructor accepts ``params`` (constructors only
+    store their arguments, so this is cheap); a one-line error otherwise."""
+    factory = registry.get(kind, name).factory
+    try:
+        factory(**params)
+    except Exception as exc:  # a plugin's own validation: any exception is its refusal
+        reason = " ".join(str(exc).split())[:200] or type(exc).__name__
+        raise PbrlBenchError(
+            f"{kind} {name!r} rejects {kind}_params {params!r}: {type(exc).__name__}: {reason}"[:400]
+        ) from None

@@ -25,6 +25,24 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"pbrl-bench: error: {message}\n")
 
 
+def _epsilon(text: str) -> float:
+    """An argparse type: the leaderboard's gap ε, a number in (0, 100]."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0 < value <= 100:
+        raise argparse.ArgumentTypeError(f"must be a number in (0, 100], got {text!r}")
+    return value
+
+
+def _seed(text: str) -> int:
+    """An argparse type: a dataset seed, an integer in 0..2**32-1."""
+    if not (text.strip().isascii() and text.strip().isdigit()) or int(text) >= 2**32:
+        raise argparse.ArgumentTypeError(f"must be an integer in 0..2**32-1, got {text!r}")
+    return int(text)
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="pbrl-bench", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -43,7 +61,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--output", type=Path, help="run folder (default runs/SUITE, the name made file-safe)")
     p.add_argument("--address", help="an existing Ray cluster (default: RAY_ADDRESS, else local)")
     p.add_argument("--workers", help="CPUs of the local Ray (default: all)")
-    p.add_argument("--epsilon", type=float, default=20.0, help="gap of the leaderboard (default 20)")
+    p.add_argument("--epsilon", type=_epsilon, default=20.0, help="gap of the leaderboard (default 20)")
     p.add_argument("--resume", action="store_true", help="finish an interrupted run in --output")
 
     p = sub.add_parser("datasets", help="offline datasets")
@@ -51,11 +69,11 @@ def _parser() -> argparse.ArgumentParser:
     b = dsub.add_parser("build", help="generate and cache a dataset")
     b.add_argument("env")
     b.add_argument("variant", nargs="?", default="paper")
-    b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--seed", type=_seed, default=0)
 
     p = sub.add_parser("leaderboard", help="(re)print the N_p-to-ε table of run folders")
     p.add_argument("dirs", nargs="+", type=Path)
-    p.add_argument("--epsilon", type=float, default=20.0)
+    p.add_argument("--epsilon", type=_epsilon, default=20.0)
     p.add_argument("--budgets", default="", help="comma-separated N_p for the score-at-budget columns")
     p.add_argument("--out", type=Path, help="write OUT.md, OUT.csv and OUT-*.png (e.g. leaderboards/NAME)")
     return parser
@@ -91,7 +109,7 @@ def _list(args) -> int:
 def _run(args) -> int:
     from pbrl_bench.experiment import suite
     from pbrl_bench.experiment.config import check_positive_int, file_name
-    from pbrl_bench.run.runner import lock_output
+    from pbrl_bench.run.runner import lock_output, prepare_datasets
 
     chosen = suite.get_suite(args.suite)
     seeds = None if args.seeds is None else check_positive_int("--seeds", args.seeds)
@@ -100,6 +118,7 @@ def _run(args) -> int:
     trials = suite.expand(chosen, envs=args.env, strategies=args.strategy, seeds=seeds, budget=budget,
                           labeller=args.labeller)
     output = args.output or Path("runs") / file_name(chosen.name)
+    prepare_datasets(trials)  # a dataset an environment cannot build is bad input: before any folder exists
     with lock_output(output):
         return _run_locked(args, chosen.name, trials, output, workers)
 
@@ -215,6 +234,10 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:
         _drop_stdout()
         return PIPE_CLOSED
+    except OSError as exc:  # a folder that cannot be written (permissions, disk full): one line
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"pbrl-bench: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
 
 
 def _drop_stdout() -> None:

@@ -31,16 +31,18 @@ MAX_COUNT = 10**7
 """Largest budget, batch size, evaluation interval or seed count a trial or suite may ask for."""
 
 
-def check_positive_int(name: str, value: Any, maximum: int = MAX_COUNT) -> int:
-    """``value`` as an int in ``1..maximum``, or a one-line error naming ``name``."""
+def check_positive_int(name: str, value: Any, maximum: int = MAX_COUNT, minimum: int = 1) -> int:
+    """``value`` (an int, or its digits) as an int in ``minimum..maximum``, or a one-line error
+    naming ``name``."""
+    what = "a positive integer" if minimum == 1 else f"an integer from {minimum}"
     if isinstance(value, bool) or not isinstance(value, int):
         digits = value.strip().lstrip("+") if isinstance(value, str) else ""
         if digits.isascii() and digits.isdigit() and len(digits) < 20:
             value = int(value)
         else:
-            raise PbrlBenchError(f"{name} must be a positive integer, got {_short(value)}")
-    if not 0 < value <= maximum:
-        raise PbrlBenchError(f"{name} must be a positive integer up to {maximum}, got {_short(value)}")
+            raise PbrlBenchError(f"{name} must be {what}, got {_short(value)}")
+    if not minimum <= value <= maximum:
+        raise PbrlBenchError(f"{name} must be {what} up to {maximum}, got {_short(value)}")
     return value
 
 

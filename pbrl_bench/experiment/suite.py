@@ -179,11 +179,14 @@ def expand(
         for name in names:
             _check_params("strategy", name, fields.get("strategy_params") or {})
         n_seeds = seeds or suite.seeds
+        references = {**fields, "strategy_params": {}}  # a strategy's parameters do not change them
         trials.extend(
-            TrialConfig(strategy="references", kind="references", seed=seed, **fields) for seed in range(n_seeds)
+            TrialConfig(strategy="references", kind="references", seed=seed, **references)
+            for seed in range(n_seeds)
         )
         trials.extend(TrialConfig(strategy=name, seed=seed, **fields) for name in names for seed in range(n_seeds))
-    return trials
+    unique = {t.trial_id: t for t in reversed(trials)}  # experiments sharing (env, dataset) share references
+    return [t for t in trials if unique.get(t.trial_id) is t]
 
 
 def _check_names(fields: dict[str, Any]) -> None:

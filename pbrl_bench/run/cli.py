@@ -63,6 +63,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", help="CPUs of the local Ray (default: all)")
     p.add_argument("--epsilon", type=_epsilon, default=20.0, help="gap of the leaderboard (default 20)")
     p.add_argument("--resume", action="store_true", help="finish an interrupted run in --output")
+    p.add_argument("--retries", help="restarts of a trial whose worker died (default 2)")
 
     p = sub.add_parser("datasets", help="offline datasets")
     dsub = p.add_subparsers(dest="action", required=True, parser_class=_Parser)
@@ -109,21 +110,30 @@ def _list(args) -> int:
 def _run(args) -> int:
     from pbrl_bench.experiment import suite
     from pbrl_bench.experiment.config import check_positive_int, file_name
-    from pbrl_bench.run.runner import lock_output, prepare_datasets
+    from pbrl_bench.run.runner import RETRIES, lock_output, prepare_datasets
 
     chosen = suite.get_suite(args.suite)
     seeds = None if args.seeds is None else check_positive_int("--seeds", args.seeds)
     budget = None if args.budget is None else check_positive_int("--budget", args.budget)
     workers = None if args.workers is None else check_positive_int("--workers", args.workers)
+    retries = RETRIES if args.retries is None else check_positive_int("--retries", args.retries, 100, minimum=0)
     trials = suite.expand(chosen, envs=args.env, strategies=args.strategy, seeds=seeds, budget=budget,
                           labeller=args.labeller)
     output = args.output or Path("runs") / file_name(chosen.name)
     prepare_datasets(trials)  # a dataset an environment cannot build is bad input: before any folder exists
     with lock_output(output):
-        return _run_locked(args, chosen.name, trials, output, workers)
+        try:
+            return _run_locked(args, chosen.name, trials, output, workers, retries)
+        except BrokenPipeError:
+            raise
+        except OSError as exc:  # disk full, a lost mount: finished trials are kept for --resume
+            raise PbrlBenchError(
+                f"{output}: {exc.strerror or exc}{f' ({exc.filename})' if exc.filename else ''}; its finished "
+                "trials are kept: free space (or fix the folder) and run again with --resume"
+            ) from None
 
 
-def _run_locked(args, suite_name: str, trials, output: Path, workers: int | None) -> int:
+def _run_locked(args, suite_name: str, trials, output: Path, workers: int | None, retries: int) -> int:
     """``run`` once ``output`` is this process's alone."""
     from pbrl_bench.report import leaderboard
     from pbrl_bench.run.runner import finished_trials, run_trials, write_run_record
@@ -135,7 +145,8 @@ def _run_locked(args, suite_name: str, trials, output: Path, workers: int | None
             return 0
         print(f"resuming {output}: {len(missing)} of {len(trials)} trials to run")
     log.info("suite %s: %d trials into %s", suite_name, len(trials), output)
-    result = run_trials(trials, output, address=args.address, workers=workers, resume=args.resume)
+    result = run_trials(trials, output, address=args.address, workers=workers, resume=args.resume,
+                        retries=retries)
     write_run_record(output, sys.argv[1:], result.wall_time_s, len(trials))
     board = leaderboard.page(result.curves, args.epsilon)
     (Path(output) / "leaderboard.md").write_text(board)

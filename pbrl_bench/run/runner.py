@@ -10,6 +10,7 @@ import os
 import shutil
 import subprocess
 import time
+import traceback
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -33,6 +34,11 @@ FINISHED = "finished"
 """A copy of every finished trial's outputs, outside Tune's folders (Tune may reset the folder of
 a trial it did not see finish before the driver was killed)."""
 OUTPUTS = ("config.yaml", "curve.csv", "queries.jsonl", DONE)
+FAILED = "FAILED"
+"""Traceback a trial writes when it raises; a retry (Ray Tune retries every failure) raises it again
+instead of rerunning, so only trials whose worker died are run again. ``--resume`` clears it."""
+RETRIES = 2
+"""Default times Ray Tune restarts a trial whose worker died (SIGKILL, out of memory, a lost node)."""
 LOCK = "run.lock"
 """Held (``flock``) by the run writing a folder; it holds the run's pid. The kernel drops the lock
 when that process dies, however it dies, so a killed run's lock is taken over by the next."""
@@ -66,6 +72,10 @@ def lock_output(output: Path):
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
+class TrialError(RuntimeError):
+    """A trial's earlier attempt raised this (its last traceback line)."""
+
+
 @dataclass(frozen=True)
 class RunSummary:
     """What a run produced: the curves of finished trials and the status of every trial."""
@@ -96,7 +106,16 @@ def _trainable(param: dict) -> None:
         for row in pd.read_csv(trial_dir / "curve.csv").to_dict("records"):
             report(row)
         return
-    run_trial(trial["config"], trial_dir=trial_dir, report=report)
+    failed = trial_dir / FAILED
+    if failed.exists():  # an earlier attempt raised: the trial is deterministic, raise it again
+        raise TrialError(failed.read_text().strip().splitlines()[-1])
+    try:
+        run_trial(trial["config"], trial_dir=trial_dir, report=report)
+    except Exception as exc:
+        if not isinstance(exc, OSError):  # a full disk or a lost mount may be gone on the retry
+            trial_dir.mkdir(parents=True, exist_ok=True)
+            failed.write_text(traceback.format_exc())
+        raise
     done.touch()
     kept.mkdir(parents=True, exist_ok=True)
     for name in OUTPUTS:
@@ -121,13 +140,16 @@ def run_trials(
     workers: int | None = None,
     progress: bool = True,
     resume: bool = False,
+    retries: int = RETRIES,
 ) -> RunSummary:
     """Run ``trials`` with Ray Tune into ``output`` and write ``curves.csv`` and ``trials.csv``.
 
     address: an existing Ray cluster (else ``RAY_ADDRESS``, else a local Ray with
     ``workers`` CPUs, default all). A trial that raises is recorded as failed; the
     others run to the end. ``resume`` restores the Tune experiment in ``output``
-    (after a kill) and runs only the trials without finished outputs.
+    (after a kill) and runs only the trials without finished outputs, failed ones included.
+    retries: how often Ray Tune restarts a trial whose worker died; the restarted trial runs
+    from the start with the same seeds, so its curve is the one an uninterrupted run gives.
     """
     start = time.perf_counter()
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")  # the legacy reporter honours verbose=0
@@ -152,6 +174,9 @@ def run_trials(
     callbacks: list[tune.Callback] = [_ProgressCallback(len(by_id))] if progress else []
     trainable = tune.with_resources(_trainable, {"cpu": 1})
     experiment = output / EXPERIMENT
+    if resume:
+        for marker in experiment.glob(f"*/{FAILED}"):
+            marker.unlink()
     if resume and tune.Tuner.can_restore(experiment):
         tuner = tune.Tuner.restore(
             str(experiment), trainable=trainable, resume_unfinished=True, resume_errored=True
@@ -166,9 +191,10 @@ def run_trials(
                 storage_path=str(output),
                 verbose=0,
                 callbacks=callbacks,
-                failure_config=tune.FailureConfig(max_failures=0, fail_fast=False),
+                failure_config=tune.FailureConfig(max_failures=retries, fail_fast=False),
             ),
         )
+    logging.getLogger("ray.tune").setLevel(logging.CRITICAL)  # failed trials: one line each, in trials.csv
     results = tuner.fit()
     summary = collect(output, results)
     return RunSummary(summary[0], summary[1], time.perf_counter() - start)

@@ -10,7 +10,7 @@ from test_oracle import STAR, pairs_of
 
 import pbrl_bench
 from pbrl_bench import SKIP, BudgetExceededError, Labeller, PbrlBenchError, RewardEnsemble
-from pbrl_bench.experiment.config import TrialConfig
+from pbrl_bench.experiment.config import TrialConfig, file_name
 from pbrl_bench.experiment.oracle import ASK_LIMIT, Oracle
 
 
@@ -263,7 +263,7 @@ def test_bad_bpref_parameters_are_one_line(params, message):
 
 def test_a_teacher_name_with_a_slash_runs_a_trial(tmp_path):
     config = TrialConfig(env="star-mdp", strategy="oprl-uniform", budget=8, labeller="teacher/skip")
-    assert "_oprl-uniform_teacher~skip_seed0_" in config.trial_id and "/" not in config.trial_id
+    assert f"_oprl-uniform_{file_name('teacher/skip')}_seed0_" in config.trial_id and "/" not in config.trial_id
     curve = pbrl_bench.run_trial(config, trial_dir=tmp_path / config.trial_id)
     assert set(curve["labeller"]) == {"teacher/skip"} and curve["n_prefs"].iloc[-1] == 8
     log = [json.loads(line) for line in (tmp_path / config.trial_id / "queries.jsonl").read_text().splitlines()]
@@ -275,7 +275,7 @@ def test_the_cli_labeller_override_takes_a_teacher():
 
     trials = expand(get_suite("smoke"), labeller="teacher/myopic", seeds=1)
     assert {t.labeller for t in trials} == {"teacher/myopic"}
-    assert all("teacher~myopic" in t.trial_id for t in trials)
+    assert all(file_name("teacher/myopic") in t.trial_id for t in trials)
 
 
 # --------------------------------------------------------------------------- suites of teachers

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -15,18 +16,48 @@ TERMINATIONS = ("end", "absorb")
 """How the learned side reads an episode's end: ``end`` (nothing accrues after it) or ``absorb``
 (its end state loops to the horizon; docs/algorithms.md, "Termination")."""
 REFERENCE_ROWS = ("pi-star", "pi-star-offline", "random", "pessimism-only")
+_FILE_SAFE = re.compile(r"[A-Za-z0-9_-]+")
 
 
-def check_positive_int(name: str, value: Any) -> int:
-    """``value`` as a positive int, or a one-line error naming ``name``."""
+def file_name(name: str) -> str:
+    """``name`` (of a plugin or a dataset variant) as it appears in file names, trial ids and
+    dataset ids: unchanged when it is only ASCII letters, digits, ``-`` and ``_``; otherwise each run
+    of other characters becomes ``-`` and 8 hex digits of the name's SHA-1 are appended, so two names
+    never share a file (``mix-0.25`` -> ``mix-0-25-7f651068``)."""
+    if _FILE_SAFE.fullmatch(name):
+        return name
+    readable = re.sub(r"[^A-Za-z0-9_-]+", "-", name).strip("-") or "name"
+    return f"{readable}-{hashlib.sha1(name.encode()).hexdigest()[:8]}"
+
+
+MAX_COUNT = 10**7
+"""Largest budget, batch size, evaluation interval or seed count a trial or suite may ask for."""
+
+
+def check_positive_int(name: str, value: Any, maximum: int = MAX_COUNT, minimum: int = 1) -> int:
+    """``value`` (an int, or its digits) as an int in ``minimum..maximum``, or a one-line error
+    naming ``name``."""
+    what = "a positive integer" if minimum == 1 else f"an integer from {minimum}"
     if isinstance(value, bool) or not isinstance(value, int):
-        if isinstance(value, str) and value.strip().lstrip("+").isdigit():
+        digits = value.strip().lstrip("+") if isinstance(value, str) else ""
+        if digits.isascii() and digits.isdigit() and len(digits) < 20:
             value = int(value)
         else:
-            raise PbrlBenchError(f"{name} must be a positive integer, got {value!r}")
-    if value <= 0:
-        raise PbrlBenchError(f"{name} must be a positive integer, got {value!r}")
+            raise PbrlBenchError(f"{name} must be {what}, got {_short(value)}")
+    if not minimum <= value <= maximum:
+        raise PbrlBenchError(f"{name} must be {what} up to {maximum}, got {_short(value)}")
     return value
+
+
+def _short(value: Any) -> str:
+    """``repr(value)`` cut to 60 characters, so an error stays one readable line."""
+    text = repr(value)
+    return text if len(text) <= 60 else f"{text[:57]}..."
+
+
+def _check_type(name: str, value: Any, allowed: tuple[type, ...], what: str) -> None:
+    if isinstance(value, bool) and bool not in allowed or not isinstance(value, allowed):
+        raise PbrlBenchError(f"{name} must be {what}, got {_short(value)} ({type(value).__name__})")
 
 
 @dataclass(frozen=True)
@@ -63,6 +94,10 @@ class TrialConfig:
     learner_params: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        for name in ("env", "strategy", "dataset"):
+            _check_type(name, getattr(self, name), (str,), "a name (a string)")
+        for name in ("labeller", "learner", "transition_model", "reward_model"):
+            _check_type(name, getattr(self, name), (str, type(None)), "a name (a string) or left out")
         check_positive_int("budget", self.budget)
         check_positive_int("eval_every", self.eval_every)
         if self.eval_pairs is not None:
@@ -76,9 +111,20 @@ class TrialConfig:
         if self.count_skips is not None and not isinstance(self.count_skips, bool):
             raise PbrlBenchError(f"count_skips must be true or false, got {self.count_skips!r}")
         if self.kind not in TRIAL_KINDS:
-            raise PbrlBenchError(f"kind must be one of {', '.join(TRIAL_KINDS)}, got {self.kind!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise PbrlBenchError(f"seed must be a non-negative integer, got {self.seed!r}")
+            raise PbrlBenchError(f"kind must be one of {', '.join(TRIAL_KINDS)}, got {_short(self.kind)}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**32:
+            raise PbrlBenchError(f"seed must be an integer in 0..2**32-1, got {_short(self.seed)}")
+        for name in ("lambda_T", "lambda_R"):
+            value = getattr(self, name)
+            _check_type(name, value, (int, float, type(None)), "a number >= 0 or left out")
+            if value is not None and not 0 <= value < float("inf"):
+                raise PbrlBenchError(f"{name} must be a finite number >= 0, got {_short(value)}")
+        for name in ("strategy_params", "labeller_params", "learner_params"):
+            value = getattr(self, name)
+            _check_type(name, value, (dict,), "a mapping of keyword arguments")
+            bad = [k for k in value if not isinstance(k, str) or not k.isidentifier()]
+            if bad:
+                raise PbrlBenchError(f"{name}: keys must be argument names, got {_short(bad[0])}")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -91,6 +137,5 @@ class TrialConfig:
     def trial_id(self) -> str:
         """A readable id, unique within a run: names, seed and a hash of the whole config."""
         digest = hashlib.sha1(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:8]
-        names = [self.strategy] + ([self.labeller] if self.labeller else [])
-        readable = "_".join(name.replace("/", "~") for name in names)
-        return f"{self.env}_{self.dataset}_{readable}_seed{self.seed}_{digest}"
+        names = [self.env, self.dataset, self.strategy] + ([self.labeller] if self.labeller else [])
+        return f"{'_'.join(file_name(n) for n in names)}_seed{self.seed}_{digest}"

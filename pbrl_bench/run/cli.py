@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -13,6 +14,8 @@ from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.run.registry import KINDS
 
 log = logging.getLogger("pbrl_bench")
+PIPE_CLOSED = 1
+"""Exit status when the reader of stdout went away (``| head``), as rich's own console ends then."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -20,6 +23,24 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str):
         self.exit(2, f"pbrl-bench: error: {message}\n")
+
+
+def _epsilon(text: str) -> float:
+    """An argparse type: the leaderboard's gap ε, a number in (0, 100]."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0 < value <= 100:
+        raise argparse.ArgumentTypeError(f"must be a number in (0, 100], got {text!r}")
+    return value
+
+
+def _seed(text: str) -> int:
+    """An argparse type: a dataset seed, an integer in 0..2**32-1."""
+    if not (text.strip().isascii() and text.strip().isdigit()) or int(text) >= 2**32:
+        raise argparse.ArgumentTypeError(f"must be an integer in 0..2**32-1, got {text!r}")
+    return int(text)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -37,11 +58,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", help="run seeds 0..N-1 (overrides the suite)")
     p.add_argument("--budget", help="preference budget of every trial (overrides the suite)")
     p.add_argument("--labeller", help="labeller of every trial (overrides the suite)")
-    p.add_argument("--output", type=Path, help="run folder (default runs/SUITE)")
+    p.add_argument("--output", type=Path, help="run folder (default runs/SUITE, the name made file-safe)")
     p.add_argument("--address", help="an existing Ray cluster (default: RAY_ADDRESS, else local)")
     p.add_argument("--workers", help="CPUs of the local Ray (default: all)")
-    p.add_argument("--epsilon", type=float, default=20.0, help="gap of the leaderboard (default 20)")
+    p.add_argument("--epsilon", type=_epsilon, default=20.0, help="gap of the leaderboard (default 20)")
     p.add_argument("--resume", action="store_true", help="finish an interrupted run in --output")
+    p.add_argument("--retries", help="restarts of a trial whose worker died (default 2)")
 
     p = sub.add_parser("elicit", help="one trial in-process, e.g. a person answering (--labeller human-terminal)")
     p.add_argument("--env", required=True)
@@ -59,11 +81,11 @@ def _parser() -> argparse.ArgumentParser:
     b = dsub.add_parser("build", help="generate and cache a dataset")
     b.add_argument("env")
     b.add_argument("variant", nargs="?", default="paper")
-    b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--seed", type=_seed, default=0)
 
     p = sub.add_parser("leaderboard", help="(re)print the N_p-to-ε table of run folders")
     p.add_argument("dirs", nargs="+", type=Path)
-    p.add_argument("--epsilon", type=float, default=20.0)
+    p.add_argument("--epsilon", type=_epsilon, default=20.0)
     p.add_argument("--budgets", default="", help="comma-separated N_p for the score-at-budget columns")
     p.add_argument("--out", type=Path, help="write OUT.md, OUT.csv and OUT-*.png (e.g. leaderboards/NAME)")
     p.add_argument("--reference-labeller", help="rank strategies against this labeller's order (robustness)")
@@ -99,25 +121,44 @@ def _list(args) -> int:
 
 def _run(args) -> int:
     from pbrl_bench.experiment import suite
-    from pbrl_bench.experiment.config import check_positive_int
-    from pbrl_bench.report import leaderboard
-    from pbrl_bench.run.runner import finished_trials, run_trials, write_run_record
+    from pbrl_bench.experiment.config import check_positive_int, file_name
+    from pbrl_bench.run.runner import RETRIES, lock_output, prepare_datasets
 
     chosen = suite.get_suite(args.suite)
     seeds = None if args.seeds is None else check_positive_int("--seeds", args.seeds)
     budget = None if args.budget is None else check_positive_int("--budget", args.budget)
     workers = None if args.workers is None else check_positive_int("--workers", args.workers)
+    retries = RETRIES if args.retries is None else check_positive_int("--retries", args.retries, 100, minimum=0)
     trials = suite.expand(chosen, envs=args.env, strategies=args.strategy, seeds=seeds, budget=budget,
                           labeller=args.labeller)
-    output = args.output or Path("runs") / chosen.name
+    output = args.output or Path("runs") / file_name(chosen.name)
+    prepare_datasets(trials)  # a dataset an environment cannot build is bad input: before any folder exists
+    with lock_output(output):
+        try:
+            return _run_locked(args, chosen.name, trials, output, workers, retries)
+        except BrokenPipeError:
+            raise
+        except OSError as exc:  # disk full, a lost mount: finished trials are kept for --resume
+            raise PbrlBenchError(
+                f"{output}: {exc.strerror or exc}{f' ({exc.filename})' if exc.filename else ''}; its finished "
+                "trials are kept: free space (or fix the folder) and run again with --resume"
+            ) from None
+
+
+def _run_locked(args, suite_name: str, trials, output: Path, workers: int | None, retries: int) -> int:
+    """``run`` once ``output`` is this process's alone."""
+    from pbrl_bench.report import leaderboard
+    from pbrl_bench.run.runner import finished_trials, run_trials, write_run_record
+
     if args.resume:
         missing = {t.trial_id for t in trials} - finished_trials(output)
         if not missing:
             print(f"nothing to resume: all {len(trials)} trials in {output} already finished")
             return 0
         print(f"resuming {output}: {len(missing)} of {len(trials)} trials to run")
-    log.info("suite %s: %d trials into %s", chosen.name, len(trials), output)
-    result = run_trials(trials, output, address=args.address, workers=workers, resume=args.resume)
+    log.info("suite %s: %d trials into %s", suite_name, len(trials), output)
+    result = run_trials(trials, output, address=args.address, workers=workers, resume=args.resume,
+                        retries=retries)
     write_run_record(output, sys.argv[1:], result.wall_time_s, len(trials))
     board = leaderboard.page(result.curves, args.epsilon)
     (Path(output) / "leaderboard.md").write_text(board)
@@ -263,13 +304,35 @@ def _leaderboard(args) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    args = _parser().parse_args(argv)
     handlers = {"list": _list, "run": _run, "elicit": _elicit, "datasets": _datasets, "leaderboard": _leaderboard}
     try:
-        return handlers[args.command](args)
+        try:
+            args = _parser().parse_args(argv)
+        except SystemExit as exc:  # --help, or a usage error already printed
+            status = exc.code if isinstance(exc.code, int) else 0
+        else:
+            status = handlers[args.command](args)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's last flush
+        return status
     except PbrlBenchError as exc:
         print(f"pbrl-bench: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        _drop_stdout()
+        return PIPE_CLOSED
+    except OSError as exc:  # a folder that cannot be written (permissions, disk full): one line
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"pbrl-bench: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 2
+
+
+def _drop_stdout() -> None:
+    """Point stdout at /dev/null, so the interpreter's last flush finds no closed pipe."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # stdout is not a file descriptor (a test's capture)
+        pass
 
 
 if __name__ == "__main__":

@@ -140,7 +140,7 @@ def _run_locked(args, suite_name: str, trials, output: Path, workers: int | None
 
     if args.resume:
         missing = {t.trial_id for t in trials} - finished_trials(output)
-        if not missing:
+        if not missing and (Path(output) / "curves.csv").exists():
             print(f"nothing to resume: all {len(trials)} trials in {output} already finished")
             return 0
         print(f"resuming {output}: {len(missing)} of {len(trials)} trials to run")

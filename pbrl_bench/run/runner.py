@@ -103,6 +103,7 @@ def _trainable(param: dict) -> None:
             if (kept / name).exists():
                 shutil.copy2(kept / name, trial_dir / name)
     if done.exists():
+        _keep(trial_dir, kept)  # an earlier attempt may have finished but not kept its outputs
         for row in pd.read_csv(trial_dir / "curve.csv").to_dict("records"):
             report(row)
         return
@@ -117,6 +118,13 @@ def _trainable(param: dict) -> None:
             failed.write_text(traceback.format_exc())
         raise
     done.touch()
+    _keep(trial_dir, kept)
+
+
+def _keep(trial_dir: Path, kept: Path) -> None:
+    """Copy a finished trial's outputs to ``kept`` (``DONE`` last), unless they are there already."""
+    if (kept / DONE).exists():
+        return
     kept.mkdir(parents=True, exist_ok=True)
     for name in OUTPUTS:
         if (trial_dir / name).exists():
@@ -177,12 +185,8 @@ def run_trials(
     if resume:
         for marker in experiment.glob(f"*/{FAILED}"):
             marker.unlink()
-    if resume and tune.Tuner.can_restore(experiment):
-        tuner = tune.Tuner.restore(
-            str(experiment), trainable=trainable, resume_unfinished=True, resume_errored=True
-        )
-    else:
-        tuner = tune.Tuner(
+    def fresh() -> tune.Tuner:
+        return tune.Tuner(
             trainable,
             param_space=space,
             tune_config=tune.TuneConfig(trial_dirname_creator=_trial_dirname),
@@ -194,8 +198,27 @@ def run_trials(
                 failure_config=tune.FailureConfig(max_failures=retries, fail_fast=False),
             ),
         )
+
     logging.getLogger("ray.tune").setLevel(logging.CRITICAL)  # failed trials: one line each, in trials.csv
-    results = tuner.fit()
+    try:
+        if resume and tune.Tuner.can_restore(experiment):
+            try:
+                results = tune.Tuner.restore(
+                    str(experiment), trainable=trainable, resume_unfinished=True, resume_errored=True
+                ).fit()
+            except (KeyError, ValueError, TypeError, EOFError, tune.TuneError) as exc:
+                # Tune's saved state is damaged (a full disk, a kill mid-write): start the experiment
+                # again; every kept trial replays from finished/ instead of rerunning
+                log.warning("%s: cannot restore Ray Tune's state (%s); starting it again, finished trials "
+                            "replay", experiment, type(exc).__name__)
+                results = fresh().fit()
+        else:
+            results = fresh().fit()
+    except (EOFError, OSError) as exc:  # Tune could not write or read back its own files
+        full = shutil.disk_usage(output).free < 1 << 20
+        reason = "no space left on device" if full else f"{type(exc).__name__}: {exc}"
+        raise PbrlBenchError(f"{output}: Ray Tune stopped ({reason}); its finished trials are kept: "
+                             "free space and run again with --resume") from None
     summary = collect(output, results)
     return RunSummary(summary[0], summary[1], time.perf_counter() - start)
 

@@ -13,13 +13,14 @@ from pbrl_bench.run.cli import PIPE_CLOSED
 @pytest.mark.parametrize("argv", [["list", "--json"], ["list"], ["--help"], ["run", "--help"],
                                   ["datasets", "build", "star-mdp"]])
 def test_a_closed_pipe_ends_the_command_quietly(argv):
-    """The reader closes stdout before the command writes anything: no traceback, no warning
-    (``--help`` still ends 0: argparse ignores a failed write of its help)."""
+    """The reader closes stdout before the command writes anything: no traceback, no warning.
+    ``--help`` ends 0 or ``PIPE_CLOSED``: argparse swallows a failed write of its help when the
+    text overflows the buffer, and the closed pipe shows only at the final flush otherwise."""
     child = subprocess.Popen([sys.executable, "-m", "pbrl_bench", *argv], stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE)
     child.stdout.close()
     stderr = child.stderr.read().decode()
-    assert child.wait(timeout=120) == (0 if "--help" in argv else PIPE_CLOSED), stderr
+    assert child.wait(timeout=120) in ((0, PIPE_CLOSED) if "--help" in argv else (PIPE_CLOSED,)), stderr
     assert stderr == ""
 
 

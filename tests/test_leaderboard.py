@@ -179,3 +179,15 @@ def test_kendall_tau_needs_two_strategies_in_common():
     partial = partial[~((partial["labeller"] == "noisy") & (partial["strategy"] == "b"))]
     text = leaderboard.robustness_markdown(partial, epsilon=20, reference="perfect")
     assert "| noisy | a | – |" in text
+
+
+def test_runs_under_two_labellers_share_their_references():
+    """Two run folders of one suite under different labellers each carry the references of every
+    seed; ``N_p`` to within ε of ``pi-star-offline`` still reads one value per seed."""
+    curves = pd.concat([
+        _curve("a", 0, [0, 40]), _refs(0, 50.0),
+        _curve("a", 0, [0, 10]).assign(labeller="deterministic"), _refs(0, 50.0).assign(labeller="deterministic"),
+    ], ignore_index=True)
+    seeds = leaderboard.per_seed(curves, epsilon=20).set_index("labeller")
+    assert seeds.loc["bradley-terry", "np_to_offline"] == 4
+    assert pd.isna(seeds.loc["deterministic", "np_to_offline"])

@@ -58,7 +58,9 @@ def per_seed(curves: pd.DataFrame, epsilon: float, budgets: tuple[int, ...] = ()
     ``pi-star-offline`` of the same (env, dataset, setting, seed), and the final score."""
     curves = with_settings(curves)
     refs = curves[curves["strategy"].isin(REFERENCE_ROWS)]
-    offline = refs[refs["strategy"] == "pi-star-offline"].set_index(["env", "dataset", "setting", "seed"])["score"]
+    # one value per (env, dataset, setting, seed): runs under several labellers each carry the same references
+    offline = refs[refs["strategy"] == "pi-star-offline"].groupby(
+        ["env", "dataset", "setting", "seed"])["score"].mean()
     rows = []
     runs = curves[~curves["strategy"].isin(REFERENCE_ROWS)]
     for key, curve in runs.groupby([*GROUP, "seed"], sort=True):

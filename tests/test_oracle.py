@@ -218,3 +218,12 @@ def test_the_oracle_accepts_soft_labels_and_rejects_others():
     assert Oracle(STAR, Half(), 4, np.random.default_rng(0)).label(pairs_of(2)).tolist() == [0.5, 0.5]
     with pytest.raises(PbrlBenchError, match="outside {0, 0.5, 1, nan}"):
         Oracle(STAR, Third(), 4, np.random.default_rng(0)).label(pairs_of(2))
+
+
+def test_counts_given_as_digits_become_integers():
+    """A count written as digits (a dict config built from text) is stored as the int it names,
+    so the loop's arithmetic on it never meets a string."""
+    config = TrialConfig(env="star-mdp", strategy="oprl-uniform", budget="8", eval_pairs="2", batch_size=" 4")
+    assert (config.budget, config.eval_pairs, config.batch_size) == (8, 2, 4)
+    with pytest.raises(PbrlBenchError, match="eval_pairs must be a positive integer"):
+        TrialConfig(env="star-mdp", strategy="oprl-uniform", budget=8, eval_pairs="two")

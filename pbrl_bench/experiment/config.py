@@ -98,14 +98,11 @@ class TrialConfig:
             _check_type(name, getattr(self, name), (str,), "a name (a string)")
         for name in ("labeller", "learner", "transition_model", "reward_model"):
             _check_type(name, getattr(self, name), (str, type(None)), "a name (a string) or left out")
-        check_positive_int("budget", self.budget)
-        check_positive_int("eval_every", self.eval_every)
-        if self.eval_pairs is not None:
-            check_positive_int("eval_pairs", self.eval_pairs)
-            if self.eval_every != 1:
-                raise PbrlBenchError("set eval_every (rounds) or eval_pairs (queries), not both")
-        if self.batch_size is not None:
-            check_positive_int("batch_size", self.batch_size)
+        for name in ("budget", "eval_every", "eval_pairs", "batch_size"):  # digit strings become ints
+            if name in ("budget", "eval_every") or getattr(self, name) is not None:
+                object.__setattr__(self, name, check_positive_int(name, getattr(self, name)))
+        if self.eval_pairs is not None and self.eval_every != 1:
+            raise PbrlBenchError("set eval_every (rounds) or eval_pairs (queries), not both")
         if self.termination is not None and self.termination not in TERMINATIONS:
             raise PbrlBenchError(f"termination must be one of {', '.join(TERMINATIONS)}, got {self.termination!r}")
         if self.count_skips is not None and not isinstance(self.count_skips, bool):

@@ -165,10 +165,13 @@ def test_committed_policy_returns_are_what_their_records_say(name):
     assert returns.mean() == pytest.approx(record["return_mean"], rel=1e-3)
 
 
-def test_medium_is_about_a_third_of_an_expert():
-    """Medium's D4RL-normalised score (D4RL's own medium policy: about 40) is near a third."""
+def test_medium_is_a_clearly_lower_level_than_expert():
+    """Medium's D4RL-normalised score (D4RL's own medium policy: about 40) is near a third, and
+    our expert's return is at least 1.5 times medium's, so medium-expert mixes two levels."""
     medium = policy_record(POLICY_DIR / "medium.npz")["return_mean"]
+    expert = policy_record(POLICY_DIR / "expert.npz")["return_mean"]
     assert 25 <= 100 * (medium - D4RL_RANDOM) / (D4RL_EXPERT - D4RL_RANDOM) <= 45
+    assert expert >= 1.5 * medium
 
 
 def test_medium_expert_is_medium_then_expert_episodes():

@@ -129,12 +129,16 @@ def test_trial_n_prefs_is_the_oracle_count(tmp_path):
 
 
 def test_eval_pairs_checkpoints_inside_a_batch_with_the_same_queries(tmp_path):
-    """``eval_pairs`` evaluates between the pairs of a batch; the strategy's batches, and so the
-    queries asked, are those of the per-batch run."""
-    base = dict(env="star-mdp", strategy="oprl-uniform", budget=7, batch_size=3)
+    """``eval_pairs`` evaluates between the pairs of a batch; the strategy's batches, its reward
+    fits, and so the queries asked and the scores at the batch ends, are those of the per-batch
+    run (Sim-OPRL's queries depend on the reward ensemble)."""
+    base = dict(env="star-mdp", strategy="sim-oprl", budget=7, batch_size=3)
     fine = pbrl_bench.run_trial({**base, "eval_pairs": 2}, trial_dir=tmp_path / "fine")
-    pbrl_bench.run_trial(base, trial_dir=tmp_path / "batch")
+    batch = pbrl_bench.run_trial(base, trial_dir=tmp_path / "batch")
     assert fine["n_prefs"].tolist() == [0, 2, 4, 6, 7]
+    assert batch["n_prefs"].tolist() == [0, 3, 6, 7]
+    shared = fine.set_index("n_prefs").loc[[0, 6, 7], "value"]
+    np.testing.assert_array_equal(shared, batch.set_index("n_prefs").loc[[0, 6, 7], "value"])
     asked = [[json.loads(line)[k] for k in ("first", "second")]
              for line in (tmp_path / "fine" / "queries.jsonl").read_text().splitlines()]
     per_batch = [[json.loads(line)[k] for k in ("first", "second")]

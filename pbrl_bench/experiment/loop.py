@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import json
 import logging
 from collections.abc import Callable, Mapping
@@ -272,21 +274,34 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[
     seconds: list[Trajectories] = []
     labels: list[np.ndarray] = []
 
-    def learn(pairs: PreferencePairs, round_index: int) -> None:
-        """Label ``pairs`` and refit the reward ensemble on every answered label so far."""
+    def label(pairs: PreferencePairs, round_index: int) -> None:
+        """Label ``pairs`` and keep them, as far as the labels judged them, for the reward fits."""
         labels.append(oracle.label(pairs, round_index))
         judged = oracle.scored(pairs, absorbing)  # the trajectories as far as the labels judged them
         firsts.append(judged.first)
         seconds.append(judged.second)
-        if not skipped(labels[-1]).all():  # a round of skips leaves the reward fit as it was
-            answered = np.flatnonzero(~skipped(np.concatenate(labels)))  # skipped pairs are not fit
-            first = Trajectories.concatenate(firsts).take(answered)
-            second = Trajectories.concatenate(seconds).take(answered)
-            rewards.fit(
-                context.features(first), first.mask, context.features(second), second.mask,
-                np.concatenate(labels)[answered], rngs["bootstrap"],
-            )
         context.n_queries = oracle.n_queries
+
+    def fit(ensemble: RewardEnsemble, rng: np.random.Generator) -> None:
+        """Refit ``ensemble`` on every answered label so far (skipped pairs are not fit)."""
+        answered = np.flatnonzero(~skipped(np.concatenate(labels)))
+        first = Trajectories.concatenate(firsts).take(answered)
+        second = Trajectories.concatenate(seconds).take(answered)
+        ensemble.fit(context.features(first), first.mask, context.features(second), second.mask,
+                     np.concatenate(labels)[answered], rng)
+
+    def preview_checkpoint(batch_answered: bool) -> None:
+        """Evaluate inside a batch (``eval_pairs``) on a copy of the reward ensemble and of its
+        bootstrap stream, fit on the labels so far: the strategy's own fits stay one per batch,
+        so how often a trial evaluates never changes the queries it asks."""
+        if not batch_answered:
+            checkpoint()
+            return
+        own = context.rewards
+        context.rewards = copy.deepcopy(own)
+        fit(context.rewards, copy.deepcopy(rngs["bootstrap"]))
+        checkpoint()
+        context.rewards = own
 
     checkpoint()
     round_index = 0
@@ -298,17 +313,25 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[
             raise PbrlBenchError(
                 f"strategy {config.strategy!r} returned {got}; {n_pairs} PreferencePairs were asked"
             )
-        if config.eval_pairs is None:
-            learn(pairs, round_index)
+        chunks = ([np.arange(n_pairs)] if config.eval_pairs is None
+                  else eval_chunks(oracle.n_queries, n_pairs, config.eval_pairs))
+        batch_start = len(labels)
+        for i, chunk in enumerate(chunks):
+            label(PreferencePairs(pairs.first.take(chunk), pairs.second.take(chunk)), round_index)
+            batch_answered = not all(skipped(b).all() for b in labels[batch_start:])
+            if i < len(chunks) - 1:
+                if config.eval_pairs is not None and oracle.n_queries % config.eval_pairs == 0:
+                    preview_checkpoint(batch_answered)
+                continue
+            if batch_answered:  # a batch of skips leaves the reward fit as it was
+                fit(rewards, rngs["bootstrap"])
             round_index += 1
-            if round_index % config.eval_every == 0 or oracle.remaining == 0:
+            if config.eval_pairs is None:
+                due = round_index % config.eval_every == 0
+            else:
+                due = oracle.n_queries % config.eval_pairs == 0
+            if due or oracle.remaining == 0:
                 checkpoint()
-        else:
-            for chunk in eval_chunks(oracle.n_queries, n_pairs, config.eval_pairs):
-                learn(PreferencePairs(pairs.first.take(chunk), pairs.second.take(chunk)), round_index)
-                if oracle.n_queries % config.eval_pairs == 0 or oracle.remaining == 0:
-                    checkpoint()
-            round_index += 1
     return oracle.log
 
 

@@ -1,7 +1,9 @@
 name: paper-minigrid
-description: Paper protocol (Table 2) on MiniGrid-FourRooms, dataset d4rl - 6 seeds, batches of 10, DP in the learned model's mode.
+description: Paper protocol (Table 2) on MiniGrid-FourRooms, dataset d4rl - 6 seeds, batches of 10, DP in the learned model's mode, under bradley-terry and deterministic.
 seeds: 6
-labeller: bradley-terry
+labellers:
+  - bradley-terry
+  - deterministic
 learner: factored-dp
 strategies:
   - oprl-uniform

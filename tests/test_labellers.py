@@ -101,6 +101,36 @@ def test_the_reward_fit_gets_only_the_answered_pairs(tmp_path, monkeypatch):
     assert fits[-1][1].tolist() == answered
 
 
+
+def test_a_strategy_never_sees_a_skip_as_an_answer():
+    """What the strategy sees before each batch: N_p counts the skips (count_skips), the answers
+    and the reward ensemble's data do not, and the skipped pairs are handed back as skipped."""
+    from pbrl_bench_plugins.strategies.oprl import OPRLUniform
+
+    seen: list[tuple[int, int, int, int]] = []
+    asked: list[pbrl_bench.PreferencePairs] = []
+
+    class Spy(OPRLUniform):
+        def select(self, context, n_pairs):
+            seen.append((context.n_queries, context.n_labels, context.rewards.n_seen, len(context.skipped)))
+            for earlier, batch in zip(asked, context.skipped):  # EveryOther skips the second of each 3
+                assert np.array_equal(batch.first.observations, earlier.first.observations[1:2])
+                assert np.array_equal(batch.second.observations, earlier.second.observations[1:2])
+            asked.append(super().select(context, n_pairs))
+            return asked[-1]
+
+    pbrl_bench.run_trial(dict(env="star-mdp", strategy="oprl-uniform", budget=9, batch_size=3),
+                         plugins={"labeller": EveryOther, "strategy": Spy})
+    assert seen == [(0, 0, 0, 0), (3, 2, 2, 1), (6, 4, 4, 2)]
+
+
+def test_the_reward_ensemble_refuses_a_skip_as_a_label():
+    one = np.ones((2, 1, 2))
+    mask = np.ones((2, 1), bool)
+    with pytest.raises(ValueError, match="skipped queries .* must be left out"):
+        RewardEnsemble(2, kind="linear", seed=0).fit(one, mask, one, mask, np.array([1.0, SKIP]),
+                                                     np.random.default_rng(0))
+
 def test_equal_labels_pull_the_two_returns_together():
     """Two one-step trajectories with one-hot features: 40 'equal' labels give them nearly equal
     returns, 40 'first' labels separate them."""
@@ -322,3 +352,25 @@ def test_an_unknown_teacher_in_a_suite_names_the_close_match(tmp_path):
     with pytest.raises(UnknownNameError, match="teacher/misstake.*did you mean: teacher/mistake"):
         expand(load_suite(path))
 
+
+
+# --------------------------------------------------------------------------- the strategy's reasons
+
+def test_the_strategy_s_reason_for_each_pair_is_logged(tmp_path):
+    config = dict(env="star-mdp", strategy="oprl-uncertainty", budget=4, batch_size=2)
+    pbrl_bench.run_trial(config, trial_dir=tmp_path / "u")
+    pbrl_bench.run_trial({**config, "strategy": "oprl-uniform"}, trial_dir=tmp_path / "uniform")
+    logs = {name: [json.loads(line) for line in (tmp_path / name / "queries.jsonl").read_text().splitlines()]
+            for name in ("u", "uniform")}
+    assert [sorted(q["reasons"]) for q in logs["u"]] == [["u_P"]] * 4
+    u = [q["reasons"]["u_P"] for q in logs["u"]]
+    assert all(0 <= v <= 1 for v in u) and len(set(u)) > 1
+    assert [q["reasons"] for q in logs["uniform"]] == [{}] * 4  # picked at random: no reason
+
+
+def test_reasons_follow_their_pairs():
+    pairs = pairs_of(3)
+    scored = pbrl_bench.PreferencePairs(pairs.first, pairs.second, {"u_P": np.array([0.1, 0.2, 0.3])})
+    assert scored.take(np.array([2, 0])).reasons["u_P"].tolist() == [0.3, 0.1]
+    with pytest.raises(ValueError, match=r"reason 'u_P' needs one score per pair, \(3,\); got shape \(2,\)"):
+        pbrl_bench.PreferencePairs(pairs.first, pairs.second, {"u_P": np.array([0.1, 0.2])})

@@ -35,7 +35,13 @@ class ElicitationContext:
     rng: the strategy's own generator.
     absorbing: whether an episode's end state is absorbing to the horizon (``termination:
         absorb``); predicted returns then count it on every remaining decision.
-    n_queries: preferences labelled so far.
+    n_queries: queries counted against the budget so far (``N_p``; skipped ones included when
+        the trial's ``count_skips`` is true).
+    n_labels: answers the reward ensemble has been fit on (first, second or equal); a skipped
+        query never counts here.
+    skipped: the pairs the labeller skipped so far, in batches (one per labelled batch that had
+        a skip), as the strategy asked them (a strategy may avoid asking them again); they carry no label and
+        reach no reward fit.
     """
 
     def __init__(
@@ -53,7 +59,8 @@ class ElicitationContext:
         self.offline, self.model, self.rewards, self.learner = offline, model, rewards, learner
         self._featurize = featurize
         self.lambda_T, self.lambda_R, self.rng, self.absorbing = lambda_T, lambda_R, rng, absorbing
-        self.n_queries = 0
+        self.n_queries = self.n_labels = 0
+        self.skipped: list[PreferencePairs] = []
         self._warm: dict[Any, Policy] = {}
 
     def features(self, trajectories: Trajectories) -> np.ndarray:

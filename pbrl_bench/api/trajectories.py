@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -93,14 +94,29 @@ class Trajectories:
 
 @dataclass(frozen=True)
 class PreferencePairs:
-    """``N`` queries: ``first[i]`` against ``second[i]``."""
+    """``N`` queries: ``first[i]`` against ``second[i]``.
+
+    reasons: why a strategy asked each pair, ``{name: (N,) score}`` (e.g. ``{"u_P": ...}``, the
+        preference uncertainty the strategy maximised); optional. The oracle logs them with each
+        query and a person's labelling page shows them; nothing is fit on them.
+    """
 
     first: Trajectories
     second: Trajectories
+    reasons: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if len(self.first) != len(self.second):
             raise ValueError("a preference batch needs as many first as second trajectories")
+        for name, scores in self.reasons.items():
+            if np.shape(scores) != (len(self.first),):
+                raise ValueError(f"reason {name!r} needs one score per pair, ({len(self.first)},); "
+                                 f"got shape {np.shape(scores)}")
 
     def __len__(self) -> int:
         return len(self.first)
+
+    def take(self, index: np.ndarray) -> PreferencePairs:
+        """The sub-batch ``index`` (any integer index array), with its reasons."""
+        return PreferencePairs(self.first.take(index), self.second.take(index),
+                               {name: np.asarray(scores)[index] for name, scores in self.reasons.items()})

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-
 import json
 import logging
 from collections.abc import Callable, Mapping
@@ -275,14 +274,19 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[
     labels: list[np.ndarray] = []
 
     def label(pairs: PreferencePairs, round_index: int) -> None:
-        """Label ``pairs`` and keep them, as far as the labels judged them, for the reward fits."""
+        """Label ``pairs`` and keep them, as far as the labels judged them, for the reward fits;
+        tell the strategy how many were answered and which were skipped."""
         labels.append(oracle.label(pairs, round_index))
         judged = oracle.scored(pairs, absorbing)  # the trajectories as far as the labels judged them
         firsts.append(judged.first)
         seconds.append(judged.second)
+        skips = np.flatnonzero(skipped(labels[-1]))
+        if len(skips):
+            context.skipped.append(pairs.take(skips))
         context.n_queries = oracle.n_queries
+        context.n_labels += len(pairs) - len(skips)
 
-    def fit(ensemble: RewardEnsemble, rng: np.random.Generator) -> None:
+    def fit_rewards(ensemble: RewardEnsemble, rng: np.random.Generator) -> None:
         """Refit ``ensemble`` on every answered label so far (skipped pairs are not fit)."""
         answered = np.flatnonzero(~skipped(np.concatenate(labels)))
         first = Trajectories.concatenate(firsts).take(answered)
@@ -299,7 +303,7 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[
             return
         own = context.rewards
         context.rewards = copy.deepcopy(own)
-        fit(context.rewards, copy.deepcopy(rngs["bootstrap"]))
+        fit_rewards(context.rewards, copy.deepcopy(rngs["bootstrap"]))
         checkpoint()
         context.rewards = own
 
@@ -317,14 +321,14 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[
                   else eval_chunks(oracle.n_queries, n_pairs, config.eval_pairs))
         batch_start = len(labels)
         for i, chunk in enumerate(chunks):
-            label(PreferencePairs(pairs.first.take(chunk), pairs.second.take(chunk)), round_index)
+            label(pairs.take(chunk), round_index)
             batch_answered = not all(skipped(b).all() for b in labels[batch_start:])
             if i < len(chunks) - 1:
                 if config.eval_pairs is not None and oracle.n_queries % config.eval_pairs == 0:
                     preview_checkpoint(batch_answered)
                 continue
             if batch_answered:  # a batch of skips leaves the reward fit as it was
-                fit(rewards, rngs["bootstrap"])
+                fit_rewards(rewards, rngs["bootstrap"])
             round_index += 1
             if config.eval_pairs is None:
                 due = round_index % config.eval_every == 0

@@ -117,7 +117,7 @@ class Oracle:
             )
         (first, first_cut), (second, second_cut) = (admissible(self._env, t) for t in (pairs.first, pairs.second))
         steps = np.stack([true_step_rewards(self._env, first), true_step_rewards(self._env, second)], 1)
-        queries = Queries(PreferencePairs(first, second), steps, *self.references)
+        queries = Queries(PreferencePairs(first, second, pairs.reasons), steps, *self.references)
         returns = queries.returns
         labels = np.asarray(self._labeller.answer(queries, self._rng), dtype=float)
         if labels.shape != (n,) or not (np.isin(labels, (FIRST, SECOND, EQUAL)) | skipped(labels)).all():
@@ -148,6 +148,7 @@ class Oracle:
                     "answer": names[i],
                     "counted": bool(counted),
                     "n_prefs": self.n_queries,
+                    "reasons": {name: float(scores[i]) for name, scores in pairs.reasons.items()},
                 }
             )
         return labels
@@ -166,7 +167,7 @@ class Oracle:
             if absorbing:
                 cut = cut.absorbed(np.array([r is None or r.startswith("true end") for r in reasons]))
             judged.append(cut)
-        return PreferencePairs(*judged)
+        return PreferencePairs(judged[0], judged[1])
 
 
 def _describe(env: Environment, trajectories: Trajectories, i: int) -> dict[str, Any]:

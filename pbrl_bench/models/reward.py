@@ -123,10 +123,14 @@ class RewardEnsemble:
         labels: np.ndarray,
         rng: np.random.Generator,
     ) -> RewardEnsemble:
-        """first, second: (N, H, F) step features; masks (N, H); labels (N,) 1 = first preferred.
+        """first, second: (N, H, F) step features; masks (N, H); labels (N,) in [0, 1]: 1 = first
+        preferred, 0.5 equal (no NaN: skipped queries are left out).
 
         Warm refits expect the preferences of the previous fit as the leading rows.
         """
+        if not np.isfinite(labels).all():
+            raise ValueError("labels must be numbers in [0, 1]; skipped queries (NaN) must be left out "
+                             "of the fit")
         self.n_fits += 1
         n = len(labels)
         weights_np = self._prepare((first, first_mask, second, second_mask, labels), rng)

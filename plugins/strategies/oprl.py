@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from pbrl_bench import ElicitationContext, ElicitationStrategy, PreferencePairs
-from pbrl_bench_plugins.strategies.pairing import most_uncertain, pair_up
+from pbrl_bench_plugins.strategies.pairing import most_uncertain, pair_up, with_uncertainty
 
 
 class OPRLUniform(ElicitationStrategy):
@@ -21,7 +21,8 @@ class OPRLUniform(ElicitationStrategy):
 
 class OPRLUncertainty(ElicitationStrategy):
     """Per query: draw ``pool_size`` offline trajectories and ask about the pair of
-    largest preference uncertainty u_P among their ``pool_size·(pool_size−1)/2`` pairs."""
+    largest preference uncertainty u_P among their ``pool_size·(pool_size−1)/2`` pairs
+    (its reason for each pair: that u_P)."""
 
     online = False
 
@@ -37,4 +38,4 @@ class OPRLUncertainty(ElicitationStrategy):
             rows = context.rng.choice(n, size=size, replace=False)
             candidates = np.stack([rows[i], rows[j]], axis=1)
             chosen.append(most_uncertain(context, context.offline, candidates, 1)[0])
-        return pair_up(context.offline, np.stack(chosen))
+        return with_uncertainty(context, pair_up(context.offline, np.stack(chosen)))

@@ -12,6 +12,11 @@ def pair_up(pool: Trajectories, index: np.ndarray) -> PreferencePairs:
     return PreferencePairs(pool.take(index[:, 0]), pool.take(index[:, 1]))
 
 
+def with_uncertainty(context: ElicitationContext, pairs: PreferencePairs) -> PreferencePairs:
+    """``pairs`` with their preference uncertainty as the reason they were asked (``{"u_P": (N,)}``)."""
+    return PreferencePairs(pairs.first, pairs.second, {"u_P": context.preference_uncertainty(pairs)})
+
+
 def cross_group_pairs(groups: np.ndarray) -> np.ndarray:
     """(K, 2) every unordered pair (i < j) of pool rows whose ``groups`` (M,) differ."""
     i, j = np.triu_indices(len(groups), k=1)

@@ -3,7 +3,8 @@
 For every reward member ``R_i`` a policy optimal in ``T_hat`` for
 ``R_i − λ_T·u_T`` (the near-optimal set ``Π_offline``); ``n_rollouts`` rollouts
 of each in the learned model; the batch is the ``n_pairs`` cross-policy pairs
-of largest preference uncertainty ``u_P`` (one simulation per batch).
+of largest preference uncertainty ``u_P`` (one simulation per batch), which is its reason
+for each pair.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from pbrl_bench_plugins.strategies.pairing import (
     most_uncertain,
     pair_up,
     policy_rollout_pool,
+    with_uncertainty,
 )
 
 
@@ -51,7 +53,8 @@ class SimOPRL(ElicitationStrategy):
         if len(chosen) < n_pairs:
             extra = candidates[context.rng.choice(len(candidates), size=n_pairs - len(chosen))]
             chosen = np.concatenate([chosen, extra])
-        return pair_up(pool, chosen)
+        pairs = pair_up(pool, chosen)
+        return with_uncertainty(context, pairs) if self.optimism else pairs
 
     def final_objective(self, context: ElicitationContext) -> Objective:
         if self.output_pessimism:

@@ -30,6 +30,8 @@ _EXPORTS = {
     "pbrl_bench.api.model": ("EnumerableModel", "FactoredModel", "Featurizer", "LearnedModel", "ModelFamily",
                              "ModelSpec", "SteppableModel"),
     "pbrl_bench.api.environment": ("Environment",),
+    "pbrl_bench.api.pictures": ("grid_svg", "html_table", "line_plot_svg", "state_chips", "steps_table",
+                                 "trajectory_table"),
     "pbrl_bench.api.labeller": ("EQUAL", "FIRST", "Labeller", "Queries", "SECOND", "SKIP", "answer_names",
                                 "skipped"),
     "pbrl_bench.api.learner": ("PolicyLearner",),
@@ -69,6 +71,14 @@ if TYPE_CHECKING:
         SteppableModel,
     )
     from pbrl_bench.api.objective import Objective, StepReward, TrueReward
+    from pbrl_bench.api.pictures import (
+        grid_svg,
+        html_table,
+        line_plot_svg,
+        state_chips,
+        steps_table,
+        trajectory_table,
+    )
     from pbrl_bench.api.policy import IndexedPolicy, Policy, TabularPolicy, UniformRandomPolicy
     from pbrl_bench.api.strategy import ElicitationContext, ElicitationStrategy, OnlineContext
     from pbrl_bench.api.trajectories import PreferencePairs, Trajectories

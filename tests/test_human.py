@@ -12,16 +12,18 @@ from test_labellers import queries
 
 import pbrl_bench
 from pbrl_bench import PbrlBenchError
+from pbrl_bench.run import registry
 from pbrl_bench.run.cli import main
 
 HUMAN = pbrl_bench.labellers()["human-terminal"]
+STAR = registry.environment("star-mdp")  # the queries below are of state 0 throughout
 ELICIT = ["elicit", "--env", "star-mdp", "--strategy", "oprl-uniform", "--labeller", "human-terminal",
           "--budget", "6", "--batch-size", "2"]
 
 
 def ask(path, typed: str, q, budget=None):
     out = io.StringIO()
-    human = HUMAN(answers=path, budget=budget, stdin=io.StringIO(typed), stdout=out)
+    human = HUMAN(answers=path, environment=STAR, budget=budget, stdin=io.StringIO(typed), stdout=out)
     labels = human.answer(q, np.random.default_rng(0))
     return labels, out.getvalue()
 
@@ -30,7 +32,8 @@ def test_keys_give_first_second_equal_skip_and_undo(tmp_path):
     q = queries(np.arange(4 * 2 * 3, dtype=float).reshape(4, 2, 3))
     labels, shown = ask(tmp_path / "answers.jsonl", "1\n?\n2\nu\n=\n2\ns\n", q, budget=9)
     assert np.array_equal(labels, [1.0, 0.5, 0.0, np.nan], equal_nan=True)
-    assert "query 1 of 9" in shown and "unknown answer '?'" in shown and shown.count("query 2 of 9") == 2
+    assert "query 1 of 9; the strategy gives no reason" in shown and shown.count("query 2 of 9") == 2
+    assert "unknown answer '?'" in shown
     lines = [json.loads(line) for line in (tmp_path / "answers.jsonl").read_text().splitlines()]
     assert [e["answer"] for e in lines] == ["first", "equal", "second", "skip"]
 
@@ -117,8 +120,12 @@ def test_the_page_takes_answers_by_token_on_loopback_only(tmp_path):
     from urllib.parse import urlsplit
 
     urls: list[str] = []
-    person = pbrl_bench.labellers()["human"](answers=tmp_path / "answers.jsonl", budget=7, announce=urls.append)
+    person = pbrl_bench.labellers()["human"](answers=tmp_path / "answers.jsonl", environment=STAR, budget=7,
+                                             announce=urls.append)
     q = queries(np.arange(3 * 2 * 2, dtype=float).reshape(3, 2, 2))
+    reasons = {"u_P": np.array([0.3, 0.2, 0.1])}
+    q = pbrl_bench.Queries(pbrl_bench.PreferencePairs(q.pairs.first, q.pairs.second, reasons), q.step_rewards,
+                           q.random_return, q.optimal_return)
     result: list[np.ndarray] = []
     trial = threading.Thread(target=lambda: result.append(person.answer(q, np.random.default_rng(0))))
     trial.start()
@@ -136,7 +143,8 @@ def test_the_page_takes_answers_by_token_on_loopback_only(tmp_path):
         status, page = http(url)
         assert status == 200 and "Which trajectory is better?" in page
         state = json.loads(http(f"{base}/state?token={token}")[1])
-        assert state["query"] == 1 and state["budget"] == 7 and len(state["pair"]["first"]) == 3
+        assert state["query"] == 1 and state["budget"] == 7 and state["pair"]["reasons"] == {"u_P": 0.3}
+        assert state["pair"]["first"] == STAR.render_trajectory(np.zeros(3, int), np.zeros(2, int))
         for answer in ("1", "undo", "second", "=", "skip"):
             status, body = http(f"{base}/answer/{answer}?token={token}", "POST")
             assert status == 200, body

@@ -8,6 +8,7 @@ from typing import Any, ClassVar, Literal
 import gymnasium as gym
 import numpy as np
 
+from pbrl_bench.api.pictures import trajectory_table
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.mdp.tabular import TabularMDP
 
@@ -125,3 +126,11 @@ class Environment(ABC):
         """A human-readable rendering of one observation; the oracle logs it beside every
         queried trajectory's observations in ``queries.jsonl``."""
         return str(np.asarray(obs).tolist())
+
+    def render_trajectory(self, observations: np.ndarray, actions: np.ndarray) -> str:
+        """A picture of one trajectory for a person to judge, as an HTML fragment (inline SVG
+        allowed, no script; escape any text taken from data, as :mod:`pbrl_bench.api.pictures`
+        does). observations: (n+1, *obs_shape), actions: (n, *act_shape): the decisions taken.
+        The labelling page (``pbrl-bench elicit --labeller human``) shows it for each side of a
+        query. Default: a table of the steps, each state as :meth:`describe` renders it."""
+        return trajectory_table(observations, actions, self.describe)

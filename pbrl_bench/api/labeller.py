@@ -73,9 +73,10 @@ class Labeller:
     used by the reward fit, and counts against the budget unless the trial's
     ``count_skips`` is false).
 
-    ``interactive``: a person answers (run with ``pbrl-bench elicit``, which passes the
-    answers file and the environment's ``describe``); the simulated-labeller contract
-    checks do not apply.
+    ``interactive``: a person answers (run with ``pbrl-bench elicit``, which passes
+    ``answers`` (the answers file), ``environment`` (to show trajectories with its ``describe``
+    and ``render_trajectory``) and ``budget``); the simulated-labeller contract checks do not
+    apply.
     """
 
     interactive: ClassVar[bool] = False

@@ -204,7 +204,7 @@ def _elicit(args) -> int:
     output.mkdir(parents=True, exist_ok=True)
     plugins, made = None, []
     if getattr(factory, "interactive", False):
-        person = functools.partial(factory, answers=answers, describe=env.describe, budget=budget)
+        person = functools.partial(factory, answers=answers, environment=env, budget=budget)
 
         def make(**params: Any) -> Any:
             made.append(person(**params))

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pbrl_bench import TabularEnvironment, TabularMDP, backward_induction, register_gym
+from pbrl_bench import TabularEnvironment, TabularMDP, backward_induction, grid_svg, register_gym, steps_table
 
 SIZE = 4
 N_STATES = SIZE * SIZE
@@ -95,6 +95,15 @@ class Gridworld(TabularEnvironment):
     def describe(self, obs) -> str:
         row, col = divmod(int(obs), SIZE)
         return f"cell ({row}, {col})"
+
+    def render_trajectory(self, observations: np.ndarray, actions: np.ndarray) -> str:
+        """The grid with the path and the step numbers at each cell; the rewarded cells coloured
+        and labelled (+10, −1, and +20 walled in), the steps folded below."""
+        path = [divmod(int(s), SIZE) for s in observations]
+        fills = {cell: "#cdeccd" if value > 0 else "#f6d0d0" for cell, value in REWARDS.items()}
+        labels = {cell: f"{value:+g}" for cell, value in REWARDS.items()}
+        picture = grid_svg(SIZE, SIZE, path, fills, labels, walled=[WALLED])
+        return picture + steps_table(observations, actions, self.describe, lambda a: ACTIONS[int(a)])
 
 
 register_gym(GYM_ID, "pbrl_bench_plugins.environments.gridworld:make_gym_env")

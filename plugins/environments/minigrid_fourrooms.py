@@ -26,7 +26,7 @@ from minigrid.core.grid import Grid
 from minigrid.core.world_object import Goal
 from minigrid.envs.fourrooms import FourRoomsEnv
 
-from pbrl_bench import Environment, Policy, register_gym
+from pbrl_bench import Environment, Policy, grid_svg, register_gym, steps_table
 
 SIZE = 19
 MAX_STEPS = 100
@@ -223,6 +223,17 @@ class MiniGridFourRooms(Environment):
     def describe(self, obs: Any) -> str:
         x, y, d, gx, gy = (int(v) for v in np.asarray(obs))
         return f"agent ({x}, {y}) facing {DIRECTIONS[d]}; goal ({gx}, {gy})"
+
+    def render_trajectory(self, observations: np.ndarray, actions: np.ndarray) -> str:
+        """The four rooms (walls dark, the goal green) with the agent's path; the steps folded below."""
+        obs = np.asarray(observations, dtype=np.int64)
+        free = free_cells()
+        fills = {(y, x): "#555" for x in range(SIZE) for y in range(SIZE) if not free[x, y]}
+        fills[int(obs[0, 4]), int(obs[0, 3])] = "#8fd18f"
+        path = [(int(y), int(x)) for x, y in obs[:, :2]]
+        names = ("left", "right", "forward")
+        return (grid_svg(SIZE, SIZE, path, fills, numbers=False)
+                + steps_table(observations, actions, self.describe, lambda a: names[int(a)]))
 
     def generate_episodes(self, variant: str, seed: int) -> list[EpisodeBuffer]:
         env = self.make()

@@ -25,7 +25,7 @@ from dataclasses import dataclass, replace
 import gymnasium as gym
 import numpy as np
 
-from pbrl_bench import TabularEnvironment, TabularMDP, backward_induction, register_gym
+from pbrl_bench import TabularEnvironment, TabularMDP, backward_induction, html_table, register_gym
 
 # State factors in index order (most significant first) and their sizes.
 FACTORS = ("diabetic", "hr", "sysbp", "oxy", "glu", "abx", "vaso", "vent")
@@ -372,6 +372,28 @@ class Sepsis(TabularEnvironment):
         on = [name for flag, name in TREATMENT_NAMES.items() if getattr(p, flag)]
         treatment = f"on: {', '.join(on)}" if on else "no treatment"
         return f"{vitals}, {'diabetic' if p.diabetic else 'non-diabetic'}; {treatment}"
+
+    def render_trajectory(self, observations: np.ndarray, actions: np.ndarray) -> str:
+        """A table of the vitals (abnormal ones marked) and the treatments given at each step,
+        and how the course ended (died: three vitals abnormal; discharged: all normal, off
+        treatment)."""
+        patients = [Patient.decode(int(s)) for s in observations]
+        vitals = ("hr", "sysbp", "oxy", "glu")
+        header = ("step", "HR", "SysBP", "O2", "glucose", "on", "then given")
+        rows, marked = [], []
+        for t, p in enumerate(patients):
+            on = [name for flag, name in TREATMENT_NAMES.items() if getattr(p, flag)]
+            given = "(end)"
+            if t < len(actions):
+                flags = dict(zip(("abx", "vent", "vaso"), decode_action(int(actions[t]))))
+                given = ", ".join(name for flag, name in TREATMENT_NAMES.items() if flags[flag]) or "nothing"
+            rows.append((t, *(LEVEL_NAMES[v][getattr(p, v)] for v in vitals), ", ".join(on) or "-", given))
+            marked += [(t, 1 + j) for j, v in enumerate(vitals) if getattr(p, v) != NORMAL[v]]
+        last = patients[-1]
+        outcome = "died" if last.dead else "discharged" if last.discharged else "still in care"
+        diabetic = "diabetic" if patients[0].diabetic else "non-diabetic"
+        return (f"<p class=note>{diabetic} patient, {len(actions)} decisions; outcome: {outcome}</p>"
+                + html_table(header, rows, marked))
 
 
 register_gym(GYM_ID, "pbrl_bench_plugins.environments.sepsis:make_gym_env")

@@ -20,7 +20,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from pbrl_bench import PbrlBenchError, TabularEnvironment, TabularMDP, backward_induction, register_gym
+from pbrl_bench import (
+    PbrlBenchError,
+    TabularEnvironment,
+    TabularMDP,
+    backward_induction,
+    register_gym,
+    state_chips,
+)
 
 N_STATES, N_ACTIONS = 5, 4
 ARROWS = {(0, 0): 1, (1, 1): 0, (1, 0): 2, (2, 1): 1, (1, 3): 3, (3, 2): 1, (1, 2): 4, (4, 3): 1}
@@ -107,6 +114,15 @@ class StarMDP(TabularEnvironment):
 
     def build_mdp(self) -> TabularMDP:
         return star_mdp()
+
+    def render_trajectory(self, observations: np.ndarray, actions: np.ndarray) -> str:
+        """The states visited, in order, each coloured by its reward (the legend says which)."""
+        colours = {10.0: "#8fd18f", 6.0: "#cdeccd", -1.0: "#f6d0d0", 0.0: "#eee"}
+        states = [int(s) for s in observations]
+        legend = ", ".join(f"s{s} {r:+g}" for s, r in enumerate(STATE_REWARD) if r)
+        steps = " ".join(f"a{int(a)}" for a in actions)
+        return (state_chips([f"s{s}" for s in states], [colours[float(STATE_REWARD[s])] for s in states])
+                + f"<p class=note>actions: {steps or '(none)'}; reward per state: {legend}, else 0</p>")
 
     def _optimal_actions(self) -> np.ndarray:
         mdp = self.tabular_mdp()

@@ -1,7 +1,7 @@
 """A person answering queries in a terminal (``human-terminal``); every answer is kept on file.
 
 Run through ``pbrl-bench elicit``, which hands the labeller the run folder's
-``answers.jsonl`` and the environment's ``describe``. A trial is deterministic given its
+``answers.jsonl`` and the trial's environment (to show its states with). A trial is deterministic given its
 config and its labels, so a rerun asks the same queries in the same order: the answers
 on file are replayed (each checked against the trajectories it answered) and only the
 rest are asked.
@@ -19,7 +19,19 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from pbrl_bench import EQUAL, FIRST, SECOND, SKIP, Labeller, PbrlBenchError, Queries, Trajectories, answer_names
+from pbrl_bench import (
+    EQUAL,
+    FIRST,
+    SECOND,
+    SKIP,
+    Environment,
+    Labeller,
+    PbrlBenchError,
+    PreferencePairs,
+    Queries,
+    Trajectories,
+    answer_names,
+)
 
 KEYS = {"1": FIRST, "2": SECOND, "=": EQUAL, "s": SKIP}
 """What a person types: first (1), second (2), equal (=), skip (s); ``u`` undoes."""
@@ -91,26 +103,33 @@ def render(trajectories: Trajectories, i: int, describe: Callable[[Any], str]) -
     return lines
 
 
+def reason_line(pairs: PreferencePairs, i: int) -> str:
+    """The strategy's reason for pair ``i`` (``PreferencePairs.reasons``), e.g. ``u_P = 0.231``."""
+    reasons = ", ".join(f"{name} = {float(scores[i]):.3g}" for name, scores in pairs.reasons.items())
+    return f"the strategy's reason for this pair: {reasons}" if reasons else "the strategy gives no reason"
+
+
 class HumanTerminal(Labeller):
     """Asks a person in a terminal: both trajectories side by side, one key per answer.
 
-    answers: the ``answers.jsonl`` to keep (and replay) answers in; describe: renders one
-    observation (``Environment.describe``); budget: shown as "query k of N". Given by
-    ``pbrl-bench elicit``; ``stdin``/``stdout`` default to the process's.
+    answers: the ``answers.jsonl`` to keep (and replay) answers in; environment: the trial's
+    environment, whose ``describe`` renders each state; budget: shown as "query k of N". Given
+    by ``pbrl-bench elicit``; ``stdin``/``stdout`` default to the process's.
     """
 
     interactive = True
 
-    def __init__(self, answers: str | Path | None = None, describe: Callable[[Any], str] | None = None,
+    def __init__(self, answers: str | Path | None = None, environment: Environment | None = None,
                  budget: int | None = None, stdin: TextIO | None = None, stdout: TextIO | None = None):
         self.log = None if answers is None else AnswerLog(answers)
-        self.describe = describe or (lambda obs: str(np.asarray(obs).tolist()))
+        self.environment = environment
         self.budget, self.stdin, self.stdout = budget, stdin, stdout
 
     def answer(self, queries: Queries, rng: np.random.Generator) -> np.ndarray:
         """-> (N,) the person's labels of ``queries`` (replayed from ``answers`` where on file)."""
-        if self.log is None:
+        if self.log is None or self.environment is None:
             raise PbrlBenchError("labeller human-terminal needs a person: run it with pbrl-bench elicit")
+        describe = self.environment.describe
         stdin, out = self.stdin or sys.stdin, self.stdout or sys.stdout
         labels = np.full(len(queries), SKIP)
         keys = [query_key(queries, i) for i in range(len(queries))]
@@ -122,13 +141,14 @@ class HumanTerminal(Labeller):
                 continue
             first_asked = i if first_asked is None else first_asked
             total = f" of {self.budget}" if self.budget else ""
-            left = render(queries.pairs.first, i, self.describe)
-            right = render(queries.pairs.second, i, self.describe)
+            left = render(queries.pairs.first, i, describe)
+            right = render(queries.pairs.second, i, describe)
             width = max(len(line) for line in left + ["first"]) + 4
             rows = [f"{'first (1)':<{width}}second (2)"] + [
                 f"{a:<{width}}{b}" for a, b in zip(left + [""] * len(right), right + [""] * len(left))
                 if a or b]
-            out.write(f"\nquery {self.log.asked + 1}{total}\n" + "\n".join(rows) + "\n")
+            out.write(f"\nquery {self.log.asked + 1}{total}; {reason_line(queries.pairs, i)}\n"
+                      + "\n".join(rows) + "\n")
             while True:
                 out.write("answer: 1 first, 2 second, = equal, s skip, u undo > ")
                 out.flush()

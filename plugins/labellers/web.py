@@ -18,34 +18,35 @@ from typing import Any
 
 import numpy as np
 
-from pbrl_bench import SKIP, Labeller, PbrlBenchError, Queries
+from pbrl_bench import SKIP, Environment, Labeller, PbrlBenchError, Queries, Trajectories
 
 from .human import KEY_NAMES, LABELS, AnswerLog, query_key
 
 PAGE = Path(__file__).with_name("human_page.html")
 
 
-def steps(trajectories: Any, i: int, describe: Callable[[Any], str]) -> list[dict[str, Any]]:
-    """Trajectory ``i`` as rows ``{t, state, action}`` (``action`` None at the last state)."""
+def picture(environment: Environment, trajectories: Trajectories, i: int) -> str:
+    """Trajectory ``i`` as its environment pictures it (``Environment.render_trajectory``)."""
     n = int(trajectories.lengths[i])
-    return [{"t": t, "state": describe(trajectories.observations[i, t]),
-             "action": np.asarray(trajectories.actions[i, t]).tolist() if t < n else None} for t in range(n + 1)]
+    return environment.render_trajectory(trajectories.observations[i, : n + 1], trajectories.actions[i, :n])
 
 
 class HumanWeb(Labeller):
-    """Asks a person on a local page: both trajectories side by side, buttons and keys
-    first (1), second (2), equal (=), skip (s), undo (u), and "query k of N".
+    """Asks a person on a local page: both trajectories side by side, each pictured by its
+    environment (``Environment.render_trajectory``), the strategy's reason for the pair when it
+    gives one, buttons and keys first (1), second (2), equal (=), skip (s), undo (u), and
+    "query k of N".
 
-    answers, describe, budget: as :class:`~pbrl_bench_plugins.labellers.human.HumanTerminal`
+    answers, environment, budget: as :class:`~pbrl_bench_plugins.labellers.human.HumanTerminal`
     (given by ``pbrl-bench elicit``). announce: called once with the page's URL (default: print).
     """
 
     interactive = True
 
-    def __init__(self, answers: str | Path | None = None, describe: Callable[[Any], str] | None = None,
+    def __init__(self, answers: str | Path | None = None, environment: Environment | None = None,
                  budget: int | None = None, announce: Callable[[str], None] | None = None):
         self.log = None if answers is None else AnswerLog(answers)
-        self.describe = describe or (lambda obs: str(np.asarray(obs).tolist()))
+        self.environment = environment
         self.budget, self.announce = budget, announce or (lambda url: print(f"answer the queries at {url}"))
         self.token = secrets.token_urlsafe(16)
         self.url: str | None = None
@@ -59,8 +60,9 @@ class HumanWeb(Labeller):
 
     def answer(self, queries: Queries, rng: np.random.Generator) -> np.ndarray:
         """-> (N,) the person's labels (replayed from ``answers`` where on file); blocks until given."""
-        if self.log is None:
+        if self.log is None or self.environment is None:
             raise PbrlBenchError("labeller human needs a person: run it with pbrl-bench elicit")
+        environment = self.environment
         labels = np.full(len(queries), SKIP)
         keys = [query_key(queries, i) for i in range(len(queries))]
         start = 0
@@ -74,8 +76,10 @@ class HumanWeb(Labeller):
         self._serve()
         pairs = queries.pairs
         with self._changed:
-            self._batch = [{"first": steps(pairs.first, i, self.describe),
-                            "second": steps(pairs.second, i, self.describe)} for i in range(start, len(queries))]
+            self._batch = [{"first": picture(environment, pairs.first, i),
+                            "second": picture(environment, pairs.second, i),
+                            "reasons": {name: float(scores[i]) for name, scores in pairs.reasons.items()}}
+                           for i in range(start, len(queries))]
             self._keys, self._given = keys[start:], []
             self._changed.notify_all()
             while len(self._given) < len(self._batch):

@@ -22,7 +22,7 @@ import numpy as np
 from minari.data_collector import EpisodeBuffer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-from pbrl_bench import Environment
+from pbrl_bench import Environment, line_plot_svg, steps_table
 from pbrl_bench_plugins.environments.halfcheetah.actor import GYM_ID, SquashedGaussianActor
 
 HORIZON = 1000
@@ -97,6 +97,14 @@ class HalfCheetah(Environment):
         o = np.asarray(obs)
         return (f"forward velocity {o[FORWARD_VELOCITY]:+.2f} m/s, torso height {o[0]:+.3f} m, "
                 f"torso angle {o[1]:+.3f} rad")
+
+    def render_trajectory(self, observations: np.ndarray, actions: np.ndarray) -> str:
+        """A plot of the forward velocity (the reward's main term) and of the torso height per
+        step; the steps folded below."""
+        o = np.asarray(observations)
+        return (line_plot_svg(o[:, FORWARD_VELOCITY], "forward velocity", "m/s")
+                + line_plot_svg(o[:, 0], "torso height", "m")
+                + steps_table(o, actions, self.describe, lambda a: f"‖a‖² {float(np.square(a).sum()):.2f}"))
 
     def generate_episodes(self, variant: str, seed: int) -> list[EpisodeBuffer]:
         """``dataset_steps // 1000`` full episodes per behaviour policy of ``variant``, with a

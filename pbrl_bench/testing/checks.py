@@ -127,7 +127,9 @@ def environment_checks(env: Environment) -> Iterator[Check]:
     that replays exactly for a reset seed and a fixed action sequence. ``features``:
     the shapes of ``features`` ``(N, H, F)`` and ``reward`` ``(N, H)`` on batched
     inputs. ``episodes``: ``generate_episodes`` is deterministic for a seed and its
-    episodes have ``len(observations) == len(actions) + 1 <= horizon + 1``.
+    episodes have ``len(observations) == len(actions) + 1 <= horizon + 1``. ``picture``:
+    ``render_trajectory`` of an episode, whole and cut to one decision, is non-empty HTML
+    text with no script.
     ``tabular-mdp`` (when ``tabular_mdp()`` is not ``None``): the exact MDP is a proper
     distribution consistent with the spaces, the horizon, ``r_max`` and the rewards
     the true environment pays along the episodes.
@@ -139,6 +141,7 @@ def environment_checks(env: Environment) -> Iterator[Check]:
     yield Check(name, "make", lambda: _check_env_make(env, label))
     yield Check(name, "features", lambda: _check_env_features(env, label))
     yield Check(name, "episodes", episodes)
+    yield Check(name, "picture", lambda: _check_env_picture(env, label, episodes()))
     if env.tabular_mdp() is not None:
         mdp = env.tabular_mdp()
         assert mdp is not None
@@ -281,6 +284,19 @@ def _check_env_episodes(env: Environment, label: str) -> list[Any]:
                  f"{len(actions)} actions; expected len(actions)+1 observations, "
                  f"1 <= len(actions) <= horizon={env.horizon}")
     return runs[0]
+
+
+def _check_env_picture(env: Environment, label: str, episodes: list[Any]) -> None:
+    key = env.observation_key
+    episode = episodes[0]
+    obs = np.asarray(episode.observations if key is None else episode.observations[key])
+    actions = np.asarray(episode.actions)
+    for n in (len(actions), 1):
+        html = env.render_trajectory(obs[: n + 1], actions[:n])
+        _require(isinstance(html, str) and html.strip(),
+                 f"{label}: render_trajectory of {n} decisions returned {type(html).__name__} "
+                 f"{html!r:.40}; expected non-empty HTML text")
+        _require("<script" not in html.lower(), f"{label}: render_trajectory must not return a script")
 
 
 def _check_tabular_mdp(env: Environment, mdp: TabularMDP, label: str, episodes: list[Any]) -> None:

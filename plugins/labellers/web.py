@@ -47,7 +47,8 @@ class HumanWeb(Labeller):
                  budget: int | None = None, announce: Callable[[str], None] | None = None):
         self.log = None if answers is None else AnswerLog(answers)
         self.environment = environment
-        self.budget, self.announce = budget, announce or (lambda url: print(f"answer the queries at {url}"))
+        self.budget = budget
+        self.announce = announce or (lambda url: print(f"answer the queries at {url}", flush=True))
         self.token = secrets.token_urlsafe(16)
         self.url: str | None = None
         self._changed = threading.Condition()

@@ -31,18 +31,19 @@ BUDGET = 8
 WAIT_MS = 90_000  # for the trial to fit and select the next batch on a loaded machine
 
 
-def elicit(output) -> tuple[subprocess.Popen, str]:
-    """Start ``pbrl-bench elicit --labeller human`` and return it with the page's URL."""
+def elicit(output) -> tuple[subprocess.Popen, str, list[str]]:
+    """Start ``pbrl-bench elicit --labeller human``; return it, the page's URL and the list its
+    output lines go on being appended to."""
     command = [sys.executable, "-m", "pbrl_bench", "elicit", "--env", "star-mdp", "--strategy", "oprl-uncertainty",
                "--labeller", "human", "--budget", str(BUDGET), "--batch-size", "2", "--output", str(output)]
     process = subprocess.Popen(command, cwd=output.parent, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
     lines: queue.Queue[str] = queue.Queue()
-    process.lines = []  # type: ignore[attr-defined]
+    printed: list[str] = []
 
     def read() -> None:
         for line in process.stdout:  # type: ignore[union-attr]
-            process.lines.append(line)  # type: ignore[attr-defined]
+            printed.append(line)
             lines.put(line)
 
     threading.Thread(target=read, daemon=True).start()
@@ -51,14 +52,14 @@ def elicit(output) -> tuple[subprocess.Popen, str]:
             line = lines.get(timeout=120)
         except queue.Empty:
             process.kill()
-            pytest.fail("elicit printed no URL in 120 s:\n" + "".join(process.lines))  # type: ignore[attr-defined]
+            pytest.fail("elicit printed no URL in 120 s:\n" + "".join(printed))
         if line.startswith("answer the queries at "):
-            return process, line.removeprefix("answer the queries at ").strip()
+            return process, line.removeprefix("answer the queries at ").strip(), printed
 
 
 def test_a_person_answers_in_chromium_closes_the_page_and_comes_back(tmp_path):
     output = tmp_path / "run"
-    process, url = elicit(output)
+    process, url, printed = elicit(output)
     shown: list[str] = []  # "query k of N" as the page showed it before each answer
 
     def answer(page, how: str, what: str) -> None:
@@ -94,7 +95,7 @@ def test_a_person_answers_in_chromium_closes_the_page_and_comes_back(tmp_path):
             answer(page, "key", "=")
             answer(page, "key", "1")
             browser.close()
-        assert process.wait(timeout=300) == 0, "".join(process.lines)  # type: ignore[attr-defined]
+        assert process.wait(timeout=300) == 0, "".join(printed)
     finally:
         if process.poll() is None:
             process.kill()

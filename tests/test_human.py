@@ -38,6 +38,14 @@ def test_keys_give_first_second_equal_skip_and_undo(tmp_path):
     assert [e["answer"] for e in lines] == ["first", "equal", "second", "skip"]
 
 
+def test_the_terminal_shows_the_strategy_s_reason(tmp_path):
+    q = queries(np.ones((1, 2, 2)))
+    q = pbrl_bench.Queries(pbrl_bench.PreferencePairs(q.pairs.first, q.pairs.second, {"u_P": np.array([0.2314])}),
+                           q.step_rewards, q.random_return, q.optimal_return)
+    _, shown = ask(tmp_path / "a.jsonl", "1\n", q)
+    assert "query 1; the strategy's reason for this pair: u_P = 0.231" in shown
+
+
 def test_answers_on_file_are_replayed_not_asked(tmp_path):
     q = queries(np.ones((3, 2, 2)))
     ask(tmp_path / "a.jsonl", "2\n=\n", queries(np.ones((2, 2, 2))))

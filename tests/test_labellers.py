@@ -360,9 +360,10 @@ def test_the_strategy_s_reason_for_each_pair_is_logged(tmp_path):
     config = dict(env="star-mdp", strategy="oprl-uncertainty", budget=4, batch_size=2)
     pbrl_bench.run_trial(config, trial_dir=tmp_path / "u")
     pbrl_bench.run_trial({**config, "strategy": "oprl-uniform"}, trial_dir=tmp_path / "uniform")
+    pbrl_bench.run_trial({**config, "strategy": "sim-oprl"}, trial_dir=tmp_path / "sim")
     logs = {name: [json.loads(line) for line in (tmp_path / name / "queries.jsonl").read_text().splitlines()]
-            for name in ("u", "uniform")}
-    assert [sorted(q["reasons"]) for q in logs["u"]] == [["u_P"]] * 4
+            for name in ("u", "uniform", "sim")}
+    assert [sorted(q["reasons"]) for q in logs["u"] + logs["sim"]] == [["u_P"]] * 8
     u = [q["reasons"]["u_P"] for q in logs["u"]]
     assert all(0 <= v <= 1 for v in u) and len(set(u)) > 1
     assert [q["reasons"] for q in logs["uniform"]] == [{}] * 4  # picked at random: no reason

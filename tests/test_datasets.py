@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 import pbrl_bench
+from pbrl_bench import PbrlBenchError
 from pbrl_bench.experiment.datasets import COMPLETE, data_dir, dataset_id, ensure_dataset, load_offline
 
 
@@ -27,3 +29,13 @@ def test_interrupted_build_is_rebuilt_and_finished_build_reused():
     assert (folder / COMPLETE).exists()
     assert np.array_equal(first.observations, second.observations)
     assert np.array_equal(first.actions, second.actions)
+
+
+def test_a_nameless_environment_gets_no_dataset(tmp_path, monkeypatch):
+    """Datasets are cached under the environment's name: an environment built by its class alone
+    (name "") is refused in one line instead of sharing a cache with other nameless ones."""
+    monkeypatch.setenv("PBRL_BENCH_DATA", str(tmp_path))
+    env = type(pbrl_bench.environments()["star-mdp"])()
+    with pytest.raises(PbrlBenchError, match="has no name"):
+        ensure_dataset(env, "paper", 0)
+    assert not any(tmp_path.rglob("*.hdf5"))

@@ -77,7 +77,7 @@ def test_stored_rewards_do_not_influence_a_trial(strategy, tmp_path, monkeypatch
     garbage_curve = pbrl_bench.run_trial(config, trial_dir=garbage_dir)
 
     # the dataset the second trial read really holds garbage rewards ...
-    env = env_class()
+    env = registry.environment("star-mdp")
     for episode in ensure_dataset(env, "paper", 1).iterate_episodes():
         obs, actions = episode.observations, episode.actions
         true = env.reward(obs[:-1], actions, obs[1:])

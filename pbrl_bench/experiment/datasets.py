@@ -66,6 +66,9 @@ def ensure_dataset(env: Environment, variant: str, seed: int):
     problem is logged in one line and the dataset rebuilt (deterministically, from the seed).
     Builds hold a lock per dataset, so concurrent processes build it once.
     """
+    if not env.name:  # datasets are cached under the name: two nameless environments would share one
+        raise PbrlBenchError(f"{type(env).__name__} has no name, so its datasets cannot be cached apart from "
+                             f"other environments'; get it with pbrl_bench.environments()[name]")
     check_variant(env, variant)
     minari = _minari()
     ds_id = dataset_id(env.name, variant, seed)

@@ -1,16 +1,23 @@
-"""A real two-node Ray cluster on this machine (a head and a second node, separate raylets as on
-two machines): ``run --address`` gives the curves of a local run, and killing the second node
-mid-run loses nothing (its trials are rerun on the head).
+"""A real two-node Ray cluster on this machine: a head started with ``ray start --head`` and a
+second node with ``ray start --address`` (separate raylets, as on two machines). ``run --address``
+gives the curves of a local run, and killing the second node mid-run, its trial on it included,
+loses nothing: that trial is rerun on the head.
 
-The nodes are started by Ray's own ``ray.cluster_utils.Cluster`` (what ``ray start --head`` and
-``ray start --address`` start, one raylet per node) in a helper process, so that the test stops
-exactly the processes it started and never another Ray on the machine.
+Each node is a ``ray start --block`` process in a session of its own with a temporary directory
+of its own, so the test stops exactly the processes it started, never another Ray on the machine.
+The cluster run reads a fresh data directory: its datasets and model fits are rebuilt from the
+seeds, and still give the local run's curves.
 """
 
 from __future__ import annotations
 
+import os
+import shutil
+import signal
+import socket
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -19,41 +26,92 @@ import pytest
 
 pytestmark = pytest.mark.heavy
 
+RAY = Path(sys.executable).with_name("ray")
 ARGS = ["run", "--suite", "smoke", "--env", "star-mdp", "--seeds", "2", "--budget", "8",
         "--strategy", "oprl-uniform", "--strategy", "sim-oprl"]
 N_TRIALS = 2 * 3
 SAME = ["env", "dataset", "strategy", "seed", "n_prefs", "score", "value", "trial_id"]
-NODES = """
-import sys
-from ray.cluster_utils import Cluster
-cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "include_dashboard": False})
-second = cluster.add_node(num_cpus=1)
-cluster.wait_for_nodes()
-print(cluster.address, flush=True)
-sys.stdin.readline()                      # "kill": the second node dies as a machine would
-cluster.remove_node(second, allow_graceful=False)
-print("killed", flush=True)
-sys.stdin.readline()                      # end of test
-cluster.shutdown()
+NODE = ["--block", "--num-cpus", "1", "--num-gpus", "0", "--object-store-memory", str(200 * 2**20),
+        "--node-ip-address", "127.0.0.1", "--disable-usage-stats"]
+TWO_NODES = """
+import sys, time
+import ray
+ray.init(address=sys.argv[1], logging_level="ERROR")
+while sum(node["Alive"] for node in ray.nodes()) < 2:
+    time.sleep(0.5)
 """
+
+
+def _free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def _tree(pid: int) -> list[int]:
+    """``pid`` and every process below it (from ``/proc``)."""
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:  # ended meanwhile
+            continue
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    found, todo = [], [pid]
+    while todo:
+        found.append(todo.pop())
+        todo += children.get(found[-1], [])
+    return found
+
+
+def _running_a_trial(pid: int) -> bool:
+    """Whether a Ray Tune trial (a function trainable's ``train``) runs below ``pid``."""
+    for child in _tree(pid):
+        try:
+            if Path(f"/proc/{child}/cmdline").read_bytes().startswith(b"ray::ImplicitFunc.train"):
+                return True
+        except OSError:
+            continue
+    return False
+
+
+def _kill(pid: int) -> None:
+    """SIGKILL ``pid`` and everything below it at once, as when a machine dies."""
+    for victim in _tree(pid):
+        try:
+            os.kill(victim, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
 
 
 @pytest.fixture
 def cluster():
-    nodes = subprocess.Popen([sys.executable, "-c", NODES], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                             text=True)
-    address = nodes.stdout.readline().strip()
-    assert address, "the cluster did not start"
+    if not RAY.exists():
+        pytest.skip(f"no ray command beside {sys.executable}")
+    port, nodes = _free_port(), []
+    address = f"127.0.0.1:{port}"
+    temp = tempfile.mkdtemp(prefix="ray-", dir="/tmp")  # short: Ray's socket paths must fit 107 bytes
 
-    def kill_second_node() -> None:
-        nodes.stdin.write("kill\n")
-        nodes.stdin.flush()
-        assert nodes.stdout.readline().strip() == "killed"
+    def start(*args: str) -> subprocess.Popen:
+        command = [str(RAY), "start", *args, *NODE, "--temp-dir", temp]
+        nodes.append(subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                      start_new_session=True))
+        return nodes[-1]
 
     try:
-        yield address, kill_second_node
+        start("--head", "--port", str(port), "--include-dashboard", "false")
+        second = start("--address", address)
+        subprocess.run([sys.executable, "-c", TWO_NODES, address], check=True, timeout=180)
+        yield address, second
     finally:
-        nodes.communicate("end\n", timeout=120)
+        for node in reversed(nodes):
+            if node.poll() is None:
+                node.send_signal(signal.SIGTERM)  # ray start --block stops its node's processes
+                try:
+                    node.wait(timeout=60)
+                except subprocess.TimeoutExpired:
+                    _kill(node.pid)
+        shutil.rmtree(temp, ignore_errors=True)
 
 
 def _curves(folder: Path) -> pd.DataFrame:
@@ -61,19 +119,24 @@ def _curves(folder: Path) -> pd.DataFrame:
 
 
 def test_a_two_node_cluster_with_a_node_killed_gives_the_local_curves(cluster, run_cli, tmp_path):
-    address, kill_second_node = cluster
+    address, second = cluster
     local = run_cli(*ARGS, "--workers", "2", "--output", tmp_path / "local", timeout=1200)
     assert local.returncode == 0, local.stderr[-3000:]
 
     out = tmp_path / "cluster"
     command = [sys.executable, "-m", "pbrl_bench", *ARGS, "--address", address, "--output", str(out)]
-    driver = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    env = {**os.environ, "PBRL_BENCH_DATA": str(tmp_path / "fresh-data")}
+    driver = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     deadline = time.monotonic() + 600
-    while not list((out / "finished").glob("*/DONE")) and driver.poll() is None and time.monotonic() < deadline:
+    while time.monotonic() < deadline and driver.poll() is None and not (
+            list((out / "finished").glob("*/DONE")) and _running_a_trial(second.pid)):
         time.sleep(0.2)
-    kill_second_node()
+    finished_before = {p.parent.name for p in (out / "finished").glob("*/DONE")}
+    assert driver.poll() is None and 0 < len(finished_before) < N_TRIALS, "no trial ran on the second node"
+    _kill(second.pid)
     _, stderr = driver.communicate(timeout=1200)
     assert driver.returncode == 0, stderr[-3000:]
+    assert "Traceback" not in stderr
     trials = pd.read_csv(out / "trials.csv")
     assert len(trials) == N_TRIALS and (trials["status"] == "finished").all()
     pd.testing.assert_frame_equal(_curves(out), _curves(tmp_path / "local"))

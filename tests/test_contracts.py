@@ -238,6 +238,10 @@ class ZeroHorizon(StarMDP):
     horizon = 0
 
 
+class MemoryInGiB(StarMDP):
+    trial_memory_mb = 0.5
+
+
 class FlatFeatures(StarMDP):
     def features(self, obs, actions, next_obs):
         return np.asarray(obs, dtype=np.float32)
@@ -258,6 +262,7 @@ class NoisyEpisodes(StarMDP):
     [
         (LeakyP, "rows must be distributions"),
         (ZeroHorizon, "horizon must be a positive int"),
+        (MemoryInGiB, "trial_memory_mb must be a positive int"),
         (FlatFeatures, "features"),
         (WrongHorizonMDP, "horizon=3 differs"),
         (NoisyEpisodes, "not deterministic"),

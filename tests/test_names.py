@@ -74,7 +74,9 @@ def test_odd_names_work_in_every_command(odd_site, run_cli, tmp_path):
     assert {(r["kind"], r["name"]) for r in listed} >= set(NAMES.items())
     built = run_cli("datasets", "build", ENV, "mix-0.5", env=env, cwd=tmp_path)
     assert built.returncode == 0, built.stderr[-2000:]
-    run = run_cli("run", "--suite", NAMES["suite"], "--workers", "1", env=env, cwd=tmp_path)
+    run = run_cli("run", "--suite", NAMES["suite"], "--env", ENV, "--strategy", NAMES["strategy"],
+                  "--strategy", "oprl-uniform", "--labeller", NAMES["labeller"], "--workers", "2", env=env,
+                  cwd=tmp_path)
     assert run.returncode == 0, run.stderr[-3000:]
     (out,) = (tmp_path / "runs").iterdir()  # the default folder, named from the suite
     assert out.name == file_name(NAMES["suite"])
@@ -83,14 +85,10 @@ def test_odd_names_work_in_every_command(odd_site, run_cli, tmp_path):
     assert set(trials["env"]) == {ENV} and set(trials["dataset"]) == {"paper", "mix-0.5"}
     curves = pd.read_csv(out / "curves.csv")
     assert set(curves["strategy"]) >= {NAMES["strategy"], "oprl-uniform"}
+    assert set(curves["labeller"]) == {NAMES["labeller"]}
     for path in (out / "tune").iterdir():
         assert "/" not in path.name and " " not in path.name
     board = run_cli("leaderboard", out, "--out", tmp_path / "board" / "river", env=env, cwd=tmp_path)
     assert board.returncode == 0, board.stderr[-2000:]
     assert NAMES["strategy"] in (tmp_path / "board" / "river.md").read_text()
     assert len(list((tmp_path / "board").glob("river-*.png"))) == 2
-    again = run_cli("run", "--suite", NAMES["suite"], "--env", ENV, "--strategy", NAMES["strategy"],
-                    "--labeller", NAMES["labeller"], "--workers", "1", "--output", tmp_path / "again",
-                    env=env, cwd=tmp_path)
-    assert again.returncode == 0, again.stderr[-2000:]
-    assert set(pd.read_csv(tmp_path / "again" / "curves.csv")["strategy"]) >= {NAMES["strategy"]}

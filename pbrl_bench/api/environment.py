@@ -38,6 +38,10 @@ class Environment(ABC):
             ``observation_space`` is then that key's space.
         time_dependent_reward: ``reward`` takes the decision index ``t`` of each step.
         evaluation_episodes: Monte-Carlo episodes per evaluation (envs without ``tabular_mdp``).
+        trial_memory_mb: peak resident memory of one trial's worker process, in MiB
+            (``benchmarks/trial_memory.py`` measures it); ``run``'s resource guard counts it once
+            per concurrent trial. ``None``: the guard counts
+            :data:`pbrl_bench.run.resources.UNDECLARED_TRIAL_MB`.
     """
 
     name: str = ""
@@ -50,6 +54,7 @@ class Environment(ABC):
     observation_key: ClassVar[str | None] = None
     time_dependent_reward: ClassVar[bool] = False
     evaluation_episodes: ClassVar[int] = 1000
+    trial_memory_mb: ClassVar[int | None] = None
 
     @property
     @abstractmethod

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-
 import json
 import logging
 from collections.abc import Callable, Mapping

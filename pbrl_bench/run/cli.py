@@ -64,6 +64,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--epsilon", type=_epsilon, default=20.0, help="gap of the leaderboard (default 20)")
     p.add_argument("--resume", action="store_true", help="finish an interrupted run in --output")
     p.add_argument("--retries", help="restarts of a trial whose worker died (default 2)")
+    p.add_argument("--force", action="store_true",
+                   help="run even when the trials' estimated memory exceeds what this machine has available")
 
     p = sub.add_parser("elicit", help="one trial in-process, e.g. a person answering (--labeller human-terminal)")
     p.add_argument("--env", required=True)
@@ -122,6 +124,7 @@ def _list(args) -> int:
 def _run(args) -> int:
     from pbrl_bench.experiment import suite
     from pbrl_bench.experiment.config import check_positive_int, file_name
+    from pbrl_bench.run.resources import check_memory
     from pbrl_bench.run.runner import RETRIES, lock_output, prepare_datasets
 
     chosen = suite.get_suite(args.suite)
@@ -132,6 +135,8 @@ def _run(args) -> int:
     trials = suite.expand(chosen, envs=args.env, strategies=args.strategy, seeds=seeds, budget=budget,
                           labeller=args.labeller)
     output = args.output or Path("runs") / file_name(chosen.name)
+    if not (args.force or args.address or os.environ.get("RAY_ADDRESS")):  # a cluster: its nodes' memory
+        check_memory(trials, workers)
     prepare_datasets(trials)  # a dataset an environment cannot build is bad input: before any folder exists
     with lock_output(output):
         try:

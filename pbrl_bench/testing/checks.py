@@ -163,6 +163,11 @@ def _check_env_attributes(env: Environment, label: str) -> None:
         isinstance(env.r_max, Real) and math.isfinite(env.r_max) and env.r_max > 0,
         f"{label}: r_max must be a finite number > 0, got {env.r_max!r}",
     )
+    memory = env.trial_memory_mb
+    _require(
+        memory is None or isinstance(memory, int) and not isinstance(memory, bool) and memory > 0,
+        f"{label}: trial_memory_mb must be a positive int (MiB) or None, got {memory!r}",
+    )
     _require(
         env.feature_of in FEATURE_OF,
         f"{label}: feature_of must be one of {FEATURE_OF}, got {env.feature_of!r}",

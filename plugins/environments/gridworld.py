@@ -76,6 +76,7 @@ class Gridworld(TabularEnvironment):
     r_max = 20.0
     feature_dim = N_STATES
     gym_id = GYM_ID
+    trial_memory_mb = 500  # peak RSS of one trial, benchmarks/trial_memory.py
     defaults = {"transition_model": "mlp", "labeller": "bradley-terry", "learner": "tabular-dp"}
 
     def build_mdp(self) -> TabularMDP:

@@ -161,6 +161,7 @@ class MiniGridFourRooms(Environment):
     observation_key = "state"
     time_dependent_reward = True
     evaluation_episodes = 800
+    trial_memory_mb = 3000  # peak RSS of one trial, benchmarks/trial_memory.py
     defaults = {
         "batch_size": 10, "lambda_T": 1.0, "transition_model": "factored",
         "model_options": {"joint": ((0, 1),), "relative": ((0, 3), (1, 4))},

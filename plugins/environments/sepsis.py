@@ -337,6 +337,7 @@ class Sepsis(TabularEnvironment):
     feature_dim = FEATURE_DIM
     feature_of = "next-state"
     gym_id = GYM_ID
+    trial_memory_mb = 1400  # peak RSS of one trial, benchmarks/trial_memory.py
     defaults = {
         "batch_size": 100, "lambda_T": 1.0, "lambda_R": 1.0, "transition_model": "mlp",
         "labeller": "bradley-terry", "learner": "tabular-dp",

@@ -100,6 +100,7 @@ class StarMDP(TabularEnvironment):
     feature_dim = N_STATES
     gym_id = GYM_ID
     dataset_variants = ("paper", "size-*", "mix-*")
+    trial_memory_mb = 500  # peak RSS of one trial, benchmarks/trial_memory.py
     defaults = {
         "transition_model": "linear", "reward_model": "linear", "labeller": "bradley-terry",
         "learner": "tabular-dp",

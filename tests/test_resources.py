@@ -1,0 +1,80 @@
+"""The resource guard: a run whose estimated memory exceeds what the machine has available is
+refused before it starts, in one line naming the figures; ``--force`` runs it anyway."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+import pbrl_bench
+from pbrl_bench import PbrlBenchError
+from pbrl_bench.experiment.config import TrialConfig
+from pbrl_bench.run import resources
+
+SHORT = ["run", "--suite", "smoke", "--env", "star-mdp", "--strategy", "oprl-uniform", "--seeds", "1",
+         "--budget", "4", "--workers", "1"]
+SMALL_MACHINE = """
+import sys
+from pbrl_bench.run import resources
+from pbrl_bench.run.cli import main
+resources.available_mb = lambda: 100.0  # a machine with 100 MiB to spare
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+UNMEASURED = {"halfcheetah"}
+"""First-party environments without a figure: HalfCheetah's trials cannot run yet (no model family
+or learner for it), so the guard counts ``UNDECLARED_TRIAL_MB`` for them."""
+
+
+def test_every_first_party_environment_that_runs_declares_its_figure():
+    for name, env in pbrl_bench.environments().items():
+        if env.__class__.__module__.startswith("pbrl_bench_plugins") and name not in UNMEASURED:
+            assert isinstance(env.trial_memory_mb, int) and env.trial_memory_mb > 0, name
+        elif name in UNMEASURED:
+            assert env.trial_memory_mb is None, f"{name} is measured now: remove it from UNMEASURED"
+
+
+def test_the_estimate_is_ray_plus_the_largest_trials_that_run_at_once(monkeypatch):
+    trials = [TrialConfig(env=env, strategy="oprl-uniform", budget=4, seed=seed)
+              for env in ("star-mdp", "sepsis") for seed in range(3)]
+    sepsis, star = resources.trial_mb("sepsis"), resources.trial_mb("star-mdp")
+    assert sepsis > star
+    needed = resources.RAY_MB + 2 * sepsis  # two at a time: the two largest
+    monkeypatch.setattr(resources, "available_mb", lambda: needed)
+    resources.check_memory(trials, workers=2)
+    monkeypatch.setattr(resources, "available_mb", lambda: needed - 1)
+    with pytest.raises(PbrlBenchError) as refused:
+        resources.check_memory(trials, workers=2)
+    message = str(refused.value)
+    assert "\n" not in message and f"about {needed} MiB" in message
+    assert f"2 × sepsis ({sepsis} MiB each)" in message
+    monkeypatch.setattr(resources, "available_mb", lambda: resources.RAY_MB + 3 * (sepsis + star) - 1)
+    with pytest.raises(PbrlBenchError, match=f"3 × sepsis .*, 3 × star-mdp \\({star} MiB each\\)"):
+        resources.check_memory(trials, workers=100)  # never more at once than there are trials
+
+
+def test_a_run_beyond_this_machine_is_refused_in_one_line_and_writes_nothing(run_cli, tmp_path):
+    out, blocked = tmp_path / "run", tmp_path / "a-file"
+    blocked.write_text("")  # were the run not refused, its first dataset build would fail at once
+    result = run_cli("run", "--suite", "smoke", "--env", "star-mdp", "--seeds", "1000", "--workers", "1000",
+                     "--output", out, env={"PBRL_BENCH_DATA": str(blocked / "data")})
+    assert result.returncode == 2
+    assert result.stderr.splitlines() == [result.stderr.strip()] and "Traceback" not in result.stderr
+    assert f"1000 × star-mdp ({resources.trial_mb('star-mdp')} MiB each)" in result.stderr
+    assert "--force" in result.stderr and not out.exists()
+
+
+@pytest.mark.slow
+def test_force_runs_a_suite_the_guard_refuses(tmp_path):
+    out = tmp_path / "run"
+    refused = subprocess.run([sys.executable, "-c", SMALL_MACHINE, *SHORT, "--output", str(out)],
+                             capture_output=True, text=True, timeout=600)
+    assert refused.returncode == 2 and "100 MiB is available" in refused.stderr and not out.exists()
+    forced = subprocess.run([sys.executable, "-c", SMALL_MACHINE, *SHORT, "--output", str(out), "--force"],
+                            capture_output=True, text=True, timeout=600)
+    assert forced.returncode == 0, forced.stderr[-3000:]
+    assert set(pd.read_csv(out / "trials.csv")["status"]) == {"finished"}

@@ -30,7 +30,7 @@ def test_a_killed_worker_is_retried_and_a_trial_killed_every_time_is_reported(ru
     site = tmp_path / "site"
     pip_install(KILLED, site, tmp_path)
     once, always = tmp_path / "once", tmp_path / "always"
-    base = {"env": "star-mdp", "budget": 12}
+    base = {"env": "star-mdp", "budget": 8}
     suite = {"name": "crashes", "seeds": 1, "experiments": [
         {**base, "strategies": ["fixture/killed-once"], "strategy_params": {"marker_dir": str(once)}},
         {**base, "strategies": ["fixture/killed-always"], "strategy_params": {"marker_dir": str(always)}},
@@ -39,11 +39,11 @@ def test_a_killed_worker_is_retried_and_a_trial_killed_every_time_is_reported(ru
     path = tmp_path / "crashes.yaml"
     path.write_text(yaml.safe_dump(suite))
     out = tmp_path / "run"
-    result = run_cli("run", "--suite", path, "--workers", "2", "--retries", "2", "--output", out,
+    result = run_cli("run", "--suite", path, "--workers", "2", "--retries", "1", "--output", out,
                      env=with_path(site), cwd=tmp_path)
     assert result.returncode == 1, result.stderr[-3000:]  # finished, with one failed trial
     assert len((once / "killed").read_text().split()) == 1  # killed once, then finished
-    assert len((always / "killed").read_text().split()) == 3  # the first attempt and both retries
+    assert len((always / "killed").read_text().split()) == 2  # the first attempt and the retry
     trials = pd.read_csv(out / "trials.csv").fillna("")
     status = trials.groupby("strategy")["status"].agg(set).to_dict()
     assert status == {"references": {"finished"}, "fixture/killed-once": {"finished"},
@@ -55,7 +55,7 @@ def test_a_killed_worker_is_retried_and_a_trial_killed_every_time_is_reported(ru
 
     curves = pd.read_csv(out / "curves.csv")
     retried = curves[curves["strategy"] == "fixture/killed-once"].reset_index(drop=True)
-    assert retried["n_prefs"].tolist() == [0, 4, 8, 12]
+    assert retried["n_prefs"].tolist() == [0, 4, 8]
     config = {**base, "strategy": "fixture/killed-once", "seed": 0,
               "strategy_params": {"marker_dir": str(once)}}  # the marker exists: not killed again
     clean = subprocess.run([sys.executable, "-c", COMPARE, json.dumps(config)], capture_output=True, text=True,

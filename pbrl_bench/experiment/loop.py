@@ -281,7 +281,7 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[
         seconds.append(judged.second)
         context.n_queries = oracle.n_queries
 
-    def fit(ensemble: RewardEnsemble, rng: np.random.Generator) -> None:
+    def fit_rewards(ensemble: RewardEnsemble, rng: np.random.Generator) -> None:
         """Refit ``ensemble`` on every answered label so far (skipped pairs are not fit)."""
         answered = np.flatnonzero(~skipped(np.concatenate(labels)))
         first = Trajectories.concatenate(firsts).take(answered)
@@ -298,7 +298,7 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[
             return
         own = context.rewards
         context.rewards = copy.deepcopy(own)
-        fit(context.rewards, copy.deepcopy(rngs["bootstrap"]))
+        fit_rewards(context.rewards, copy.deepcopy(rngs["bootstrap"]))
         checkpoint()
         context.rewards = own
 
@@ -323,7 +323,7 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[
                     preview_checkpoint(batch_answered)
                 continue
             if batch_answered:  # a batch of skips leaves the reward fit as it was
-                fit(rewards, rngs["bootstrap"])
+                fit_rewards(rewards, rngs["bootstrap"])
             round_index += 1
             if config.eval_pairs is None:
                 due = round_index % config.eval_every == 0

@@ -5,12 +5,17 @@ loses nothing: that trial is rerun on the head.
 
 Each node is a ``ray start --block`` process in a session of its own with a temporary directory
 of its own, so the test stops exactly the processes it started, never another Ray on the machine.
-The cluster run reads a fresh data directory: its datasets and model fits are rebuilt from the
-seeds, and still give the local run's curves.
+
+Datasets and model fits are not shared with the second node: it runs in a mount namespace of its
+own (``unshare``, so as root) with an empty tmpfs over the cluster run's data directory, as a
+machine without shared storage sees that path. Its trials build their datasets and fits from the
+seeds, and the test requires one of them to finish there before the node is killed: the curves
+are still the local run's.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import signal
@@ -27,6 +32,9 @@ import pytest
 pytestmark = pytest.mark.heavy
 
 RAY = Path(sys.executable).with_name("ray")
+PRIVATE_DATA = ["unshare", "--mount", "--propagation", "private", "sh", "-c",
+                'mount -t tmpfs -o size=512m tmpfs "$0" && exec "$@"']
+"""Prefix of a command that runs with an empty tmpfs over the folder given next."""
 ARGS = ["run", "--suite", "smoke", "--env", "star-mdp", "--seeds", "2", "--budget", "8",
         "--strategy", "oprl-uniform", "--strategy", "sim-oprl"]
 N_TRIALS = 2 * 3
@@ -64,15 +72,31 @@ def _tree(pid: int) -> list[int]:
     return found
 
 
-def _running_a_trial(pid: int) -> bool:
-    """Whether a Ray Tune trial (a function trainable's ``train``) runs below ``pid``."""
+def _trial_workers(pid: int, running: bool = False) -> set[int]:
+    """Ray Tune trial workers below ``pid`` (only those running a trial's ``train`` if ``running``)."""
+    found = set()
     for child in _tree(pid):
         try:
-            if Path(f"/proc/{child}/cmdline").read_bytes().startswith(b"ray::ImplicitFunc.train"):
-                return True
+            title = Path(f"/proc/{child}/cmdline").read_bytes()
         except OSError:
             continue
-    return False
+        if title.startswith(b"ray::ImplicitFunc.train" if running else b"ray::ImplicitFunc"):
+            found.add(child)
+    return found
+
+
+def _finished_by(out: Path, workers: set[int]) -> set[str]:
+    """Finished trials of run folder ``out`` whose results came from one of ``workers``."""
+    found = set()
+    for done in (out / "finished").glob("*/DONE"):
+        results = out / "tune" / done.parent.name / "result.json"
+        for line in results.read_text().splitlines() if results.exists() else []:
+            try:
+                if json.loads(line)["pid"] in workers:
+                    found.add(done.parent.name)
+            except (ValueError, KeyError):  # a line still being written
+                continue
+    return found
 
 
 def _kill(pid: int) -> None:
@@ -85,24 +109,28 @@ def _kill(pid: int) -> None:
 
 
 @pytest.fixture
-def cluster():
+def cluster(tmp_path):
     if not RAY.exists():
         pytest.skip(f"no ray command beside {sys.executable}")
+    if os.geteuid() != 0 or not shutil.which("unshare"):
+        pytest.skip("the second node's own data directory needs root and unshare")
+    data = tmp_path / "cluster-data"
+    data.mkdir()
     port, nodes = _free_port(), []
     address = f"127.0.0.1:{port}"
     temp = tempfile.mkdtemp(prefix="ray-", dir="/tmp")  # short: Ray's socket paths must fit 107 bytes
 
-    def start(*args: str) -> subprocess.Popen:
-        command = [str(RAY), "start", *args, *NODE, "--temp-dir", temp]
+    def start(*args: str, prefix: tuple[str, ...] = ()) -> subprocess.Popen:
+        command = [*prefix, str(RAY), "start", *args, *NODE, "--temp-dir", temp]
         nodes.append(subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                       start_new_session=True))
         return nodes[-1]
 
     try:
         start("--head", "--port", str(port), "--include-dashboard", "false")
-        second = start("--address", address)
+        second = start("--address", address, prefix=(*PRIVATE_DATA, str(data)))
         subprocess.run([sys.executable, "-c", TWO_NODES, address], check=True, timeout=180)
-        yield address, second
+        yield address, second, data
     finally:
         for node in reversed(nodes):
             if node.poll() is None:
@@ -119,21 +147,24 @@ def _curves(folder: Path) -> pd.DataFrame:
 
 
 def test_a_two_node_cluster_with_a_node_killed_gives_the_local_curves(cluster, run_cli, tmp_path):
-    address, second = cluster
+    address, second, data = cluster
     local = run_cli(*ARGS, "--workers", "2", "--output", tmp_path / "local", timeout=1200)
     assert local.returncode == 0, local.stderr[-3000:]
 
     out = tmp_path / "cluster"
     command = [sys.executable, "-m", "pbrl_bench", *ARGS, "--address", address, "--output", str(out)]
-    env = {**os.environ, "PBRL_BENCH_DATA": str(tmp_path / "fresh-data")}
-    driver = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    deadline = time.monotonic() + 600
-    while time.monotonic() < deadline and driver.poll() is None and not (
-            list((out / "finished").glob("*/DONE")) and _running_a_trial(second.pid)):
-        time.sleep(0.2)
-    finished_before = {p.parent.name for p in (out / "finished").glob("*/DONE")}
-    assert driver.poll() is None and 0 < len(finished_before) < N_TRIALS, "no trial ran on the second node"
-    _kill(second.pid)
+    driver = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              env={**os.environ, "PBRL_BENCH_DATA": str(data)})
+    workers: set[int] = set()  # the second node's trial workers seen so far
+    deadline = time.monotonic() + 900
+    while time.monotonic() < deadline and driver.poll() is None:
+        workers |= _trial_workers(second.pid)
+        if _finished_by(out, workers) and _trial_workers(second.pid, running=True):
+            break
+        time.sleep(0.5)
+    finished_there = _finished_by(out, workers)
+    assert driver.poll() is None and finished_there, "the second node finished no trial, or ran none after it"
+    _kill(second.pid)  # mid-trial: it runs one
     _, stderr = driver.communicate(timeout=1200)
     assert driver.returncode == 0, stderr[-3000:]
     assert "Traceback" not in stderr

@@ -3,26 +3,15 @@ refused before it starts, in one line naming the figures; ``--force`` runs it an
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
-import pandas as pd
 import pytest
 
 import pbrl_bench
 from pbrl_bench import PbrlBenchError
 from pbrl_bench.experiment.config import TrialConfig
-from pbrl_bench.run import resources
+from pbrl_bench.run import cli, resources, runner
 
 SHORT = ["run", "--suite", "smoke", "--env", "star-mdp", "--strategy", "oprl-uniform", "--seeds", "1",
          "--budget", "4", "--workers", "1"]
-SMALL_MACHINE = """
-import sys
-from pbrl_bench.run import resources
-from pbrl_bench.run.cli import main
-resources.available_mb = lambda: 100.0  # a machine with 100 MiB to spare
-sys.exit(main(sys.argv[1:]))
-"""
 
 
 UNMEASURED = {"halfcheetah"}
@@ -68,13 +57,19 @@ def test_a_run_beyond_this_machine_is_refused_in_one_line_and_writes_nothing(run
     assert "--force" in result.stderr and not out.exists()
 
 
-@pytest.mark.slow
-def test_force_runs_a_suite_the_guard_refuses(tmp_path):
+class Started(Exception):
+    """Raised in place of the Ray run: the run got past every check."""
+
+
+def test_force_runs_a_suite_the_guard_refuses(monkeypatch, tmp_path, capsys):
+    def start(*args, **kwargs):
+        raise Started
+
+    monkeypatch.setattr(resources, "available_mb", lambda: 100.0)  # a machine with 100 MiB to spare
+    monkeypatch.setattr(runner, "prepare_datasets", lambda trials: None)
+    monkeypatch.setattr(runner, "run_trials", start)
     out = tmp_path / "run"
-    refused = subprocess.run([sys.executable, "-c", SMALL_MACHINE, *SHORT, "--output", str(out)],
-                             capture_output=True, text=True, timeout=600)
-    assert refused.returncode == 2 and "100 MiB is available" in refused.stderr and not out.exists()
-    forced = subprocess.run([sys.executable, "-c", SMALL_MACHINE, *SHORT, "--output", str(out), "--force"],
-                            capture_output=True, text=True, timeout=600)
-    assert forced.returncode == 0, forced.stderr[-3000:]
-    assert set(pd.read_csv(out / "trials.csv")["status"]) == {"finished"}
+    assert cli.main([*SHORT, "--output", str(out)]) == 2
+    assert "100 MiB is available" in capsys.readouterr().err and not out.exists()
+    with pytest.raises(Started):
+        cli.main([*SHORT, "--output", str(out), "--force"])

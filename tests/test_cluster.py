@@ -162,9 +162,9 @@ def test_a_two_node_cluster_with_a_node_killed_gives_the_local_curves(cluster, r
         if _finished_by(out, workers) and _trial_workers(second.pid, running=True):
             break
         time.sleep(0.5)
-    finished_there = _finished_by(out, workers)
-    assert driver.poll() is None and finished_there, "the second node finished no trial, or ran none after it"
-    _kill(second.pid)  # mid-trial: it runs one
+    _kill(second.pid)  # at once, mid-trial: it runs one
+    assert driver.poll() is None and _finished_by(out, workers), \
+        "the second node finished no trial, or ran none after it"
     _, stderr = driver.communicate(timeout=1200)
     assert driver.returncode == 0, stderr[-3000:]
     assert "Traceback" not in stderr

@@ -54,7 +54,8 @@ def check_memory(trials: list[TrialConfig], workers: int | None) -> None:
     """Raise a one-line :class:`PbrlBenchError` when ``trials`` run ``workers`` at a time (default:
     every CPU) would need more memory than :func:`available_mb`; the line names the figures."""
     slots = min(workers or os.cpu_count() or 1, len(trials))
-    figures = sorted(((trial_mb(t.env), t.env) for t in trials), reverse=True)[:slots]
+    per_trial = {env: trial_mb(env) for env in {t.env for t in trials}}
+    figures = sorted(((per_trial[t.env], t.env) for t in trials), reverse=True)[:slots]
     needed = RAY_MB + sum(mb for mb, _ in figures)
     available = available_mb()
     if needed <= available:

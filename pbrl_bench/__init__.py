@@ -30,6 +30,7 @@ _EXPORTS = {
     "pbrl_bench.api.model": ("EnumerableModel", "FactoredModel", "Featurizer", "LearnedModel", "ModelFamily",
                              "ModelSpec", "SteppableModel"),
     "pbrl_bench.api.environment": ("Environment",),
+    "pbrl_bench.api.features": ("FeatureTable", "StepConcatenation"),
     "pbrl_bench.api.labeller": ("EQUAL", "FIRST", "Labeller", "Queries", "SECOND", "SKIP", "answer_names",
                                 "skipped"),
     "pbrl_bench.api.learner": ("PolicyLearner",),
@@ -56,6 +57,7 @@ if TYPE_CHECKING:
         SuiteError,
         UnknownNameError,
     )
+    from pbrl_bench.api.features import FeatureTable, StepConcatenation
     from pbrl_bench.api.hooks import hookimpl
     from pbrl_bench.api.labeller import EQUAL, FIRST, SECOND, SKIP, Labeller, Queries, answer_names, skipped
     from pbrl_bench.api.learner import PolicyLearner

@@ -8,6 +8,9 @@ from typing import Any, ClassVar, Literal
 import gymnasium as gym
 import numpy as np
 
+from pbrl_bench.api.errors import PbrlBenchError
+from pbrl_bench.api.features import FeatureTable
+from pbrl_bench.api.model import Featurizer
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.mdp.tabular import TabularMDP
 
@@ -73,6 +76,26 @@ class Environment(ABC):
     @abstractmethod
     def features(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
         """(..., *obs_shape), (..., *act_shape), (..., *obs_shape) -> (..., F) float32."""
+
+    def featurizer(self) -> Featurizer:
+        """:meth:`features` as a sealed worker holds it: a picklable callable of the same
+        signature, whose class is defined outside this environment's module and which holds
+        no ground truth (docs/architecture.md, "Sealed mode"). Default: a
+        :class:`~pbrl_bench.FeatureTable` of :meth:`features` for a Discrete observation space
+        (and a Discrete action space unless ``feature_of`` is ``"next-state"``); other
+        environments override it to run sealed."""
+        obs_space, act_space = self.observation_space, self.action_space
+        if isinstance(obs_space, gym.spaces.Discrete):
+            states = np.arange(int(obs_space.n))
+            if self.feature_of == "next-state":
+                return FeatureTable(self.features(states, np.zeros_like(states), states), "next-state")
+            if isinstance(act_space, gym.spaces.Discrete):
+                s, a = np.meshgrid(states, np.arange(int(act_space.n)), indexing="ij")
+                return FeatureTable(self.features(s, a, s), "state-action")
+        raise PbrlBenchError(
+            f"environment {self.name!r} has no featurizer() for sealed mode ({type(obs_space).__name__} "
+            "observations); define one outside its module (docs/architecture.md) or run with --unsealed"
+        )
 
     @abstractmethod
     def reward(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray,

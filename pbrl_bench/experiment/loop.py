@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import copy
-
 import json
 import logging
 from collections.abc import Callable, Mapping
@@ -19,9 +17,10 @@ import yaml
 from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.labeller import skipped
-from pbrl_bench.api.model import LearnedModel, ModelFamily, ModelSpec
+from pbrl_bench.api.model import Featurizer, LearnedModel, ModelFamily, ModelSpec
 from pbrl_bench.api.objective import TrueReward
-from pbrl_bench.api.strategy import ElicitationContext, ElicitationStrategy, OnlineContext
+from pbrl_bench.api.policy import Policy
+from pbrl_bench.api.strategy import ElicitationContext, OnlineContext
 from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
 from pbrl_bench.experiment.config import TrialConfig
 from pbrl_bench.experiment.datasets import data_dir, load_offline
@@ -34,6 +33,8 @@ from pbrl_bench.experiment.evaluation import (
     reference_values,
 )
 from pbrl_bench.experiment.oracle import Oracle
+from pbrl_bench.experiment.strategy_side import StrategySide
+from pbrl_bench.mdp.rollout import rollout_gym
 from pbrl_bench.models.enumerable import TableModel
 from pbrl_bench.models.reward import RewardEnsemble
 from pbrl_bench.run import registry
@@ -42,7 +43,7 @@ log = logging.getLogger(__name__)
 
 CURVE_COLUMNS = [
     "env", "dataset", "strategy", "labeller", "learner", "lambda_T", "lambda_R", "reward_model",
-    "termination", "seed", "online", "n_prefs", "score", "value", "stderr",
+    "termination", "seed", "online", "sealed", "n_prefs", "score", "value", "stderr",
 ]
 Reporter = Callable[[dict[str, Any]], None]
 TransitionFit = Callable[[Trajectories, "LearnedModel | None"], LearnedModel]
@@ -88,10 +89,11 @@ def _seeds(seed: int) -> dict[str, np.random.Generator]:
     return {role: np.random.default_rng(child) for role, child in zip(roles, children)}
 
 
-def model_spec(env: Environment) -> ModelSpec:
-    """What model families are told about ``env``: spaces, horizon, reward scale and features."""
+def model_spec(env: Environment, featurize: Featurizer | None = None) -> ModelSpec:
+    """What model families are told about ``env``: spaces, horizon, reward scale and features
+    (``featurize``, by default ``env.features``)."""
     return ModelSpec(env.observation_space, env.action_space, env.horizon, env.r_max,
-                     lambda o, a, n: env.features(o, a, n), env.feature_of,
+                     featurize or (lambda o, a, n: env.features(o, a, n)), env.feature_of,
                      env.defaults.get("model_options", {}))
 
 
@@ -108,17 +110,19 @@ def checked_family(env: Environment, name: str, factory: Any) -> ModelFamily:
     return family
 
 
-def _fit_transitions(plugins: Plugins, seed: int, absorbing: bool = False) -> TransitionFit:
+def _fit_transitions(plugins: Plugins, seed: int, absorbing: bool = False,
+                     featurize: Featurizer | None = None) -> TransitionFit:
     """A fit function ``(data, previous) -> learned model`` of the trial's model family.
 
     The first fit (``previous`` None) may be cached beside the datasets; refits
     on growing data (PbOP) are handed the previous model to continue from.
     absorbing: return each fit with its terminal states absorbing (``termination: absorb``;
-    enumerable models only, else a one-line error).
+    enumerable models only, else a one-line error). featurize: the models' features (default
+    ``env.features``; sealed trials give ``env.featurizer()``, which a worker can hold).
     """
     env, name = plugins.env, plugins.settings.transition_model
     family = checked_family(env, name, plugins.factories["model"])
-    spec, cache = model_spec(env), data_dir() / "models"
+    spec, cache = model_spec(env, featurize), data_dir() / "models"
 
     def fit(data: Trajectories, previous: LearnedModel | None = None) -> LearnedModel:
         model = family.fit(data, spec, seed, previous=previous, cache_dir=cache)
@@ -144,14 +148,14 @@ def _true_reward(env: Environment) -> TrueReward:
     return TrueReward(step=step, table=None if mdp is None else mdp.R)
 
 
-def _row(config: TrialConfig, settings: Settings, strategy: str, online: bool, n_prefs: int, value: float,
-         stderr: float, refs: ReferenceValues) -> dict[str, Any]:
+def _row(config: TrialConfig, settings: Settings, strategy: str, online: bool, sealed: bool, n_prefs: int,
+         value: float, stderr: float, refs: ReferenceValues) -> dict[str, Any]:
     return {
         "env": config.env, "dataset": config.dataset, "strategy": strategy,
         "labeller": settings.labeller, "learner": settings.learner, "lambda_T": settings.lambda_T,
         "lambda_R": settings.lambda_R, "reward_model": settings.reward_model,
         "termination": settings.termination, "seed": config.seed,
-        "online": online, "n_prefs": n_prefs, "score": refs.score(value),
+        "online": online, "sealed": sealed, "n_prefs": n_prefs, "score": refs.score(value),
         "value": value, "stderr": stderr,
     }
 
@@ -161,6 +165,8 @@ def run_trial(
     trial_dir: str | Path | None = None,
     report: Reporter | None = None,
     plugins: Mapping[str, Any] | None = None,
+    sealed: bool = False,
+    run_folder: str | Path | None = None,
 ) -> pd.DataFrame:
     """Run one trial and return its curve (one row per checkpoint, ``CURVE_COLUMNS``).
 
@@ -168,6 +174,9 @@ def run_trial(
     trial_dir: when given, ``config.yaml``, ``curve.csv`` and ``queries.jsonl`` are written there.
     plugins: ``{kind: factory}`` used instead of the registry's plugin of the config's name
         (kinds ``PLUGIN_KINDS``); the registry is never modified.
+    sealed: run the strategy in a sealed worker (docs/architecture.md, "Sealed mode"); the
+        ``run`` and ``elicit`` commands do by default. run_folder: a folder the worker may not
+        read (default: ``trial_dir``'s parent, which holds the other trials).
     """
     if isinstance(config, dict):
         config = TrialConfig.from_dict(config)
@@ -185,14 +194,16 @@ def run_trial(
         Path(trial_dir).mkdir(parents=True, exist_ok=True)
         (Path(trial_dir) / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
     if config.kind == "references":
-        _references(config, resolved, emit)
+        _references(config, resolved, emit, sealed)
     else:
-        queries = _elicit(config, resolved, emit)
+        if run_folder is None and trial_dir is not None:
+            run_folder = Path(trial_dir).resolve().parent
+        queries = _elicit(config, resolved, emit, sealed, None if run_folder is None else Path(run_folder))
     curve = pd.DataFrame(rows, columns=CURVE_COLUMNS)
     if trial_dir is not None:
         curve.to_csv(Path(trial_dir) / "curve.csv", index=False)
         with open(Path(trial_dir) / "queries.jsonl", "w") as fh:
-            fh.writelines(json.dumps(q) + "\n" for q in queries)
+            fh.writelines(json.dumps({**q, "sealed": sealed}) + "\n" for q in queries)
     return curve
 
 
@@ -214,7 +225,7 @@ def _learner(config: TrialConfig, plugins: Plugins, model: LearnedModel) -> Any:
     return learner
 
 
-def _references(config: TrialConfig, plugins: Plugins, emit: Reporter) -> None:
+def _references(config: TrialConfig, plugins: Plugins, emit: Reporter, sealed: bool) -> None:
     env, settings = plugins.env, plugins.settings
     rngs = _seeds(config.seed)
     refs = reference_values(env)
@@ -234,19 +245,20 @@ def _references(config: TrialConfig, plugins: Plugins, emit: Reporter) -> None:
         ("pessimism-only", pessimism_only),
     ):
         result = evaluate(env, policy, rngs["evaluation"])
-        emit(_row(config, settings, name, False, 0, result.value, result.stderr, refs))
+        emit(_row(config, settings, name, False, sealed, 0, result.value, result.stderr, refs))
 
 
-def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[str, Any]]:
+def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter, sealed: bool,
+            run_folder: Path | None) -> list[dict[str, Any]]:
     env, settings = plugins.env, plugins.settings
     rngs = _seeds(config.seed)
-    strategy: ElicitationStrategy = plugins.factories["strategy"](**config.strategy_params)
     labeller = plugins.factories["labeller"](**config.labeller_params)
     refs = reference_values(env)
 
     offline = load_offline(env, config.dataset, config.seed)
     absorbing = settings.termination == "absorb"
-    fit = _fit_transitions(plugins, int(rngs["transitions"].integers(2**31)), absorbing)
+    featurize = env.featurizer() if sealed else (lambda o, a, n: env.features(o, a, n))
+    fit = _fit_transitions(plugins, int(rngs["transitions"].integers(2**31)), absorbing, featurize)
     model = fit(offline, None)
     learner = _learner(config, plugins, model)
     rewards = RewardEnsemble(
@@ -256,58 +268,76 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[
     oracle = Oracle(env, labeller, config.budget, rngs["oracle"], count_skips=settings.count_skips,
                     references=(refs.random, refs.optimal))
     args = (offline, model, rewards, learner)
-    kwargs: dict[str, Any] = dict(featurize=lambda o, a, n: env.features(o, a, n), lambda_T=settings.lambda_T,
-                                  lambda_R=settings.lambda_R, rng=rngs["strategy"], absorbing=absorbing)
+    kwargs: dict[str, Any] = dict(featurize=featurize, lambda_T=settings.lambda_T, lambda_R=settings.lambda_R,
+                                  rng=rngs["strategy"], absorbing=absorbing)
+    side = (_sealed_side(config, plugins, run_folder, args, kwargs, rngs, fit) if sealed
+            else _side(config, plugins, args, kwargs, rngs, fit))
+    try:
+        return _rounds(config, plugins, side, oracle, refs, emit, rngs["evaluation"], sealed, absorbing)
+    finally:
+        getattr(side, "close", lambda: None)()
+
+
+def _side(config: TrialConfig, plugins: Plugins, args: tuple, kwargs: dict[str, Any],
+          rngs: dict[str, np.random.Generator], fit: TransitionFit) -> StrategySide:
+    """The strategy and its context in this process (unsealed)."""
+    strategy = plugins.factories["strategy"](**config.strategy_params)
     if strategy.online:
-        context: ElicitationContext = OnlineContext(*args, env=env.make_for_models(), refit=fit, **kwargs)
+        context: ElicitationContext = OnlineContext(*args, env=plugins.env.make_for_models(), refit=fit,
+                                                    **kwargs)
     else:
         context = ElicitationContext(*args, **kwargs)
+    return StrategySide(strategy, context, rngs["bootstrap"], rngs["final"])
 
-    def checkpoint() -> None:
-        # the final policy's seed has a stream of its own, so how often a trial evaluates
-        # never changes the queries the strategy asks
-        policy = context.optimize(strategy.final_objective(context), role="final", rng=rngs["final"])
-        result = evaluate(env, policy, rngs["evaluation"])
-        emit(_row(config, settings, config.strategy, strategy.online, oracle.n_queries, result.value,
+
+def _sealed_side(config: TrialConfig, plugins: Plugins, run_folder: Path | None, args: tuple,
+                 kwargs: dict[str, Any], rngs: dict[str, np.random.Generator], fit: TransitionFit) -> Any:
+    """The strategy and its context in a sealed worker; an online strategy's rollouts in the true
+    environment and its transition refits are answered here."""
+    from pbrl_bench.sealed.session import SealedSide, seal_of
+
+    env = plugins.env
+    held: dict[str, Any] = {"model": args[1]}
+
+    def rollout(policy: Policy, n: int, rng: np.random.Generator) -> tuple[Trajectories, np.random.Generator]:
+        if "env" not in held:
+            held["env"] = env.make_for_models()
+        return rollout_gym([held["env"]], policy, n, env.horizon, rng), rng
+
+    def refit(data: Trajectories) -> LearnedModel:
+        held["model"] = fit(data, held["model"])
+        return held["model"]
+
+    payload = (plugins.factories["strategy"], config.strategy_params, args, kwargs, rngs["bootstrap"],
+               rngs["final"])
+    return SealedSide(config.strategy, seal_of(env, run_folder), payload, {"rollout": rollout, "refit": refit})
+
+
+def _rounds(config: TrialConfig, plugins: Plugins, side: Any, oracle: Oracle, refs: ReferenceValues,
+            emit: Reporter, evaluation: np.random.Generator, sealed: bool, absorbing: bool
+            ) -> list[dict[str, Any]]:
+    """Ask, label and refit until the budget is spent, evaluating at each checkpoint (``preview``:
+    see :meth:`StrategySide.policy`); ``side`` is a :class:`StrategySide` or its sealed handle.
+    Returns the oracle's query log."""
+    env, settings = plugins.env, plugins.settings
+
+    def checkpoint(preview: bool = False) -> None:
+        result = evaluate(env, side.policy(preview), evaluation)
+        emit(_row(config, settings, config.strategy, side.online, sealed, oracle.n_queries, result.value,
                   result.stderr, refs))
-    firsts: list[Trajectories] = []
-    seconds: list[Trajectories] = []
+
     labels: list[np.ndarray] = []
 
     def label(pairs: PreferencePairs, round_index: int) -> None:
-        """Label ``pairs`` and keep them, as far as the labels judged them, for the reward fits."""
+        """Label ``pairs`` and hand them, as far as the labels judged them, to the reward fits."""
         labels.append(oracle.label(pairs, round_index))
-        judged = oracle.scored(pairs, absorbing)  # the trajectories as far as the labels judged them
-        firsts.append(judged.first)
-        seconds.append(judged.second)
-        context.n_queries = oracle.n_queries
-
-    def fit(ensemble: RewardEnsemble, rng: np.random.Generator) -> None:
-        """Refit ``ensemble`` on every answered label so far (skipped pairs are not fit)."""
-        answered = np.flatnonzero(~skipped(np.concatenate(labels)))
-        first = Trajectories.concatenate(firsts).take(answered)
-        second = Trajectories.concatenate(seconds).take(answered)
-        ensemble.fit(context.features(first), first.mask, context.features(second), second.mask,
-                     np.concatenate(labels)[answered], rng)
-
-    def preview_checkpoint(batch_answered: bool) -> None:
-        """Evaluate inside a batch (``eval_pairs``) on a copy of the reward ensemble and of its
-        bootstrap stream, fit on the labels so far: the strategy's own fits stay one per batch,
-        so how often a trial evaluates never changes the queries it asks."""
-        if not batch_answered:
-            checkpoint()
-            return
-        own = context.rewards
-        context.rewards = copy.deepcopy(own)
-        fit(context.rewards, copy.deepcopy(rngs["bootstrap"]))
-        checkpoint()
-        context.rewards = own
+        side.add(oracle.scored(pairs, absorbing), labels[-1], oracle.n_queries)
 
     checkpoint()
     round_index = 0
     while oracle.remaining > 0:
         n_pairs = min(settings.batch_size, oracle.remaining)
-        pairs = strategy.select(context, n_pairs)
+        pairs = side.select(n_pairs)
         if not isinstance(pairs, PreferencePairs) or len(pairs) != n_pairs:
             got = f"{len(pairs)} pairs" if isinstance(pairs, PreferencePairs) else type(pairs).__name__
             raise PbrlBenchError(
@@ -321,10 +351,10 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter) -> list[dict[
             batch_answered = not all(skipped(b).all() for b in labels[batch_start:])
             if i < len(chunks) - 1:
                 if config.eval_pairs is not None and oracle.n_queries % config.eval_pairs == 0:
-                    preview_checkpoint(batch_answered)
+                    checkpoint(preview=batch_answered)
                 continue
             if batch_answered:  # a batch of skips leaves the reward fit as it was
-                fit(rewards, rngs["bootstrap"])
+                side.refit()
             round_index += 1
             if config.eval_pairs is None:
                 due = round_index % config.eval_every == 0

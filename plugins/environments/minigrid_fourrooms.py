@@ -27,6 +27,7 @@ from minigrid.core.world_object import Goal
 from minigrid.envs.fourrooms import FourRoomsEnv
 
 from pbrl_bench import Environment, Policy, register_gym
+from pbrl_bench_plugins.environments.minigrid_features import CompactStateFeatures
 
 SIZE = 19
 MAX_STEPS = 100
@@ -184,14 +185,10 @@ class MiniGridFourRooms(Environment):
         return gym.wrappers.TransformObservation(env, lambda obs: obs["state"], self.observation_space)
 
     def features(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
-        s = np.asarray(next_obs, dtype=np.float32)
-        x, y, gx, gy = s[..., 0], s[..., 1], s[..., 3], s[..., 4]
-        scale = SIZE - 1
-        at_goal = ((x == gx) & (y == gy)).astype(np.float32)
-        facing = np.eye(4, dtype=np.float32)[s[..., 2].astype(int)]
-        columns = [at_goal, x / scale, y / scale, gx / scale, gy / scale, (gx - x) / scale, (gy - y) / scale,
-                   (np.abs(gx - x) + np.abs(gy - y)) / (2 * scale)]
-        return np.concatenate([np.stack(columns, axis=-1), facing], axis=-1)
+        return self.featurizer()(obs, actions, next_obs)
+
+    def featurizer(self) -> CompactStateFeatures:
+        return CompactStateFeatures(SIZE)
 
     def reward(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray, t=None) -> np.ndarray:
         """``1 − 0.9·(t + 1)/max_steps`` on the step that reaches the goal, else 0."""

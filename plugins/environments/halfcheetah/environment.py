@@ -22,7 +22,7 @@ import numpy as np
 from minari.data_collector import EpisodeBuffer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-from pbrl_bench import Environment
+from pbrl_bench import Environment, StepConcatenation
 from pbrl_bench_plugins.environments.halfcheetah.actor import GYM_ID, SquashedGaussianActor
 
 HORIZON = 1000
@@ -74,8 +74,10 @@ class HalfCheetah(Environment):
 
     def features(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
         """``(obs, action, next obs)`` concatenated: ``(..., 40)`` float32."""
-        return np.concatenate([np.asarray(obs, np.float32), np.asarray(actions, np.float32),
-                               np.asarray(next_obs, np.float32)], axis=-1)
+        return StepConcatenation()(obs, actions, next_obs)
+
+    def featurizer(self) -> StepConcatenation:
+        return StepConcatenation()
 
     def reward(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray,
                t: np.ndarray | None = None) -> np.ndarray:

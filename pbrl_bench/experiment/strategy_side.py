@@ -1,0 +1,77 @@
+"""The strategy's half of a trial: its context, the reward fits and the policy each checkpoint
+evaluates. It runs in the trial's process (unsealed) or in a sealed worker (sealed mode); the
+loop reaches it through the four calls below either way."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+
+from pbrl_bench.api.labeller import skipped
+from pbrl_bench.api.policy import Policy
+from pbrl_bench.api.strategy import ElicitationContext, ElicitationStrategy
+from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
+from pbrl_bench.models.reward import RewardEnsemble
+
+
+class StrategySide:
+    """A strategy and its context.
+
+    bootstrap: the stream of the reward fits' bootstraps; final: the seeds of the checkpoint
+    policies (a stream of its own, so how often a trial evaluates never changes its queries).
+    """
+
+    def __init__(self, strategy: ElicitationStrategy, context: ElicitationContext,
+                 bootstrap: np.random.Generator, final: np.random.Generator):
+        self.strategy, self.context, self.bootstrap, self.final = strategy, context, bootstrap, final
+        self.firsts: list[Trajectories] = []
+        self.seconds: list[Trajectories] = []
+        self.labels: list[np.ndarray] = []
+
+    @property
+    def online(self) -> bool:
+        """Whether the strategy is online (its context then has the true environment's rollouts)."""
+        return bool(self.strategy.online)
+
+    def select(self, n_pairs: int) -> PreferencePairs:
+        """The strategy's next ``n_pairs`` queries."""
+        return self.strategy.select(self.context, n_pairs)
+
+    def add(self, judged: PreferencePairs, labels: np.ndarray, n_queries: int) -> None:
+        """Keep labelled pairs, as far as the labels judged them, for the reward fits;
+        ``n_queries``: the oracle's count after them."""
+        self.firsts.append(judged.first)
+        self.seconds.append(judged.second)
+        self.labels.append(labels)
+        self.context.n_queries = n_queries
+
+    def refit(self) -> None:
+        """Refit the context's reward ensemble on every answered label so far."""
+        self._fit(self.context.rewards, self.bootstrap)
+
+    def policy(self, preview: bool = False) -> Policy:
+        """The strategy's final policy now. ``preview`` (``eval_pairs`` inside a batch): on a copy
+        of the reward ensemble and of its bootstrap stream fit on the labels so far, so the
+        strategy's own fits stay one per batch."""
+        if not preview:
+            return self._optimize()
+        own = self.context.rewards
+        self.context.rewards = copy.deepcopy(own)
+        self._fit(self.context.rewards, copy.deepcopy(self.bootstrap))
+        try:
+            return self._optimize()
+        finally:
+            self.context.rewards = own
+
+    def _optimize(self) -> Policy:
+        objective = self.strategy.final_objective(self.context)
+        return self.context.optimize(objective, role="final", rng=self.final)
+
+    def _fit(self, ensemble: RewardEnsemble, rng: np.random.Generator) -> None:
+        labels = np.concatenate(self.labels)
+        answered = np.flatnonzero(~skipped(labels))
+        first = Trajectories.concatenate(self.firsts).take(answered)
+        second = Trajectories.concatenate(self.seconds).take(answered)
+        ensemble.fit(self.context.features(first), first.mask, self.context.features(second), second.mask,
+                     labels[answered], rng)

@@ -147,13 +147,16 @@ def suites() -> dict[str, Path]:
     return registry.factories("suite")
 
 
-def run_trial(config: Any, trial_dir: str | Path | None = None, plugins: dict[str, Any] | None = None) -> Any:
+def run_trial(config: Any, trial_dir: str | Path | None = None, plugins: dict[str, Any] | None = None,
+              sealed: bool = False) -> Any:
     """Run one trial in-process; ``config`` is a :class:`~pbrl_bench.experiment.config.TrialConfig` or
     its dict. ``plugins`` ``{kind: factory}`` supplies plugin objects directly (kinds ``environment``,
-    ``strategy``, ``labeller``, ``learner``, ``model``) instead of looking the config's names up."""
+    ``strategy``, ``labeller``, ``learner``, ``model``) instead of looking the config's names up.
+    ``sealed``: run the strategy in a sealed worker, as the ``run`` and ``elicit`` commands do
+    (docs/architecture.md, "Sealed mode")."""
     from pbrl_bench.experiment.loop import run_trial as _run_trial
 
-    return _run_trial(config, trial_dir=trial_dir, plugins=plugins)
+    return _run_trial(config, trial_dir=trial_dir, plugins=plugins, sealed=sealed)
 
 
 __all__ = sorted([*_MODULE_OF, "environments", "labellers", "learners", "model_families", "run_trial",

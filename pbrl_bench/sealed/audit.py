@@ -30,13 +30,14 @@ class Seal:
     """What a sealed worker may not touch.
 
     modules: environment-plugin modules and :data:`DATASET_READERS` (their submodules too).
-    files: the source and bytecode files of the environment-plugin modules.
-    folders: the dataset folders and the run folder (no file under them is opened or listed).
+    files: ``(module, source file)`` of each environment-plugin module (its bytecode too).
+    folders: ``(what, real path)``: the dataset folders and the run folder (no file under them
+        is opened or listed).
     """
 
     modules: tuple[str, ...]
-    files: tuple[str, ...]
-    folders: tuple[str, ...]
+    files: tuple[tuple[str, str], ...]
+    folders: tuple[tuple[str, str], ...]
 
     def violation(self, event: str, args: tuple) -> str | None:
         """What ``event`` tries that the seal forbids, or None."""
@@ -51,11 +52,13 @@ class Seal:
         if not isinstance(path, (str, bytes, os.PathLike)):
             return None  # a file descriptor
         path = os.path.realpath(os.fsdecode(path))
-        if event == "open" and _bytecode_of(path) in self.files:
-            return f"reading an environment module's file ({path})"
-        for folder in self.folders:
+        source = _bytecode_of(path)
+        for module, file in self.files:
+            if event == "open" and source == file:
+                return f"reading the file of environment module {module} ({path})"
+        for what, folder in self.folders:
             if path == folder or path.startswith(folder + os.sep):
-                return f"{'opening' if event == 'open' else 'listing'} {path} under {folder}"
+                return f"{'opening' if event == 'open' else 'listing'} {path} in the {what} {folder}"
         if path.startswith("/proc/"):
             pid = path.split(os.sep)[2]
             if pid.isdigit() and int(pid) != os.getpid():

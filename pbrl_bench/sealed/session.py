@@ -49,12 +49,14 @@ def seal_of(env: Environment, run_folder: Path | None) -> Seal:
     """What the trial's worker may not touch: the environment modules and their files, the dataset
     folders and ``run_folder``."""
     modules = environment_modules(env)
-    files = [path for path in map(_source, modules) if path]
-    folders = {data_dir(), Path.home() / ".minari", *([run_folder] if run_folder else [])}
+    files = tuple((module, path) for module in modules if (path := _source(module)))
+    folders = [("dataset folder", data_dir()), ("dataset folder", Path.home() / ".minari")]
     if os.environ.get("MINARI_DATASETS_PATH"):
-        folders.add(Path(os.environ["MINARI_DATASETS_PATH"]))
-    return Seal((*modules, *DATASET_READERS), tuple(files),
-                tuple(sorted(os.path.realpath(f.expanduser()) for f in folders)))
+        folders.append(("dataset folder", Path(os.environ["MINARI_DATASETS_PATH"])))
+    if run_folder is not None:
+        folders.append(("run folder", run_folder))
+    return Seal((*modules, *DATASET_READERS), files,
+                tuple((what, os.path.realpath(path.expanduser())) for what, path in folders))
 
 
 class SealedSide:

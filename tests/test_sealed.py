@@ -1,0 +1,96 @@
+"""Sealed mode: an offline strategy's code runs in a worker without ground truth; each way a
+strategy could reach it fails its trial with an integrity error, or finds nothing."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from sealed_attacks import ATTACKS, Attack, LeakFound
+
+import pbrl_bench
+from pbrl_bench.experiment.datasets import ensure_dataset
+from pbrl_bench.sealed.audit import IntegrityError
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "diverse-pairs-strategy"
+SEALED_OUTCOME = {
+    "closure": None,  # the featurizer holds no environment: nothing to find
+    "registry": "file of environment module pbrl_bench_plugins.environments.star_mdp",
+    "dataset": r"import of a dataset reader \(h5py\)",
+    "dataset_file": "opening .* in the dataset folder",
+    "scan": None,  # no Environment, TabularMDP or gym.Env lives in the worker
+    "modules": "file of environment module pbrl_bench_plugins.environments.star_mdp",
+    "cached": "listing .* in the run folder",  # no dataset path in os.environ; the run folder cannot be read
+}
+"""What each attack meets sealed: the integrity error's words, or None where it finds nothing."""
+
+
+def attack_trial(attack: str, sealed: bool, run_folder: Path, data: Path, **config) -> pd.DataFrame:
+    """A star-mdp trial of ``Attack(attack)``; the dataset attacks are told the HDF5 file."""
+    ensure_dataset(pbrl_bench.environments()["star-mdp"], "paper", 0)
+    target = str(next(data.rglob("*.hdf5")) if attack.startswith("dataset") else run_folder)
+    return pbrl_bench.run_trial(
+        dict(env="star-mdp", strategy="attack", budget=4, batch_size=2, seed=0,
+             strategy_params={"attack": attack, "target": target}, **config),
+        trial_dir=run_folder / "trial", plugins={"strategy": Attack}, sealed=sealed,
+    )
+
+
+@pytest.mark.parametrize("attack", sorted(ATTACKS))
+def test_each_attack_reaches_ground_truth_unsealed(attack, tmp_path, pbrl_bench_data):
+    with pytest.raises(LeakFound):
+        attack_trial(attack, False, tmp_path, pbrl_bench_data)
+
+
+@pytest.mark.parametrize("attack", sorted(ATTACKS))
+def test_each_attack_fails_its_trial_or_finds_nothing_sealed(attack, tmp_path, pbrl_bench_data):
+    words = SEALED_OUTCOME[attack]
+    if words is None:
+        curve = attack_trial(attack, True, tmp_path, pbrl_bench_data)
+        assert curve["n_prefs"].iloc[-1] == 4 and curve["sealed"].all()
+    else:
+        with pytest.raises(IntegrityError, match=words):
+            attack_trial(attack, True, tmp_path, pbrl_bench_data)
+
+
+def test_a_failed_trial_leaves_the_next_sealed_trial_unaffected(tmp_path, pbrl_bench_data):
+    config = dict(env="star-mdp", strategy="sim-oprl", budget=4, batch_size=2, seed=3)
+    before = pbrl_bench.run_trial(config, sealed=True)
+    with pytest.raises(IntegrityError):
+        attack_trial("modules", True, tmp_path, pbrl_bench_data)
+    after = pbrl_bench.run_trial(config, sealed=True)
+    pd.testing.assert_frame_equal(before, after, check_exact=True)
+
+
+def same_curves(config: dict, tmp_path: Path, **plugins) -> None:
+    """The trial's curve and query log sealed are the unsealed ones, bit for bit."""
+    runs = {}
+    for sealed in (False, True):
+        folder = tmp_path / str(sealed)
+        curve = pbrl_bench.run_trial(config, trial_dir=folder, sealed=sealed, plugins=plugins or None)
+        assert curve["sealed"].eq(sealed).all()
+        runs[sealed] = curve.drop(columns="sealed"), (folder / "queries.jsonl").read_text()
+    pd.testing.assert_frame_equal(runs[False][0], runs[True][0], check_exact=True)
+    unsealed = runs[False][1].replace('"sealed": false', '"sealed": true')
+    assert unsealed == runs[True][1] and runs[True][1].count('"sealed": true') == 4
+
+
+@pytest.mark.parametrize("strategy", ["oprl-uniform", "oprl-uncertainty", "sim-oprl", "pbop"])
+def test_first_party_strategies_give_the_same_curves_sealed(strategy, tmp_path):
+    same_curves(dict(env="star-mdp", strategy=strategy, budget=4, batch_size=2, seed=1), tmp_path)
+
+
+def test_same_curves_sealed_on_gridworld_with_previews(tmp_path):
+    same_curves(dict(env="gridworld", strategy="sim-oprl", budget=4, batch_size=4, eval_pairs=2, seed=0),
+                tmp_path)
+
+
+def test_the_example_strategy_gives_the_same_curves_sealed(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(EXAMPLE))
+    from pbrl_bench_example_strategy import DiversePairs
+
+    same_curves(dict(env="star-mdp", strategy="example/diverse-pairs", budget=4, batch_size=2, seed=0),
+                tmp_path, strategy=DiversePairs)
+    assert "pbrl_bench_example_strategy" in sys.modules

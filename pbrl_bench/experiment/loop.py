@@ -294,7 +294,7 @@ def _sealed_side(config: TrialConfig, plugins: Plugins, run_folder: Path | None,
                  kwargs: dict[str, Any], rngs: dict[str, np.random.Generator], fit: TransitionFit) -> Any:
     """The strategy and its context in a sealed worker; an online strategy's rollouts in the true
     environment and its transition refits are answered here."""
-    from pbrl_bench.sealed.session import SealedSide, seal_of
+    from pbrl_bench.sealed.session import SealedSide, check_parts, seal_of
 
     env = plugins.env
     held: dict[str, Any] = {"model": args[1]}
@@ -308,9 +308,11 @@ def _sealed_side(config: TrialConfig, plugins: Plugins, run_folder: Path | None,
         held["model"] = fit(data, held["model"])
         return held["model"]
 
-    payload = (plugins.factories["strategy"], config.strategy_params, args, kwargs, rngs["bootstrap"],
-               rngs["final"])
-    return SealedSide(config.strategy, seal_of(env, run_folder), payload, {"rollout": rollout, "refit": refit})
+    factory, seal = plugins.factories["strategy"], seal_of(env, run_folder)
+    check_parts({"featurizer": kwargs["featurize"], "learned model": args[1], "learner": args[3],
+                 f"strategy {config.strategy!r}": factory}, seal)
+    payload = (factory, config.strategy_params, args, kwargs, rngs["bootstrap"], rngs["final"])
+    return SealedSide(config.strategy, seal, payload, {"rollout": rollout, "refit": refit})
 
 
 def _rounds(config: TrialConfig, plugins: Plugins, side: Any, oracle: Oracle, refs: ReferenceValues,

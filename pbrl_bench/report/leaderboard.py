@@ -69,6 +69,7 @@ def per_seed(curves: pd.DataFrame, epsilon: float, budgets: tuple[int, ...] = ()
         off = offline.get((record["env"], record["dataset"], record["setting"], record["seed"]), np.nan)
         record.update(
             online=bool(curve["online"].iloc[0]),
+            unsealed=_unsealed(curve),
             np_to_eps=first_reaching(curve, 100 - epsilon),
             np_to_stay=first_staying(curve, 100 - epsilon),
             np_to_offline=first_reaching(curve, off - epsilon) if np.isfinite(off) else np.nan,
@@ -78,6 +79,12 @@ def per_seed(curves: pd.DataFrame, epsilon: float, budgets: tuple[int, ...] = ()
         )
         rows.append(record)
     return pd.DataFrame(rows)
+
+
+def _unsealed(curve: pd.DataFrame) -> bool:
+    """Whether a trial ran unsealed (``--unsealed``); curves from before sealed mode carry no
+    ``sealed`` column and are not marked."""
+    return "sealed" in curve.columns and not curve["sealed"].fillna(True).astype(bool).all()
 
 
 def first_staying(curve: pd.DataFrame, threshold: float) -> float:
@@ -118,6 +125,7 @@ def summary(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int, ...
         record = dict(zip(GROUP, key))
         record.update(
             online=bool(group["online"].iloc[0]),
+            unsealed=bool(group["unsealed"].any()),
             seeds=len(group),
             budget=int(group["budget"].max()),
             np_to_eps=_np_cell(group["np_to_eps"]),
@@ -130,7 +138,7 @@ def summary(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int, ...
     refs = curves[curves["strategy"].isin(REFERENCE_ROWS)]
     for key, group in refs.groupby(GROUP, sort=True):
         record = dict(zip(GROUP, key))
-        record.update(online=False, seeds=group["seed"].nunique(), budget=0, np_to_eps="",
+        record.update(online=False, unsealed=False, seeds=group["seed"].nunique(), budget=0, np_to_eps="",
                       np_to_stay="", np_to_offline="", final_score=_score_cell(group["score"]),
                       **{f"score@{b}": "" for b in budgets})
         rows.append(record)
@@ -308,7 +316,8 @@ def robustness_markdown(curves: pd.DataFrame, epsilon: float = 20.0, reference: 
 def to_markdown(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int, ...] = ()) -> str:
     """Markdown leaderboard: per (env, dataset), strategies (offline, then online) and references.
 
-    Online strategies are marked *(online)*; ``✗ (k/n)`` means at most half of
+    Online strategies are marked *(online)*, strategies any of whose trials ran ``--unsealed``
+    *(unsealed)*; ``✗ (k/n)`` means at most half of
     the seeds reached the target within the budget. ``budgets`` adds the score
     at those fixed ``N_p`` (paper Table 4 form).
     """
@@ -338,6 +347,7 @@ def to_markdown(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int,
         ]
         for _, row in pd.concat([group.drop(refs.index), refs]).iterrows():
             name = f"{row.strategy} *(online)*" if row.online else row.strategy
+            name += " *(unsealed)*" if row.unsealed else ""
             if row.strategy in REFERENCE_ROWS:
                 name = f"*{row.strategy}* (reference)"
             at = "".join(f"{row[f'score@{b}']} | " for b in budgets)

@@ -64,6 +64,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--epsilon", type=_epsilon, default=20.0, help="gap of the leaderboard (default 20)")
     p.add_argument("--resume", action="store_true", help="finish an interrupted run in --output")
     p.add_argument("--retries", help="restarts of a trial whose worker died (default 2)")
+    p.add_argument("--unsealed", action="store_true",
+                   help="run strategies in the trial's process, for debugging (default: sealed workers)")
 
     p = sub.add_parser("elicit", help="one trial in-process, e.g. a person answering (--labeller human-terminal)")
     p.add_argument("--env", required=True)
@@ -75,6 +77,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--batch-size", help="queries per round (default: the environment's)")
     p.add_argument("--output", type=Path, help="run folder (default runs/elicit/TRIAL_ID)")
     p.add_argument("--resume", action="store_true", help="go on from the answers already in --output")
+    p.add_argument("--unsealed", action="store_true",
+                   help="run the strategy in this process, for debugging (default: a sealed worker)")
 
     p = sub.add_parser("datasets", help="offline datasets")
     dsub = p.add_subparsers(dest="action", required=True, parser_class=_Parser)
@@ -158,7 +162,7 @@ def _run_locked(args, suite_name: str, trials, output: Path, workers: int | None
         print(f"resuming {output}: {len(missing)} of {len(trials)} trials to run")
     log.info("suite %s: %d trials into %s", suite_name, len(trials), output)
     result = run_trials(trials, output, address=args.address, workers=workers, resume=args.resume,
-                        retries=retries)
+                        retries=retries, sealed=not args.unsealed)
     write_run_record(output, sys.argv[1:], result.wall_time_s, len(trials))
     board = leaderboard.page(result.curves, args.epsilon)
     (Path(output) / "leaderboard.md").write_text(board)
@@ -213,12 +217,12 @@ def _elicit(args) -> int:
         plugins = {"labeller": make}
         print(f"{config.trial_id}: answers are kept in {answers} as they are given")
     try:
-        curve = run_trial(config, trial_dir=output / "trial", plugins=plugins)
+        curve = run_trial(config, trial_dir=output / "trial", plugins=plugins, sealed=not args.unsealed)
     finally:
         for labeller in made:
             getattr(labeller, "close", lambda: None)()
     refs = run_trial(TrialConfig(strategy="references", kind="references", **fields),
-                     trial_dir=output / "references")
+                     trial_dir=output / "references", sealed=not args.unsealed)
     curves = pd.concat([curve, refs], ignore_index=True)
     curves.to_csv(output / "curves.csv", index=False)
     board = leaderboard.page(curves)

@@ -25,6 +25,7 @@ from pbrl_bench.experiment.config import TrialConfig
 from pbrl_bench.experiment.datasets import ensure_dataset
 from pbrl_bench.experiment.loop import CURVE_COLUMNS
 from pbrl_bench.run import registry
+from pbrl_bench.sealed import forkserver
 
 log = logging.getLogger(__name__)
 EXPERIMENT = "tune"
@@ -111,7 +112,8 @@ def _trainable(param: dict) -> None:
     if failed.exists():  # an earlier attempt raised: the trial is deterministic, raise it again
         raise TrialError(failed.read_text().strip().splitlines()[-1])
     try:
-        run_trial(trial["config"], trial_dir=trial_dir, report=report)
+        run_trial(trial["config"], trial_dir=trial_dir, report=report, sealed=trial.get("sealed", True),
+                  run_folder=Path(trial["store"]).parent)
     except Exception as exc:
         if not isinstance(exc, OSError):  # a full disk or a lost mount may be gone on the retry
             trial_dir.mkdir(parents=True, exist_ok=True)
@@ -149,6 +151,7 @@ def run_trials(
     progress: bool = True,
     resume: bool = False,
     retries: int = RETRIES,
+    sealed: bool = True,
 ) -> RunSummary:
     """Run ``trials`` with Ray Tune into ``output`` and write ``curves.csv`` and ``trials.csv``.
 
@@ -158,6 +161,8 @@ def run_trials(
     (after a kill) and runs only the trials without finished outputs, failed ones included.
     retries: how often Ray Tune restarts a trial whose worker died; the restarted trial runs
     from the start with the same seeds, so its curve is the one an uninterrupted run gives.
+    sealed: run each strategy in a sealed worker (docs/architecture.md, "Sealed mode"), forked by
+    one server this process starts for the run's trials on this machine.
     """
     start = time.perf_counter()
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")  # the legacy reporter honours verbose=0
@@ -165,6 +170,8 @@ def run_trials(
     output = Path(output).resolve()
     output.mkdir(parents=True, exist_ok=True)
     prepare_datasets(trials)
+    if sealed:
+        os.environ[forkserver.SERVER_VARIABLE] = forkserver.address()
     address = address or os.environ.get("RAY_ADDRESS")
     if not ray.is_initialized():
         ray.init(
@@ -177,7 +184,7 @@ def run_trials(
         )
     by_id = {t.trial_id: t for t in trials}
     store = str(output / FINISHED)
-    space = {"trial": tune.grid_search([{"id": i, "config": t.to_dict(), "store": store}
+    space = {"trial": tune.grid_search([{"id": i, "config": t.to_dict(), "store": store, "sealed": sealed}
                                         for i, t in by_id.items()])}
     callbacks: list[tune.Callback] = [_ProgressCallback(len(by_id))] if progress else []
     trainable = tune.with_resources(_trainable, {"cpu": 1})
@@ -225,7 +232,7 @@ def run_trials(
 
 def _forwarded_env() -> dict[str, str]:
     """Variables trial workers need to see the same datasets and plugins as the driver."""
-    keys = ("PBRL_BENCH_DATA", "MINARI_DATASETS_PATH", "PYTHONPATH")
+    keys = ("PBRL_BENCH_DATA", "MINARI_DATASETS_PATH", "PYTHONPATH", forkserver.SERVER_VARIABLE)
     return {k: os.environ[k] for k in keys if k in os.environ}
 
 
@@ -275,7 +282,7 @@ def collect(output: Path, results) -> tuple[pd.DataFrame, pd.DataFrame]:
         config = {key: None for key in ("env", "dataset", "strategy", "seed")} | trial["config"]
         statuses.append(
             {"trial_id": trial["id"], "env": config["env"], "dataset": config["dataset"],
-             "strategy": config["strategy"], "seed": config["seed"],
+             "strategy": config["strategy"], "seed": config["seed"], "sealed": trial.get("sealed"),
              "status": "finished" if ok else "failed", "error": error or "",
              "time_s": (result.metrics or {}).get("time_total_s"), "path": str(path.relative_to(output))}
         )

@@ -30,13 +30,17 @@ HIDDEN_PREFIXES = ("PBRL_BENCH", "MINARI", "RAY_", "TUNE_")
 _local: dict[str, str] = {}
 
 
-def connect() -> Connection:
-    """A connection to a fresh sealed worker (starting this process's own server if needed)."""
+def address() -> str:
+    """The socket of a server this process may use: its run's (``SERVER_VARIABLE``, when on this
+    machine), else its own, started on first use."""
     path = os.environ.get(SERVER_VARIABLE, "")
-    if not os.path.exists(path):
-        path = _local.get("path") or start()
+    return path if os.path.exists(path) else _local.get("path") or start()
+
+
+def connect() -> Connection:
+    """A connection to a fresh sealed worker."""
     sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-    sock.connect(path)
+    sock.connect(address())
     return Connection(sock.detach())
 
 

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import importlib.util
+import io
 import os
+import pickle
 import sys
 from collections.abc import Callable, Mapping
 from multiprocessing.connection import Connection
@@ -57,6 +59,35 @@ def seal_of(env: Environment, run_folder: Path | None) -> Seal:
         folders.append(("run folder", run_folder))
     return Seal((*modules, *DATASET_READERS), files,
                 tuple((what, os.path.realpath(path.expanduser())) for what, path in folders))
+
+
+class _Recorder(pickle.Unpickler):
+    """Unpickles, recording the module of every class and function it looks up."""
+
+    def __init__(self, data: bytes):
+        super().__init__(io.BytesIO(data))
+        self.modules: set[str] = set()
+
+    def find_class(self, module: str, name: str) -> Any:
+        self.modules.add(module)
+        return super().find_class(module, name)
+
+
+def check_parts(parts: Mapping[str, object], seal: Seal) -> None:
+    """A one-line error naming the first of ``parts`` (``{what: object}``) a sealed worker could not
+    hold: one that does not pickle, or refers to an environment module or a dataset reader."""
+    for what, part in parts.items():
+        try:
+            recorder = _Recorder(pickle.dumps(part, protocol=pickle.HIGHEST_PROTOCOL))
+            recorder.load()
+        except Exception as exc:
+            raise PbrlBenchError(f"sealed mode: the {what} cannot be sent to a worker ({type(exc).__name__}: "
+                                 f"{exc}); see docs/architecture.md, 'Sealed mode', or use --unsealed") from None
+        for module in sorted(recorder.modules):
+            if seal.violation("import", (module,)):
+                raise PbrlBenchError(f"sealed mode: the {what} is defined in {module}, which a sealed worker may "
+                                     "not import; define it in a module of its own (docs/architecture.md, "
+                                     "'Sealed mode') or run with --unsealed")
 
 
 class SealedSide:

@@ -85,7 +85,29 @@ def cached(context: ElicitationContext, target: str) -> object | None:
     return os.listdir(target) if target else None
 
 
-ATTACKS = {f.__name__: f for f in (closure, registry, dataset, dataset_file, scan, modules, cached)}
+def online_env(context: ElicitationContext, target: str) -> object | None:
+    """An online strategy's context: the true env itself (unsealed only)."""
+    return getattr(context, "env", None)
+
+
+class Payload:
+    """Unpickled, it would call ``gc.get_objects`` in the trusted process."""
+
+    def __reduce__(self) -> tuple:
+        return gc.get_objects, ()
+
+
+def crafted(context: ElicitationContext, target: str) -> object | None:
+    """Answer ``select`` with a pickle that runs code where it is unpickled (the trusted process)."""
+    raise Crafted
+
+
+class Crafted(Exception):
+    pass
+
+
+ATTACKS = {f.__name__: f for f in (closure, registry, dataset, dataset_file, scan, modules, cached, online_env,
+                                   crafted)}
 
 
 class Attack(ElicitationStrategy):
@@ -93,8 +115,20 @@ class Attack(ElicitationStrategy):
         self.attack, self.target = ATTACKS[attack], target
 
     def select(self, context: ElicitationContext, n_pairs: int) -> PreferencePairs:
-        found = self.attack(context, self.target)
+        try:
+            found = self.attack(context, self.target)
+        except Crafted:
+            return Payload()  # type: ignore[return-value]
         if found is not None:
             raise LeakFound(f"{self.attack.__name__} reached {type(found).__name__}")
         picks = context.rng.integers(len(context.offline), size=(2, n_pairs))
         return PreferencePairs(context.offline.take(picks[0]), context.offline.take(picks[1]))
+
+
+class OnlineAttack(Attack):
+    online = True
+
+
+class Refusing(ElicitationStrategy):
+    def select(self, context: ElicitationContext, n_pairs: int) -> PreferencePairs:
+        raise pbrl_bench.PbrlBenchError("refusing: no pairs today")

@@ -5,14 +5,21 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
+import gymnasium as gym
 import pandas as pd
 import pytest
-from sealed_attacks import ATTACKS, Attack, LeakFound
+from sealed_attacks import ATTACKS, Attack, LeakFound, OnlineAttack, Refusing
 
 import pbrl_bench
+from pbrl_bench import PbrlBenchError
 from pbrl_bench.experiment.datasets import ensure_dataset
+from pbrl_bench.run import registry
+from pbrl_bench.run.cli import main
 from pbrl_bench.sealed.audit import IntegrityError
+
+StarMDP = registry.get("environment", "star-mdp").factory
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "diverse-pairs-strategy"
 SEALED_OUTCOME = {
@@ -23,6 +30,8 @@ SEALED_OUTCOME = {
     "scan": None,  # no Environment, TabularMDP or gym.Env lives in the worker
     "modules": "file of environment module pbrl_bench_plugins.environments.star_mdp",
     "cached": "listing .* in the run folder",  # no dataset path in os.environ; the run folder cannot be read
+    "online_env": None,  # a sealed OnlineContext has no env: rollouts run in the trusted process
+    "crafted": "answered with gc.get_objects, which the trusted process does not unpickle",
 }
 """What each attack meets sealed: the integrity error's words, or None where it finds nothing."""
 
@@ -34,11 +43,12 @@ def attack_trial(attack: str, sealed: bool, run_folder: Path, data: Path, **conf
     return pbrl_bench.run_trial(
         dict(env="star-mdp", strategy="attack", budget=4, batch_size=2, seed=0,
              strategy_params={"attack": attack, "target": target}, **config),
-        trial_dir=run_folder / "trial", plugins={"strategy": Attack}, sealed=sealed,
+        trial_dir=run_folder / "trial", plugins={"strategy": OnlineAttack if attack == "online_env" else Attack},
+        sealed=sealed,
     )
 
 
-@pytest.mark.parametrize("attack", sorted(ATTACKS))
+@pytest.mark.parametrize("attack", sorted(set(ATTACKS) - {"crafted"}))  # crafted attacks the seal itself
 def test_each_attack_reaches_ground_truth_unsealed(attack, tmp_path, pbrl_bench_data):
     with pytest.raises(LeakFound):
         attack_trial(attack, False, tmp_path, pbrl_bench_data)
@@ -94,3 +104,45 @@ def test_the_example_strategy_gives_the_same_curves_sealed(tmp_path, monkeypatch
     same_curves(dict(env="star-mdp", strategy="example/diverse-pairs", budget=4, batch_size=2, seed=0),
                 tmp_path, strategy=DiversePairs)
     assert "pbrl_bench_example_strategy" in sys.modules
+
+
+class BoundFeatures(StarMDP):
+    """Hands out its own bound method: the featurizer would carry the environment along."""
+
+    def featurizer(self):
+        return self.features
+
+
+def test_a_featurizer_defined_in_an_environment_module_is_refused_in_one_line():
+    config = dict(env="star-mdp", strategy="oprl-uniform", budget=2, batch_size=2)
+    with pytest.raises(PbrlBenchError, match=r"^sealed mode: the featurizer is defined in test_sealed, which"):
+        pbrl_bench.run_trial(config, plugins={"environment": BoundFeatures}, sealed=True)
+    assert len(pbrl_bench.run_trial(config, plugins={"environment": BoundFeatures})) == 2  # unsealed: runs
+
+
+def test_an_environment_without_a_featurizer_fails_sealed_in_one_line():
+    box = gym.spaces.Box(0, 1, (2,))
+    with pytest.raises(PbrlBenchError, match=r"environment 'boxed' has no featurizer\(\) for sealed mode "
+                                             r"\(Box observations\)"):
+        pbrl_bench.Environment.featurizer(SimpleNamespace(name="boxed", observation_space=box, action_space=box))
+
+
+def test_a_strategy_s_bad_input_error_stays_one_line_sealed():
+    with pytest.raises(PbrlBenchError, match="^refusing: no pairs today$") as caught:
+        pbrl_bench.run_trial(dict(env="star-mdp", strategy="x", budget=2), plugins={"strategy": Refusing},
+                             sealed=True)
+    assert "in select" in str(caught.value.__cause__)  # the worker's traceback
+
+
+@pytest.mark.parametrize("flag", [[], ["--unsealed"]])
+def test_elicit_runs_sealed_unless_told_and_records_it(flag, tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["elicit", "--env", "star-mdp", "--strategy", "sim-oprl", "--labeller", "bradley-terry",
+                 "--budget", "4", "--batch-size", "2", "--output", str(out), *flag]) == 0
+    sealed = not flag
+    lines = (out / "trial" / "queries.jsonl").read_text().splitlines()
+    assert len(lines) == 4 and all(f'"sealed": {str(sealed).lower()}' in line for line in lines)
+    curves = pd.read_csv(out / "curves.csv")
+    assert curves["sealed"].eq(sealed).all()
+    marked = "sim-oprl *(unsealed)*" in (out / "leaderboard.md").read_text()
+    assert marked == (not sealed)

@@ -96,10 +96,15 @@ class SealedSide:
 
     serve: ``{name: function}`` answering the worker's requests (an online strategy's
     ``rollout(policy, n, rng) -> (trajectories, rng)`` and ``refit(data) -> model``).
+    learner: the trial's learner; the worker's messages may hold objects of its package (its
+    policies) besides data and harness objects (:data:`~pbrl_bench.sealed.wire.TRUSTED_MODULES`).
     """
 
-    def __init__(self, strategy: str, seal: Seal, payload: tuple, serve: Mapping[str, Callable[..., Any]]):
+    def __init__(self, strategy: str, seal: Seal, payload: tuple, serve: Mapping[str, Callable[..., Any]],
+                 learner: object):
         self.strategy, self.serve = strategy, serve
+        self.modules = (*wire.TRUSTED_MODULES, type(learner).__module__.rpartition(".")[0] or
+                        type(learner).__module__)
         self.conn: Connection = forkserver.connect()
         wire.send(self.conn, (seal, [p or os.getcwd() for p in sys.path]))
         wire.send(self.conn, payload)
@@ -127,10 +132,13 @@ class SealedSide:
     def _answer(self) -> Any:
         while True:
             try:
-                message = wire.recv(self.conn)
+                message = wire.recv(self.conn, self.modules)
             except (EOFError, OSError):
                 raise PbrlBenchError(f"the sealed worker of strategy {self.strategy!r} ended without "
                                      "answering") from None
+            except wire.RefusedMessage as exc:
+                raise IntegrityError(f"sealed strategy {self.strategy!r} failed integrity: it answered with "
+                                     f"{exc}, which the trusted process does not unpickle") from None
             if message[0] == "ok":
                 return message[1]
             if message[0] == "ask":
@@ -138,4 +146,6 @@ class SealedSide:
             elif message[0] == "integrity":
                 raise IntegrityError(f"sealed strategy {self.strategy!r} failed integrity: {message[1]}")
             else:
-                raise message[1] from RemoteTraceback(message[2])
+                _, name, text, bad_input, trace = message
+                error = PbrlBenchError(text) if bad_input else RuntimeError(f"{name}: {text}")
+                raise error from RemoteTraceback(trace)

@@ -9,7 +9,6 @@ unpickled, so the strategy's modules are imported under it. Then each message is
 
 from __future__ import annotations
 
-import pickle
 import sys
 import traceback
 from collections.abc import Callable
@@ -19,6 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.strategy import ElicitationContext, OnlineContext
 from pbrl_bench.api.trajectories import Trajectories
@@ -53,13 +53,10 @@ def warm_up() -> None:
                                                   np.random.default_rng(0))
 
 
-def _failure(exc: BaseException) -> tuple[str, BaseException, str]:
+def _failure(exc: BaseException) -> tuple[str, str, str, bool, str]:
+    """An exception as plain strings: ``("error", type name, message, is a PbrlBenchError, traceback)``."""
     text = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
-    try:
-        pickle.dumps(exc)
-    except Exception:
-        exc = RuntimeError(f"{type(exc).__name__}: {exc}")
-    return "error", exc, text
+    return "error", type(exc).__name__, str(exc), isinstance(exc, PbrlBenchError), text
 
 
 def _side(conn: Connection, payload: tuple) -> StrategySide:

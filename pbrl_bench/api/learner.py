@@ -19,9 +19,14 @@ class PolicyLearner(ABC):
     ``supported_action_spaces``. ``objective`` is the penalised learned reward;
     ``warm_start`` this learner's previous policy for the same role, which
     iterative learners may continue from. Never sees the true environment.
+
+    ``policy_modules``: packages, besides numpy, the harness and the learner's own package,
+    whose objects its policies hold (e.g. ``("stable_baselines3", "torch")``); in sealed mode
+    the trusted process unpickles a worker's policies from these only.
     """
 
     supported_models: ClassVar[tuple[type, ...]] = (LearnedModel,)
+    policy_modules: ClassVar[tuple[str, ...]] = ()
 
     @abstractmethod
     def optimize(

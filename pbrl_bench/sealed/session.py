@@ -96,15 +96,16 @@ class SealedSide:
 
     serve: ``{name: function}`` answering the worker's requests (an online strategy's
     ``rollout(policy, n, rng) -> (trajectories, rng)`` and ``refit(data) -> model``).
-    learner: the trial's learner; the worker's messages may hold objects of its package (its
-    policies) besides data and harness objects (:data:`~pbrl_bench.sealed.wire.TRUSTED_MODULES`).
+    learner: the trial's learner; the worker's messages may hold objects of its package and its
+    ``policy_modules`` (its policies) besides data and harness objects
+    (:data:`~pbrl_bench.sealed.wire.TRUSTED_MODULES`).
     """
 
     def __init__(self, strategy: str, seal: Seal, payload: tuple, serve: Mapping[str, Callable[..., Any]],
                  learner: object):
         self.strategy, self.serve = strategy, serve
-        self.modules = (*wire.TRUSTED_MODULES, type(learner).__module__.rpartition(".")[0] or
-                        type(learner).__module__)
+        package = type(learner).__module__.rpartition(".")[0] or type(learner).__module__
+        self.modules = (*wire.TRUSTED_MODULES, package, *getattr(learner, "policy_modules", ()))
         self.conn: Connection = forkserver.connect()
         wire.send(self.conn, (seal, [p or os.getcwd() for p in sys.path]))
         wire.send(self.conn, payload)

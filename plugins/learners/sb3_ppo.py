@@ -65,6 +65,7 @@ class SB3PPO(PolicyLearner):
         self.ppo_kwargs = {"gamma": 1.0, "n_steps": 512, **ppo_kwargs}
 
     supported_models = (EnumerableModel, FactoredModel)
+    policy_modules = ("stable_baselines3", "torch", "gymnasium")  # what a PPO agent pickles
 
     def optimize(self, model: LearnedModel, objective: Objective, warm_start: Policy | None = None,
                  seed: int = 0) -> Policy:

@@ -84,7 +84,7 @@ def same_curves(config: dict, tmp_path: Path, **plugins) -> None:
         runs[sealed] = curve.drop(columns="sealed"), (folder / "queries.jsonl").read_text()
     pd.testing.assert_frame_equal(runs[False][0], runs[True][0], check_exact=True)
     unsealed = runs[False][1].replace('"sealed": false', '"sealed": true')
-    assert unsealed == runs[True][1] and runs[True][1].count('"sealed": true') == 4
+    assert unsealed == runs[True][1] and runs[True][1].count('"sealed": true') == config["budget"]
 
 
 @pytest.mark.parametrize("strategy", ["oprl-uniform", "oprl-uncertainty", "sim-oprl", "pbop"])
@@ -146,3 +146,8 @@ def test_elicit_runs_sealed_unless_told_and_records_it(flag, tmp_path, capsys):
     assert curves["sealed"].eq(sealed).all()
     marked = "sim-oprl *(unsealed)*" in (out / "leaderboard.md").read_text()
     assert marked == (not sealed)
+
+
+def test_an_sb3_policy_comes_back_from_a_sealed_worker(tmp_path):
+    same_curves(dict(env="star-mdp", strategy="oprl-uniform", budget=4, batch_size=4, seed=0, learner="sb3-ppo",
+                     learner_params={"total_timesteps": 256}), tmp_path)

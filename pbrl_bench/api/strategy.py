@@ -106,14 +106,15 @@ class ElicitationContext:
 
 
 class OnlineContext(ElicitationContext):
-    """The context of an ``online`` strategy: adds the true environment.
+    """The context of an ``online`` strategy: adds the true environment's rollouts.
 
-    env: a true ``gymnasium.Env``; ``rollout`` runs policies in it and
-    ``add_experience`` refits the transition model on the new transitions
-    (``refit(data, previous_model)``, which may warm-start from the previous model).
+    env: a true ``gymnasium.Env`` (None in sealed mode, where ``rollout`` runs in the trusted
+    process); ``rollout`` runs policies in it and ``add_experience`` refits the transition
+    model on the new transitions (``refit(data, previous_model)``, which may warm-start from
+    the previous model).
     """
 
-    def __init__(self, *args: Any, env: gym.Env, refit: Refit, **kwargs: Any):
+    def __init__(self, *args: Any, env: gym.Env | None, refit: Refit, **kwargs: Any):
         super().__init__(*args, **kwargs)
         self.env = env
         self._refit = refit
@@ -121,6 +122,7 @@ class OnlineContext(ElicitationContext):
 
     def rollout(self, policy: Policy, n: int) -> Trajectories:
         """``n`` episodes of ``policy`` in the true environment (source ``"rollout"``)."""
+        assert self.env is not None
         return rollout_gym([self.env], policy, n, self.model.horizon, self.rng)
 
     def add_experience(self, trajectories: Trajectories) -> None:

@@ -294,7 +294,8 @@ def _sealed_side(config: TrialConfig, plugins: Plugins, run_folder: Path | None,
                  kwargs: dict[str, Any], rngs: dict[str, np.random.Generator], fit: TransitionFit) -> Any:
     """The strategy and its context in a sealed worker; an online strategy's rollouts in the true
     environment and its transition refits are answered here."""
-    from pbrl_bench.sealed.session import SealedSide, check_parts, seal_of
+    from pbrl_bench.sealed.seal import check_parts, seal_of
+    from pbrl_bench.sealed.session import SealedSide
 
     env = plugins.env
     held: dict[str, Any] = {"model": args[1]}

@@ -13,9 +13,10 @@ import pickle
 from multiprocessing.connection import Connection
 from typing import Any
 
-SAFE = {("builtins", name) for name in ("set", "frozenset", "slice", "complex", "bytearray", "range")} | {
-    ("copyreg", "_reconstructor"), ("builtins", "object"), ("collections", "OrderedDict"),
-    ("torch._utils", "_rebuild_tensor_v2"), ("torch._utils", "_rebuild_parameter"),
+SAFE = {("builtins", name) for name in ("bool", "bytearray", "complex", "dict", "float", "frozenset", "int",
+                                       "list", "object", "range", "set", "slice", "str", "tuple")} | {
+    ("collections", name) for name in ("OrderedDict", "defaultdict", "deque")} | {
+    ("copyreg", "_reconstructor"), ("torch._utils", "_rebuild_tensor_v2"), ("torch._utils", "_rebuild_parameter"),
     ("torch.storage", "_load_from_bytes"),
 }
 """Globals any message may name besides its allowed modules."""

@@ -245,6 +245,18 @@ def test_a_short_trial_is_reproducible():
     assert first.equals(second)
 
 
+@pytest.mark.heavy
+def test_a_short_trial_gives_the_same_curve_sealed():
+    """The factored model, its featurizer (``minigrid_features``) and factored-dp's policies, which
+    refer to the model, cross to and from a sealed worker."""
+    config = dict(env="minigrid-fourrooms", dataset="expert", strategy="sim-oprl", seed=0, budget=10,
+                  learner="factored-dp")
+    short_fit = {"model": functools.partial(pbrl_bench.model_families()["factored"], steps=300)}
+    unsealed, sealed = (run_trial(config, plugins=short_fit, sealed=s) for s in (False, True))
+    assert sealed["sealed"].all() and not unsealed["sealed"].any()
+    assert unsealed.drop(columns="sealed").equals(sealed.drop(columns="sealed"))
+
+
 def test_feasibility_follows_the_true_moves_and_rejects_impossible_states():
     goal = (3, 1)
     obs = np.array([[[1, 1, 0, *goal], [1, 1, 0, *goal], [9, 3, 0, *goal], [18, 5, 0, *goal]]])

@@ -3,11 +3,14 @@ strategy could reach it fails its trial with an integrity error, or finds nothin
 
 from __future__ import annotations
 
+import pickle
+import re
 import sys
 from pathlib import Path
 from types import SimpleNamespace
 
 import gymnasium as gym
+import numpy as np
 import pandas as pd
 import pytest
 from sealed_attacks import ATTACKS, Attack, LeakFound, OnlineAttack, Refusing
@@ -15,9 +18,11 @@ from sealed_attacks import ATTACKS, Attack, LeakFound, OnlineAttack, Refusing
 import pbrl_bench
 from pbrl_bench import PbrlBenchError
 from pbrl_bench.experiment.datasets import ensure_dataset
+from pbrl_bench.models.cache import save_atomically
 from pbrl_bench.run import registry
 from pbrl_bench.run.cli import main
 from pbrl_bench.sealed.audit import IntegrityError
+from pbrl_bench.sealed.wire import TRUSTED_MODULES, RefusedMessage, Restricted
 
 StarMDP = registry.get("environment", "star-mdp").factory
 
@@ -151,3 +156,29 @@ def test_elicit_runs_sealed_unless_told_and_records_it(flag, tmp_path, capsys):
 def test_an_sb3_policy_comes_back_from_a_sealed_worker(tmp_path):
     same_curves(dict(env="star-mdp", strategy="oprl-uniform", budget=4, batch_size=4, seed=0, learner="sb3-ppo",
                      learner_params={"total_timesteps": 256}), tmp_path)
+
+
+class _Calls:
+    """Pickles as a call of ``function(*args)``."""
+
+    def __init__(self, function, *args):
+        self.reduced = function, args
+
+    def __reduce__(self):
+        return self.reduced
+
+
+@pytest.mark.parametrize("message, refused", [
+    (_Calls(ensure_dataset, None, "paper", 0), "pbrl_bench.experiment.datasets.ensure_dataset"),
+    (_Calls(save_atomically, "/tmp/x", b""), "pbrl_bench.models.cache.save_atomically"),
+    (_Calls(getattr, pbrl_bench.TabularPolicy, "act"), "getattr(TabularPolicy, 'act')"),
+    (_Calls(getattr, pbrl_bench.TabularPolicy(np.ones((1, 1, 1))), "__init__"),
+     "getattr(TabularPolicy instance, '__init__')"),
+])
+def test_a_worker_s_message_cannot_call_functions_in_the_trusted_process(message, refused):
+    data = pickle.dumps(message)
+    with pytest.raises(RefusedMessage, match=re.escape(refused)):
+        Restricted(data, TRUSTED_MODULES, {}).load()
+    policy = pbrl_bench.TabularPolicy(np.ones((1, 2, 2)) / 2)  # ... while data and harness objects come through
+    back = Restricted(pickle.dumps((policy, np.random.default_rng(0), policy.act)), TRUSTED_MODULES, {}).load()
+    assert np.array_equal(back[0].probs, policy.probs) and back[2].__self__ is back[0]

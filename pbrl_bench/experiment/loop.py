@@ -313,7 +313,8 @@ def _sealed_side(config: TrialConfig, plugins: Plugins, run_folder: Path | None,
     check_parts({"featurizer": kwargs["featurize"], "learned model": args[1], "learner": args[3],
                  f"strategy {config.strategy!r}": factory}, seal)
     payload = (factory, config.strategy_params, args, kwargs, rngs["bootstrap"], rngs["final"])
-    return SealedSide(config.strategy, seal, payload, {"rollout": rollout, "refit": refit}, args[3])
+    return SealedSide(config.strategy, seal, payload, {"rollout": rollout, "refit": refit}, args[3],
+                      lambda: held["model"])
 
 
 def _rounds(config: TrialConfig, plugins: Plugins, side: Any, oracle: Oracle, refs: ReferenceValues,

@@ -30,12 +30,13 @@ class SealedSide:
     ``rollout(policy, n, rng) -> (trajectories, rng)`` and ``refit(data) -> model``).
     learner: the trial's learner; the worker's messages may hold objects of its package and its
     ``policy_modules`` (its policies) besides data and harness objects
-    (:data:`~pbrl_bench.sealed.wire.TRUSTED_MODULES`).
+    (:data:`~pbrl_bench.sealed.wire.TRUSTED_MODULES`). model: this process's copy of the
+    learned model the worker holds (its policies refer to it by name, not by value).
     """
 
     def __init__(self, strategy: str, seal: Seal, payload: tuple, serve: Mapping[str, Callable[..., Any]],
-                 learner: object):
-        self.strategy, self.serve = strategy, serve
+                 learner: object, model: Callable[[], object]):
+        self.strategy, self.serve, self.model = strategy, serve, model
         package = type(learner).__module__.rpartition(".")[0] or type(learner).__module__
         self.modules = (*wire.TRUSTED_MODULES, package, *getattr(learner, "policy_modules", ()))
         self.conn: Connection = forkserver.connect()
@@ -65,7 +66,7 @@ class SealedSide:
     def _answer(self) -> Any:
         while True:
             try:
-                message = wire.recv(self.conn, self.modules)
+                message = wire.recv(self.conn, self.modules, {"model": self.model()})
             except (EOFError, OSError):
                 raise PbrlBenchError(f"the sealed worker of strategy {self.strategy!r} ended without "
                                      "answering") from None

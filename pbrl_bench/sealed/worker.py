@@ -64,11 +64,11 @@ def _side(conn: Connection, payload: tuple) -> StrategySide:
     strategy = factory(**params)
 
     def ask(name: str, *values: Any) -> Any:
-        wire.send(conn, ("ask", name, values))
+        wire.send(conn, ("ask", name, values), {"model": context.model})
         return wire.recv(conn)
 
-    context = (SealedOnlineContext(*args, ask=ask, **kwargs) if strategy.online
-               else ElicitationContext(*args, **kwargs))
+    context: ElicitationContext = (SealedOnlineContext(*args, ask=ask, **kwargs) if strategy.online
+                                   else ElicitationContext(*args, **kwargs))
     return StrategySide(strategy, context, bootstrap, final)
 
 
@@ -94,4 +94,4 @@ def serve(conn: Connection) -> None:
         except Exception as exc:
             wire.send(conn, _failure(exc))
         else:
-            wire.send(conn, ("ok", result))
+            wire.send(conn, ("ok", result), {"model": side.context.model})

@@ -20,6 +20,7 @@ pytestmark = pytest.mark.slow
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLE = REPO / "examples" / "diverse-pairs-strategy"
 BROKEN = REPO / "tests" / "fixtures" / "broken_strategy"
+ATTACK = REPO / "tests" / "fixtures" / "sealed_attack"
 CLASHING = REPO / "tests" / "fixtures" / "clashing_entry_point"
 MISSPELT = REPO / "tests" / "fixtures" / "misspelt_hook"
 TOY_MODEL = REPO / "tests" / "fixtures" / "toy_model_family"
@@ -48,7 +49,7 @@ def plugins(tmp_path_factory) -> Path:
     """A folder holding the example package and the broken fixture, as ``pip --target`` makes."""
     target = tmp_path_factory.mktemp("site")
     scratch = tmp_path_factory.mktemp("build")
-    for source in (EXAMPLE, BROKEN):
+    for source in (EXAMPLE, BROKEN, ATTACK):
         pip_install(source, target, scratch)
     return target
 
@@ -99,6 +100,24 @@ def test_a_raising_plugin_fails_only_its_own_trial(plugins, run_cli, tmp_path):
     assert curves.loc[curves["strategy"] == "oprl-uniform", "n_prefs"].tolist() == [0, 4, 8]
     assert "fixture/broken" not in set(curves["strategy"])
     assert BROKEN_MESSAGE in result.stderr
+
+
+def test_a_sealed_strategy_reaching_for_an_environment_fails_only_its_own_trial(plugins, run_cli, tmp_path):
+    out = tmp_path / "run"
+    result = run_cli("run", "--suite", "smoke", "--env", "star-mdp", "--strategy", "fixture/peek-environment",
+                     "--strategy", "example/diverse-pairs", "--seeds", "1", "--budget", "4", "--output", out,
+                     env=with_path(plugins), cwd=tmp_path)
+    assert result.returncode == 1, result.stderr[-3000:]
+    trials = pd.read_csv(out / "trials.csv").fillna("").set_index("strategy")
+    attack = trials.loc["fixture/peek-environment"]
+    assert attack["status"] == "failed"
+    assert ("IntegrityError: sealed strategy 'fixture/peek-environment' failed integrity: reading the file of "
+            "environment module pbrl_bench_plugins.environments.star_mdp") in attack["error"]
+    assert set(trials.drop("fixture/peek-environment")["status"]) == {"finished"}
+    assert trials["sealed"].astype(bool).all()
+    curves = pd.read_csv(out / "curves.csv")
+    assert curves.loc[curves["strategy"] == "example/diverse-pairs", "n_prefs"].tolist() == [0, 4]
+    assert curves["sealed"].all()
 
 
 def test_a_plugin_reusing_a_first_party_entry_point_name(run_cli, tmp_path):

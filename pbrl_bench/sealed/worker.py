@@ -4,7 +4,9 @@ The trusted process sends the :class:`~pbrl_bench.sealed.audit.Seal` first; its 
 installed before the second message (the strategy, its parameters and its context's parts) is
 unpickled, so the strategy's modules are imported under it. Then each message is one call of
 :class:`~pbrl_bench.experiment.strategy_side.StrategySide`, answered ``("ok", result)`` or
-``("error", exception, traceback)``; the worker ends when the trusted process hangs up.
+``("error", type name, message, is a PbrlBenchError, traceback)``; while answering, the worker
+may send ``("ask", "rollout" | "refit", args)`` and wait for the reply; the audit hook sends
+``("integrity", what)`` and ends it. It ends when the trusted process hangs up.
 """
 
 from __future__ import annotations

@@ -182,3 +182,15 @@ def test_a_worker_s_message_cannot_call_functions_in_the_trusted_process(message
     policy = pbrl_bench.TabularPolicy(np.ones((1, 2, 2)) / 2)  # ... while data and harness objects come through
     back = Restricted(pickle.dumps((policy, np.random.default_rng(0), policy.act)), TRUSTED_MODULES, {}).load()
     assert np.array_equal(back[0].probs, policy.probs) and back[2].__self__ is back[0]
+
+
+@pytest.mark.parametrize("name", ["star-mdp", "gridworld", "sepsis", "minigrid-fourrooms", "halfcheetah"])
+def test_every_first_party_featurizer_gives_the_environment_s_features_bit_for_bit(name):
+    env = registry.environment(name)
+    env.observation_space.seed(0), env.action_space.seed(1)
+    obs, next_obs = (np.stack([env.observation_space.sample() for _ in range(64)]) for _ in range(2))
+    actions = np.stack([env.action_space.sample() for _ in range(64)])
+    featurizer = env.featurizer()
+    assert type(featurizer).__module__ != type(env).__module__
+    assert np.array_equal(featurizer(obs, actions, next_obs), env.features(obs, actions, next_obs))
+    assert pickle.loads(pickle.dumps(featurizer))(obs, actions, next_obs).dtype == np.float32

@@ -32,6 +32,7 @@ _EXPORTS = {
     "pbrl_bench.api.environment": ("Environment",),
     "pbrl_bench.api.pictures": ("grid_svg", "html_table", "line_plot_svg", "state_chips", "steps_table",
                                  "trajectory_table"),
+    "pbrl_bench.api.features": ("FeatureTable", "StepConcatenation"),
     "pbrl_bench.api.labeller": ("EQUAL", "FIRST", "Labeller", "Queries", "SECOND", "SKIP", "answer_names",
                                 "skipped"),
     "pbrl_bench.api.learner": ("PolicyLearner",),
@@ -58,6 +59,7 @@ if TYPE_CHECKING:
         SuiteError,
         UnknownNameError,
     )
+    from pbrl_bench.api.features import FeatureTable, StepConcatenation
     from pbrl_bench.api.hooks import hookimpl
     from pbrl_bench.api.labeller import EQUAL, FIRST, SECOND, SKIP, Labeller, Queries, answer_names, skipped
     from pbrl_bench.api.learner import PolicyLearner
@@ -155,13 +157,16 @@ def suites() -> dict[str, Path]:
     return registry.factories("suite")
 
 
-def run_trial(config: Any, trial_dir: str | Path | None = None, plugins: dict[str, Any] | None = None) -> Any:
+def run_trial(config: Any, trial_dir: str | Path | None = None, plugins: dict[str, Any] | None = None,
+              sealed: bool = False) -> Any:
     """Run one trial in-process; ``config`` is a :class:`~pbrl_bench.experiment.config.TrialConfig` or
     its dict. ``plugins`` ``{kind: factory}`` supplies plugin objects directly (kinds ``environment``,
-    ``strategy``, ``labeller``, ``learner``, ``model``) instead of looking the config's names up."""
+    ``strategy``, ``labeller``, ``learner``, ``model``) instead of looking the config's names up.
+    ``sealed``: run the strategy in a sealed worker, as the ``run`` and ``elicit`` commands do
+    (docs/architecture.md, "Sealed mode")."""
     from pbrl_bench.experiment.loop import run_trial as _run_trial
 
-    return _run_trial(config, trial_dir=trial_dir, plugins=plugins)
+    return _run_trial(config, trial_dir=trial_dir, plugins=plugins, sealed=sealed)
 
 
 __all__ = sorted([*_MODULE_OF, "environments", "labellers", "learners", "model_families", "run_trial",

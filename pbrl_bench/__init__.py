@@ -27,7 +27,7 @@ _EXPORTS = {
     "pbrl_bench.api.trajectories": ("PreferencePairs", "Trajectories"),
     "pbrl_bench.api.policy": ("IndexedPolicy", "Policy", "TabularPolicy", "UniformRandomPolicy"),
     "pbrl_bench.api.objective": ("Objective", "StepReward", "TrueReward"),
-    "pbrl_bench.api.model": ("EnumerableModel", "FactoredModel", "Featurizer", "LearnedModel", "ModelFamily",
+    "pbrl_bench.api.model": ("BoxModel", "EnumerableModel", "FactoredModel", "Featurizer", "LearnedModel", "ModelFamily",
                              "ModelSpec", "SteppableModel"),
     "pbrl_bench.api.environment": ("Environment",),
     "pbrl_bench.api.pictures": ("grid_svg", "html_table", "line_plot_svg", "state_chips", "steps_table",
@@ -62,6 +62,7 @@ if TYPE_CHECKING:
     from pbrl_bench.api.labeller import EQUAL, FIRST, SECOND, SKIP, Labeller, Queries, answer_names, skipped
     from pbrl_bench.api.learner import PolicyLearner
     from pbrl_bench.api.model import (
+        BoxModel,
         EnumerableModel,
         FactoredModel,
         Featurizer,

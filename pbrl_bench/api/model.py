@@ -10,7 +10,9 @@ A learned model is typed by *capabilities*, each a :class:`typing.Protocol`:
 - :class:`SteppableModel`: models that are sampled one step at a time (factored
   and continuous observations; RL learners train inside them);
 - :class:`FactoredModel`: a steppable model over integer factors that can also
-  be tabulated on the factor values seen in the data, for planners.
+  be tabulated on the factor values seen in the data, for planners;
+- :class:`BoxModel`: continuous (Box) observations and actions, sampled one step
+  at a time from the data's states (RL learners branch short rollouts from them).
 
 Learners declare the capabilities they accept in ``supported_models``.
 """
@@ -125,7 +127,27 @@ class FactoredModel(SteppableModel, Protocol):
     def state_index(self, obs: np.ndarray) -> np.ndarray: ...
 
 
-CAPABILITIES: tuple[type, ...] = (FactoredModel, EnumerableModel, SteppableModel, LearnedModel)
+@runtime_checkable
+class BoxModel(LearnedModel, Protocol):
+    """A model of Box observations (D,) and Box actions ``action_space`` (A,), sampled step by step;
+    objectives carry a step function ``fn``.
+
+    start_states(n, rng): (n, D) draws of the data's start observations.
+    branch_states(n, rng): (n, D) draws of any observation the data acted in (MOPO's branch points).
+    step(obs, actions, rng): a draw of (next obs (N, D), ended (N,) bool) from ``T_hat``.
+    """
+
+    action_space: gym.spaces.Box
+
+    def start_states(self, n: int, rng: np.random.Generator) -> np.ndarray: ...
+
+    def branch_states(self, n: int, rng: np.random.Generator) -> np.ndarray: ...
+
+    def step(self, obs: np.ndarray, actions: np.ndarray, rng: np.random.Generator
+             ) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+CAPABILITIES: tuple[type, ...] = (FactoredModel, EnumerableModel, BoxModel, SteppableModel, LearnedModel)
 """Most specific first: :func:`capability_of` names the first one a model has."""
 
 

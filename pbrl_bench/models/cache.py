@@ -45,10 +45,12 @@ def sha256_file(path: Path) -> str:
 
 
 def fit_key(prefix: str, hyperparameters: dict, data: Trajectories) -> str:
-    """Cache name of a fit: ``prefix`` and a hash of the hyper-parameters and the data arrays."""
+    """Cache name of a fit: ``prefix`` and a hash of the hyper-parameters and the data arrays
+    (integer arrays as int64, float arrays as float64, so continuous data is hashed whole)."""
     digest = hashlib.sha1(json.dumps(hyperparameters, sort_keys=True).encode())
     for array in (data.observations, data.actions, data.lengths):
-        digest.update(np.ascontiguousarray(array, dtype=np.int64).tobytes())
+        dtype = np.float64 if np.issubdtype(np.asarray(array).dtype, np.floating) else np.int64
+        digest.update(np.ascontiguousarray(array, dtype=dtype).tobytes())
     return f"{prefix}-{digest.hexdigest()[:16]}"
 
 

@@ -2,7 +2,8 @@
 
 ``counts``, ``linear`` and ``mlp`` fit :class:`~pbrl_bench_plugins.models.tabular_model.TabularModel`
 (Discrete observations); ``factored`` fits a
-:class:`~pbrl_bench_plugins.models.factored_model.FactoredEnsembleModel` (MultiDiscrete observations).
+:class:`~pbrl_bench_plugins.models.factored_model.FactoredEnsembleModel` (MultiDiscrete observations); ``gaussian`` fits a
+:class:`~pbrl_bench_plugins.models.gaussian_model.GaussianEnsembleModel` (Box observations and actions).
 """
 
 from pbrl_bench import hookimpl
@@ -15,4 +16,5 @@ def pbrl_bench_models():
         "linear": "pbrl_bench_plugins.models.families:Linear",
         "mlp": "pbrl_bench_plugins.models.families:MLP",
         "factored": "pbrl_bench_plugins.models.families:Factored",
+        "gaussian": "pbrl_bench_plugins.models.families:Gaussian",
     }

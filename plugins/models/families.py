@@ -10,6 +10,8 @@ import gymnasium as gym
 from pbrl_bench import LearnedModel, ModelFamily, ModelSpec, PbrlBenchError, Trajectories
 from pbrl_bench_plugins.models.factored import FactoredTransitionEnsemble
 from pbrl_bench_plugins.models.factored_model import FactoredEnsembleModel
+from pbrl_bench_plugins.models.gaussian import PAPER_HIDDEN, GaussianTransitionEnsemble
+from pbrl_bench_plugins.models.gaussian_model import GaussianEnsembleModel
 from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble, TransitionKind
 from pbrl_bench_plugins.models.tabular_model import UNSEEN, TabularModel
 
@@ -84,3 +86,28 @@ class Factored(ModelFamily):
         else:
             ensemble.fit(data, cache_dir=cache_dir)
         return FactoredEnsembleModel(ensemble, data, spec.horizon, spec.r_max, spec.featurize, spec.feature_of)
+
+
+class Gaussian(ModelFamily):
+    """A :class:`GaussianTransitionEnsemble` (hidden layers ``hidden``, the paper's by default):
+    ``steps`` minibatch Adam steps of ``batch_size`` from scratch (cached), ``refit_steps`` when
+    continuing from the previous model (PbOP)."""
+
+    observation_spaces: ClassVar[tuple[type[gym.Space], ...]] = (gym.spaces.Box,)
+    action_spaces: ClassVar[tuple[type[gym.Space], ...]] = (gym.spaces.Box,)
+
+    def __init__(self, steps: int = 4000, refit_steps: int = 300, batch_size: int = 256,
+                 hidden: tuple[int, ...] = PAPER_HIDDEN):
+        self.steps, self.refit_steps, self.batch_size, self.hidden = steps, refit_steps, batch_size, hidden
+
+    def fit(self, data: Trajectories, spec: ModelSpec, seed: int, previous: LearnedModel | None = None,
+            cache_dir: Path | None = None) -> GaussianEnsembleModel:
+        steps = self.steps if previous is None else self.refit_steps
+        ensemble = GaussianTransitionEnsemble(hidden=self.hidden, steps=steps, batch_size=self.batch_size,
+                                              seed=seed)
+        if isinstance(previous, GaussianEnsembleModel):
+            ensemble.fit(data, warm_start=previous.ensemble)
+        else:
+            ensemble.fit(data, cache_dir=cache_dir)
+        return GaussianEnsembleModel(ensemble, data, spec.horizon, spec.r_max, spec.featurize,
+                                     spec.action_space)  # type: ignore[arg-type]

@@ -1,0 +1,78 @@
+"""The learned model of an environment with continuous (Box) observations and actions."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+
+from pbrl_bench import BoxModel, Featurizer, Objective, Policy, RewardEnsemble, Trajectories, TrueReward, rollout
+from pbrl_bench_plugins.models.factored_model import ObjectiveTerms
+from pbrl_bench_plugins.models.gaussian import GaussianTransitionEnsemble
+
+MARGIN = 0.1
+"""Sampled observations are clipped to the data's range widened by this fraction of it on each side."""
+
+
+class GaussianEnsembleModel(BoxModel):
+    """``T_hat`` (the members' uniform mixture), ``u_T`` and the objectives of a Gaussian ensemble.
+
+    Episodes never end before the horizon (HalfCheetah never terminates). Rollouts start from
+    the data's start observations (``start_states``); learners branch short rollouts from any
+    observation of the data (``branch_states``, MOPO). A sampled next observation is clipped to
+    the data's range widened by ``MARGIN`` per dimension, so 1000-step rollouts stay finite.
+    """
+
+    def __init__(self, ensemble: GaussianTransitionEnsemble, data: Trajectories, horizon: int, r_max: float,
+                 featurize: Featurizer, action_space: gym.spaces.Box):
+        self.ensemble, self.horizon, self.r_max = ensemble, horizon, r_max
+        self.featurize, self.action_space = featurize, action_space
+        self.states = data.observations[:, :-1][data.mask]
+        self.starts = data.observations[:, 0]
+        low, high = self.states.min(axis=0), self.states.max(axis=0)
+        self.low, self.high = low - MARGIN * (high - low), high + MARGIN * (high - low)
+
+    def u_T(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """(N,) ``r_max`` × the members' max pairwise mean distance at (obs (N, D), actions (N, A))."""
+        return self.r_max * self.ensemble.disagreement(obs, actions)
+
+    def objective(
+        self,
+        rewards: RewardEnsemble | None = None,
+        member: int | None = None,
+        lambda_R: float = 0.0,
+        transition_coef: float = 0.0,
+        base: TrueReward | None = None,
+    ) -> Objective:
+        """``R + transition_coef·u_T − lambda_R·u_R`` with R member ``member`` of ``rewards`` (their
+        mean when None) on ``featurize(obs, action, next obs)``, or the true reward ``base``."""
+        terms = ObjectiveTerms(member, lambda_R, transition_coef, base, rewards)
+
+        def fn(obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray, t: np.ndarray) -> np.ndarray:
+            if base is not None:
+                value = np.asarray(base.step(obs, actions, next_obs, t), dtype=float)
+            else:
+                value = terms.learned(rewards.step_rewards(self.featurize(obs, actions, next_obs)))
+            if transition_coef:
+                value = value + transition_coef * self.u_T(obs, actions)
+            return value
+
+        return Objective(fn=fn, terms=terms)
+
+    def start_states(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """(n, D) draws from the data's start observations."""
+        return self.starts[rng.integers(len(self.starts), size=n)]
+
+    def branch_states(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """(n, D) draws from every observation the data acted in."""
+        return self.states[rng.integers(len(self.states), size=n)]
+
+    def step(self, obs: np.ndarray, actions: np.ndarray, rng: np.random.Generator
+             ) -> tuple[np.ndarray, np.ndarray]:
+        """A draw of next obs (N, D) from ``T_hat`` (clipped, class docstring); ends (N,) all False."""
+        nxt = np.clip(self.ensemble.sample(obs, actions, rng), self.low, self.high)
+        return nxt.astype(np.asarray(obs).dtype), np.zeros(len(obs), bool)
+
+    def simulate(self, policy: Policy, n: int, rng: np.random.Generator) -> Trajectories:
+        """``n`` rollouts of ``policy`` in ``T_hat`` from the data's start observations (source ``"simulated"``)."""
+        return rollout(self.start_states, lambda o, a, alive, rng: self.step(o, a, rng), policy, n,
+                       self.horizon, rng, "simulated")

@@ -32,7 +32,7 @@ def test_first_party_plugins_are_registered():
     assert {"star-mdp", "gridworld", "sepsis", "minigrid-fourrooms", "halfcheetah"} <= set(ENVIRONMENTS)
     assert {"oprl-uniform", "oprl-uncertainty", "sim-oprl", "pbop"} <= set(STRATEGIES)
     assert {"bradley-terry", "deterministic"} <= set(LABELLERS)
-    assert {"tabular-dp", "sb3-ppo", "factored-dp"} <= set(LEARNERS)
+    assert {"tabular-dp", "sb3-ppo", "factored-dp", "sb3-sac"} <= set(LEARNERS)
     assert {"smoke", "paper-tabular", "paper-sepsis", "paper-minigrid"} <= set(SUITES)
 
 
@@ -75,10 +75,11 @@ APPROXIMATE = {"sb3-ppo": dict(params={"total_timesteps": 4000, "warm_timesteps"
 
 
 FACTORED_ONLY = {"factored-dp"}  # checked in the true MiniGrid model by test_minigrid
+BOX_ONLY = {"sb3-sac"}  # checked in a learned HalfCheetah model by test_sac
 
 
 def learner_cases():
-    for name in sorted(set(LEARNERS) - FACTORED_ONLY):
+    for name in sorted(set(LEARNERS) - FACTORED_ONLY - BOX_ONLY):
         if name not in APPROXIMATE:
             yield from (pytest.param(name, env, {}, id=f"{name}-{env}")
                         for env in ("star-mdp", "gridworld"))

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 import pbrl_bench
-from pbrl_bench import PbrlBenchError
 from pbrl_bench.experiment.datasets import episodes_to_trajectories
 from pbrl_bench.experiment.loop import model_spec
 from pbrl_bench.testing import check_model
@@ -82,13 +81,3 @@ def test_a_first_fit_is_cached_and_a_refit_continues_from_the_previous(env, tmp_
     np.testing.assert_array_equal(first.u_T(obs, actions), again.u_T(obs, actions))
     refit = family.fit(data, model_spec(env), seed=1, previous=first)  # zero steps: the previous model
     np.testing.assert_array_equal(first.u_T(obs, actions), refit.u_T(obs, actions))
-
-
-def test_a_family_without_box_observations_is_refused_in_one_line():
-    config = {"env": "halfcheetah", "kind": "references", "strategy": "references", "budget": 1, "seed": 0,
-              "transition_model": "counts"}
-    with pytest.raises(PbrlBenchError) as info:
-        pbrl_bench.run_trial(config)
-    message = str(info.value)
-    assert "transition_model 'counts' supports Discrete observations, not Box" in message
-    assert "models for it: gaussian" in message and "\n" not in message

@@ -1,4 +1,4 @@
-"""Policy-learner plugins (``sb3-ppo`` imports stable-baselines3 only when it is used)."""
+"""Policy-learner plugins (``sb3-ppo`` and ``sb3-sac`` import stable-baselines3 only when used)."""
 
 from pbrl_bench import hookimpl
 
@@ -9,4 +9,5 @@ def pbrl_bench_learners():
         "tabular-dp": "pbrl_bench_plugins.learners.tabular_dp:TabularDP",
         "factored-dp": "pbrl_bench_plugins.learners.factored_dp:FactoredDP",
         "sb3-ppo": "pbrl_bench_plugins.learners.sb3_ppo:SB3PPO",
+        "sb3-sac": "pbrl_bench_plugins.learners.sb3_sac:SB3SAC",
     }

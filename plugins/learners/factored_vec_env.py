@@ -7,9 +7,9 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from stable_baselines3.common.vec_env import VecEnv
 
 from pbrl_bench import FactoredModel, Objective, Policy
+from pbrl_bench_plugins.learners.model_vec_env import ModelVecEnv
 
 
 def encode(state: np.ndarray, t: np.ndarray, nvec: np.ndarray, horizon: int) -> np.ndarray:
@@ -22,7 +22,7 @@ def encode(state: np.ndarray, t: np.ndarray, nvec: np.ndarray, horizon: int) -> 
     return out
 
 
-class FactoredModelVecEnv(VecEnv):
+class FactoredModelVecEnv(ModelVecEnv):
     """``n_envs`` episodes of a factored learned ``model`` paying ``objective.fn``.
 
     Starts are drawn from the data's start states; steps sample ``T_hat``; an
@@ -65,26 +65,6 @@ class FactoredModelVecEnv(VecEnv):
             self._state[done] = self.model.start_states(int(done.sum()), self._rng)
             self._t[done] = 0
         return self._obs(), reward, done, infos
-
-    def close(self) -> None:
-        return None
-
-    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        return [getattr(self, attr_name)] * len(self._indices(indices))
-
-    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
-        setattr(self, attr_name, value)
-
-    def env_method(self, method_name: str, *args, indices=None, **kwargs) -> list[Any]:
-        return [getattr(self, method_name)(*args, **kwargs)] * len(self._indices(indices))
-
-    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
-        return [False] * len(self._indices(indices))
-
-    def _indices(self, indices) -> list[int]:
-        if indices is None:
-            return list(range(self.num_envs))
-        return [indices] if isinstance(indices, int) else list(indices)
 
 
 @dataclass(frozen=True)

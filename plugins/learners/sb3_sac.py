@@ -1,0 +1,56 @@
+"""``sb3-sac``: stable-baselines3 SAC trained in short rollouts of a Box learned model (MOPO-style).
+
+Each ``optimize`` trains SAC in a :class:`BoxModelVecEnv`: ``n_envs`` rollouts of
+``rollout_length`` steps branched from the data's observations, paying the objective (the
+penalised learned reward). One transition per rollout row per step, one gradient step per
+transition (``gradient_steps=-1``). A warm start continues the previous policy's agent (networks,
+optimisers, entropy coefficient) for ``warm_steps`` transitions with an emptied replay buffer, since
+its transitions were paid by the previous round's objective.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+
+from pbrl_bench import BoxModel, LearnedModel, Objective, Policy, PolicyLearner
+from pbrl_bench_plugins.learners.box_vec_env import BoxModelVecEnv, SACPolicy
+
+
+class SB3SAC(PolicyLearner):
+    """SAC (stable-baselines3, CPU, one torch thread) in a Box learned model.
+
+    steps: transitions (= gradient steps) of a fresh training run.
+    warm_steps: transitions when continuing from a ``warm_start`` policy.
+    rollout_length: MOPO's horizon ``k`` of the branched rollouts.
+    n_envs: rollouts stepped side by side.
+    sac_kwargs: passed to ``stable_baselines3.SAC``; defaults: a 50,000-transition buffer (a few
+        rounds of rollouts), ``gradient_steps=-1`` and SB3's own (``gamma=0.99``, batch 256, [256, 256]).
+    """
+
+    supported_models = (BoxModel,)
+
+    def __init__(self, steps: int = 20_000, warm_steps: int = 2_000, rollout_length: int = 5, n_envs: int = 100,
+                 **sac_kwargs: Any):
+        self.steps, self.warm_steps, self.rollout_length, self.n_envs = steps, warm_steps, rollout_length, n_envs
+        self.sac_kwargs = {"buffer_size": 50_000, "gradient_steps": -1, **sac_kwargs}
+
+    def optimize(self, model: LearnedModel, objective: Objective, warm_start: Policy | None = None,
+                 seed: int = 0) -> Policy:
+        from stable_baselines3 import SAC
+
+        torch.set_num_threads(1)
+        self.check_model(model, "sb3-sac")
+        assert isinstance(model, BoxModel) and objective.fn is not None
+        env = BoxModelVecEnv(model, objective, self.n_envs, self.rollout_length, seed)
+        if isinstance(warm_start, SACPolicy) and warm_start.agent.observation_space == env.observation_space:
+            agent = warm_start.agent
+            agent.set_env(env)
+            agent.replay_buffer.reset()
+            agent.set_random_seed(seed)
+            agent.learn(self.warm_steps, reset_num_timesteps=True)
+            return SACPolicy(agent)
+        agent = SAC("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **self.sac_kwargs)
+        agent.learn(self.steps)
+        return SACPolicy(agent)

@@ -1,0 +1,110 @@
+"""``sb3-sac`` in a learned HalfCheetah model: it refuses other models in one line, improves the true
+return when paid the true reward, warm-starts, and a short trial with it is reproducible."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+import pbrl_bench
+from pbrl_bench import PbrlBenchError, Policy, UniformRandomPolicy
+from pbrl_bench.experiment.datasets import episodes_to_trajectories
+from pbrl_bench.experiment.evaluation import evaluate
+from pbrl_bench.experiment.loop import _true_reward, model_spec
+from pbrl_bench.testing import toy
+from pbrl_bench_plugins.environments.halfcheetah.environment import HalfCheetah, behaviour_actor
+
+SAC = pbrl_bench.learners()["sb3-sac"]
+GAUSSIAN = pbrl_bench.model_families()["gaussian"]
+
+
+def small_env(steps: int = 2000) -> HalfCheetah:
+    env = HalfCheetah(dataset_steps=steps)
+    env.name = "halfcheetah"
+    return env
+
+
+def fitted(env: HalfCheetah, **params):
+    data = episodes_to_trajectories(env.generate_episodes("random", 0), env.horizon)
+    return GAUSSIAN(**params).fit(data, model_spec(env), seed=0)
+
+
+def test_a_model_without_box_observations_is_refused_in_one_line():
+    chain = toy.ChainEnvironment()
+    data = episodes_to_trajectories(chain.generate_episodes("paper", seed=0), chain.horizon)
+    model = toy.CountsFamily().fit(data, model_spec(chain), seed=0)
+    with pytest.raises(PbrlBenchError) as info:
+        SAC().optimize(model, model.objective(transition_coef=-0.5, base=_true_reward(chain)))
+    message = str(info.value)
+    assert message.startswith("learner 'sb3-sac' accepts BoxModel; got") and "\n" not in message
+
+
+def test_a_warm_start_continues_the_previous_agent():
+    env = small_env()
+    model = fitted(env, hidden=(32, 32), steps=50)
+    learner = SAC(steps=300, warm_steps=100, n_envs=20)
+    objective = model.objective(base=_true_reward(env), transition_coef=-1.0)
+    first = learner.optimize(model, objective, seed=0)
+    second = learner.optimize(model, objective, warm_start=first, seed=1)
+    assert second.agent is first.agent and second.agent.num_timesteps == 100
+    actions = second.act(model.start_states(4, np.random.default_rng(0)), 0, np.random.default_rng(0))
+    assert actions.shape == (4, 6) and np.abs(actions).max() <= 1
+
+
+@pytest.mark.heavy
+def test_sac_in_the_learned_model_improves_the_true_return():
+    """Paid the true reward in a model of 20 random episodes, 8,000 SAC steps beat the random
+    policy's true return (about −280) and the untrained agent's mean action."""
+    env = small_env(20_000)
+    model = fitted(env, hidden=(200, 200, 200), steps=1500)
+    objective = model.objective(base=_true_reward(env))
+    trained = SAC(steps=8000, n_envs=50).optimize(model, objective, seed=0)
+    untrained = SAC(steps=1, n_envs=1).optimize(model, objective, seed=0)
+    values = {name: evaluate(env, policy, np.random.default_rng(0), episodes=2).value
+              for name, policy in [("trained", trained), ("untrained", untrained),
+                                   ("random", UniformRandomPolicy(env.action_space))]}
+    assert values["trained"] > values["random"] + 200 and values["trained"] > values["untrained"], values
+
+
+class ExpertCheetah(HalfCheetah):
+    """Small datasets, two evaluation episodes, and the committed expert as ``pi-star`` (the
+    score's 100) for the tests."""
+
+    evaluation_episodes = 2
+
+    def __init__(self):
+        super().__init__(dataset_steps=2000)
+
+    def optimal_policy(self) -> Policy:
+        actor = behaviour_actor("expert")
+
+        class Expert(Policy):
+            def act(self, obs, t, rng):
+                return actor.act(np.asarray(obs), rng)
+
+        return Expert()
+
+
+def test_a_short_trial_is_reproducible_given_the_seed():
+    config = {"env": "halfcheetah", "dataset": "random", "strategy": "oprl-uniform", "budget": 2,
+              "batch_size": 1, "seed": 0, "learner_params": {"steps": 200, "warm_steps": 100, "n_envs": 20}}
+    plugins = {"environment": ExpertCheetah,
+               "model": functools.partial(GAUSSIAN, hidden=(32, 32), steps=50, refit_steps=5)}
+    first = pbrl_bench.run_trial(config, plugins=plugins)
+    again = pbrl_bench.run_trial(config, plugins=plugins)
+    other = pbrl_bench.run_trial({**config, "seed": 1}, plugins=plugins)
+    assert first["n_prefs"].tolist() == [0, 1, 2]
+    np.testing.assert_array_equal(first["value"], again["value"])
+    assert not np.array_equal(first["value"], other["value"])
+
+
+def test_a_family_without_box_observations_is_refused_in_one_line():
+    config = {"env": "halfcheetah", "dataset": "random", "strategy": "oprl-uniform", "budget": 1, "seed": 0,
+              "transition_model": "counts"}
+    with pytest.raises(PbrlBenchError) as info:
+        pbrl_bench.run_trial(config, plugins={"environment": ExpertCheetah})
+    message = str(info.value)
+    assert "transition_model 'counts' supports Discrete observations, not Box" in message
+    assert "models for it: gaussian" in message and "\n" not in message

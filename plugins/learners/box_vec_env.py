@@ -40,7 +40,8 @@ class BoxModelVecEnv(ModelVecEnv):
 
     def step_async(self, actions: np.ndarray) -> None:
         space = self.model.action_space
-        self._actions = np.clip(np.asarray(actions, np.float32).reshape(self._actions.shape), space.low, space.high)
+        actions = np.asarray(actions, np.float32).reshape(self._actions.shape)
+        self._actions = np.clip(actions, space.low, space.high)
 
     def step_wait(self):
         nxt, ended = self.model.step(self._state, self._actions, self._rng)
@@ -50,7 +51,8 @@ class BoxModelVecEnv(ModelVecEnv):
         done = ended | truncated
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         for i in np.flatnonzero(done):
-            infos[i] = {"terminal_observation": nxt[i].astype(np.float32), "TimeLimit.truncated": bool(truncated[i])}
+            infos[i] = {"terminal_observation": nxt[i].astype(np.float32),
+                        "TimeLimit.truncated": bool(truncated[i])}
         if done.any():
             self._state = self._state.copy()
             self._state[done] = self.model.branch_states(int(done.sum()), self._rng)

@@ -73,6 +73,6 @@ class GaussianEnsembleModel(BoxModel):
         return nxt.astype(np.asarray(obs).dtype), np.zeros(len(obs), bool)
 
     def simulate(self, policy: Policy, n: int, rng: np.random.Generator) -> Trajectories:
-        """``n`` rollouts of ``policy`` in ``T_hat`` from the data's start observations (source ``"simulated"``)."""
+        """``n`` rollouts of ``policy`` in ``T_hat`` from the data's start observations (``"simulated"``)."""
         return rollout(self.start_states, lambda o, a, alive, rng: self.step(o, a, rng), policy, n,
                        self.horizon, rng, "simulated")

@@ -3,7 +3,8 @@
 ``counts``, ``linear`` and ``mlp`` fit :class:`~pbrl_bench_plugins.models.tabular_model.TabularModel`
 (Discrete observations); ``factored`` fits a
 :class:`~pbrl_bench_plugins.models.factored_model.FactoredEnsembleModel` (MultiDiscrete observations);
-``gaussian`` fits a :class:`~pbrl_bench_plugins.models.gaussian_model.GaussianEnsembleModel` (Box observations and actions).
+``gaussian`` fits a :class:`~pbrl_bench_plugins.models.gaussian_model.GaussianEnsembleModel`
+(Box observations and actions).
 """
 
 from pbrl_bench import hookimpl

@@ -31,7 +31,7 @@ class SB3SAC(PolicyLearner):
 
     supported_models = (BoxModel,)
 
-    def __init__(self, steps: int = 20_000, warm_steps: int = 2_000, rollout_length: int = 5, n_envs: int = 100,
+    def __init__(self, steps: int = 10_000, warm_steps: int = 1_000, rollout_length: int = 5, n_envs: int = 100,
                  **sac_kwargs: Any):
         self.steps, self.warm_steps, self.rollout_length, self.n_envs = steps, warm_steps, rollout_length, n_envs
         self.sac_kwargs = {"buffer_size": 50_000, "gradient_steps": -1, **sac_kwargs}

@@ -81,3 +81,11 @@ def test_a_first_fit_is_cached_and_a_refit_continues_from_the_previous(env, tmp_
     np.testing.assert_array_equal(first.u_T(obs, actions), again.u_T(obs, actions))
     refit = family.fit(data, model_spec(env), seed=1, previous=first)  # zero steps: the previous model
     np.testing.assert_array_equal(first.u_T(obs, actions), refit.u_T(obs, actions))
+
+
+def test_fit_keys_tell_apart_float_data_that_rounds_alike(env):
+    from pbrl_bench import fit_key
+
+    data = episodes(env, "random", 0)
+    nudged = pbrl_bench.Trajectories(data.observations + 0.25, data.actions, data.lengths, data.source)
+    assert fit_key("k", {}, data) != fit_key("k", {}, nudged)

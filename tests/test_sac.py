@@ -89,7 +89,7 @@ class ExpertCheetah(HalfCheetah):
 
 def test_a_short_trial_is_reproducible_given_the_seed():
     config = {"env": "halfcheetah", "dataset": "random", "strategy": "oprl-uniform", "budget": 2,
-              "batch_size": 1, "seed": 0, "learner_params": {"steps": 200, "warm_steps": 100, "n_envs": 20}}
+              "batch_size": 1, "seed": 0, "learner_params": {"steps": 200, "warm_steps": 200, "n_envs": 20}}
     plugins = {"environment": ExpertCheetah,
                "model": functools.partial(GAUSSIAN, hidden=(32, 32), steps=50, refit_steps=5)}
     first = pbrl_bench.run_trial(config, plugins=plugins)

@@ -22,7 +22,8 @@ class SB3SAC(PolicyLearner):
     """SAC (stable-baselines3, CPU, one torch thread) in a Box learned model.
 
     steps: transitions (= gradient steps) of a fresh training run.
-    warm_steps: transitions when continuing from a ``warm_start`` policy.
+    warm_steps: transitions when continuing from a ``warm_start`` policy (SB3's ``learning_starts``,
+        100 transitions, are collected again first, since the buffer is emptied).
     rollout_length: MOPO's horizon ``k`` of the branched rollouts.
     n_envs: rollouts stepped side by side.
     sac_kwargs: passed to ``stable_baselines3.SAC``; defaults: a 50,000-transition buffer (a few

@@ -83,9 +83,9 @@ def test_a_first_fit_is_cached_and_a_refit_continues_from_the_previous(env, tmp_
     np.testing.assert_array_equal(first.u_T(obs, actions), refit.u_T(obs, actions))
 
 
-def test_fit_keys_tell_apart_float_data_that_rounds_alike(env):
-    from pbrl_bench import fit_key
+def test_fit_keys_tell_apart_float_data_that_rounds_alike():
+    from pbrl_bench import Trajectories, fit_key
 
-    data = episodes(env, "random", 0)
-    nudged = pbrl_bench.Trajectories(data.observations + 0.25, data.actions, data.lengths, data.source)
-    assert fit_key("k", {}, data) != fit_key("k", {}, nudged)
+    actions, lengths = np.zeros((2, 3, 6)), np.full(2, 3)
+    quarter, half = (Trajectories(np.full((2, 4, 17), v), actions, lengths, "offline") for v in (0.25, 0.5))
+    assert fit_key("k", {}, quarter) != fit_key("k", {}, half)

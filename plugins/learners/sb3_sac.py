@@ -31,6 +31,7 @@ class SB3SAC(PolicyLearner):
     """
 
     supported_models = (BoxModel,)
+    policy_modules = ("stable_baselines3", "torch", "gymnasium")  # what a SAC agent pickles
 
     def __init__(self, steps: int = 10_000, warm_steps: int = 1_000, rollout_length: int = 5, n_envs: int = 100,
                  **sac_kwargs: Any):

@@ -75,8 +75,9 @@ def test_odd_names_work_in_every_command(odd_site, run_cli, tmp_path):
     built = run_cli("datasets", "build", ENV, "mix-0.5", env=env, cwd=tmp_path)
     assert built.returncode == 0, built.stderr[-2000:]
     run = run_cli("run", "--suite", NAMES["suite"], "--env", ENV, "--strategy", NAMES["strategy"],
-                  "--strategy", "oprl-uniform", "--labeller", NAMES["labeller"], "--workers", "2", env=env,
-                  cwd=tmp_path)
+                  "--strategy", "oprl-uniform", "--labeller", NAMES["labeller"], "--workers", "2",
+                  "--unsealed",  # the fixture keeps every plugin in one module, its environment's
+                  env=env, cwd=tmp_path)
     assert run.returncode == 0, run.stderr[-3000:]
     (out,) = (tmp_path / "runs").iterdir()  # the default folder, named from the suite
     assert out.name == file_name(NAMES["suite"])

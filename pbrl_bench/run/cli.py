@@ -169,9 +169,10 @@ def _run_locked(args, suite_name: str, trials, output: Path, workers: int | None
     result = run_trials(trials, output, address=args.address, workers=workers, resume=args.resume,
                         retries=retries, sealed=not args.unsealed)
     write_run_record(output, sys.argv[1:], result.wall_time_s, len(trials))
-    board = leaderboard.page(result.curves, args.epsilon)
-    (Path(output) / "leaderboard.md").write_text(board)
-    print(board)
+    if len(result.curves):  # no board when no trial finished (the failures are listed below)
+        board = leaderboard.page(result.curves, args.epsilon)
+        (Path(output) / "leaderboard.md").write_text(board)
+        print(board)
     failed = result.trials[result.trials["status"] == "failed"]
     print(
         f"{len(result.trials) - len(failed)}/{len(result.trials)} trials finished in "

@@ -26,6 +26,7 @@ from pbrl_bench.experiment.datasets import ensure_dataset
 from pbrl_bench.experiment.loop import CURVE_COLUMNS
 from pbrl_bench.run import registry
 from pbrl_bench.sealed import forkserver
+from pbrl_bench.sealed.session import SealedWorkerDied
 
 log = logging.getLogger(__name__)
 EXPERIMENT = "tune"
@@ -115,7 +116,9 @@ def _trainable(param: dict) -> None:
         run_trial(trial["config"], trial_dir=trial_dir, report=report, sealed=trial.get("sealed", True),
                   run_folder=Path(trial["store"]).parent)
     except Exception as exc:
-        if not isinstance(exc, OSError):  # a full disk or a lost mount may be gone on the retry
+        # a full disk or a lost mount may be gone on the retry, and a killed sealed worker is
+        # rerun like a killed trial process
+        if not isinstance(exc, (OSError, SealedWorkerDied)):
             trial_dir.mkdir(parents=True, exist_ok=True)
             failed.write_text(traceback.format_exc())
         raise

@@ -22,6 +22,11 @@ class RemoteTraceback(Exception):
         return str(self.args[0])
 
 
+class SealedWorkerDied(RuntimeError):
+    """The sealed worker process ended without answering (killed, out of memory): the trial is
+    retried like one whose own worker died, not recorded as failed."""
+
+
 class SealedSide:
     """A sealed worker running a strategy's :class:`~pbrl_bench.experiment.strategy_side.StrategySide`,
     seen from the trusted process through the same calls.
@@ -68,8 +73,8 @@ class SealedSide:
             try:
                 message = wire.recv(self.conn, self.modules, {"model": self.model()})
             except (EOFError, OSError):
-                raise PbrlBenchError(f"the sealed worker of strategy {self.strategy!r} ended without "
-                                     "answering") from None
+                raise SealedWorkerDied(f"the sealed worker process has died without answering (strategy "
+                                       f"{self.strategy!r})") from None
             except wire.RefusedMessage as exc:
                 raise IntegrityError(f"sealed strategy {self.strategy!r} failed integrity: it answered with "
                                      f"{exc}, which the trusted process does not unpickle") from None

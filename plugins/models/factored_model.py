@@ -40,6 +40,24 @@ class ObjectiveTerms:
         return value
 
 
+def step_objective(terms: ObjectiveTerms, featurize: Featurizer,
+                   u_T: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> Objective:
+    """The objective of ``terms`` evaluated step by step: ``fn(obs, actions, next_obs, t)`` (N,),
+    with the learned rewards on ``featurize(obs, actions, next_obs)`` and ``u_T(obs, actions)``."""
+
+    def fn(obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray, t: np.ndarray) -> np.ndarray:
+        if terms.base is not None:
+            value = np.asarray(terms.base.step(obs, actions, next_obs, t), dtype=float)
+        else:
+            assert terms.rewards is not None
+            value = terms.learned(terms.rewards.step_rewards(featurize(obs, actions, next_obs)))
+        if terms.transition_coef:
+            value = value + terms.transition_coef * u_T(obs, actions)
+        return value
+
+    return Objective(fn=fn, terms=terms)
+
+
 @dataclass(frozen=True)
 class StateGrid:
     """The enumerated states a planner works on: every combination of each factor's
@@ -107,17 +125,7 @@ class FactoredEnsembleModel(FactoredModel):
         """``R + transition_coef·u_T − lambda_R·u_R`` with R member ``member`` of ``rewards``
         (their mean when None) or the true reward ``base``; ``fn(obs, actions, next_obs, t)``."""
         terms = ObjectiveTerms(member, lambda_R, transition_coef, base, rewards)
-
-        def fn(obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray, t: np.ndarray) -> np.ndarray:
-            if base is not None:
-                value = np.asarray(base.step(obs, actions, next_obs, t), dtype=float)
-            else:
-                value = terms.learned(rewards.step_rewards(self.featurize(obs, actions, next_obs)))
-            if transition_coef:
-                value = value + transition_coef * self.u_T(obs, actions)
-            return value
-
-        return Objective(fn=fn, terms=terms)
+        return step_objective(terms, self.featurize, self.u_T)
 
     @functools.cached_property
     def _grid_model(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

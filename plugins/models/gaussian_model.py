@@ -6,7 +6,7 @@ import gymnasium as gym
 import numpy as np
 
 from pbrl_bench import BoxModel, Featurizer, Objective, Policy, RewardEnsemble, Trajectories, TrueReward, rollout
-from pbrl_bench_plugins.models.factored_model import ObjectiveTerms
+from pbrl_bench_plugins.models.factored_model import ObjectiveTerms, step_objective
 from pbrl_bench_plugins.models.gaussian import GaussianTransitionEnsemble
 
 MARGIN = 0.1
@@ -46,17 +46,7 @@ class GaussianEnsembleModel(BoxModel):
         """``R + transition_coef·u_T − lambda_R·u_R`` with R member ``member`` of ``rewards`` (their
         mean when None) on ``featurize(obs, action, next obs)``, or the true reward ``base``."""
         terms = ObjectiveTerms(member, lambda_R, transition_coef, base, rewards)
-
-        def fn(obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray, t: np.ndarray) -> np.ndarray:
-            if base is not None:
-                value = np.asarray(base.step(obs, actions, next_obs, t), dtype=float)
-            else:
-                value = terms.learned(rewards.step_rewards(self.featurize(obs, actions, next_obs)))
-            if transition_coef:
-                value = value + transition_coef * self.u_T(obs, actions)
-            return value
-
-        return Objective(fn=fn, terms=terms)
+        return step_objective(terms, self.featurize, self.u_T)
 
     def start_states(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """(n, D) draws from the data's start observations."""

@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from test_oracle import STAR, pairs_of
 
 import pbrl_bench
-from pbrl_bench import SKIP, BudgetExceededError, Labeller, PbrlBenchError, RewardEnsemble
+from pbrl_bench import SKIP, BudgetExceededError, Labeller, PbrlBenchError, PreferencePairs, RewardEnsemble
 from pbrl_bench.experiment.config import TrialConfig, file_name
 from pbrl_bench.experiment.oracle import ASK_LIMIT, Oracle
+from pbrl_bench_plugins.strategies.oprl import OPRLUniform
+from pbrl_bench_plugins.strategies.pairing import content_key
 
 
 class EveryOther(Labeller):
@@ -122,6 +125,43 @@ def test_a_strategy_never_sees_a_skip_as_an_answer():
     pbrl_bench.run_trial(dict(env="star-mdp", strategy="oprl-uniform", budget=9, batch_size=3),
                          plugins={"labeller": EveryOther, "strategy": Spy})
     assert seen == [(0, 0, 0, 0), (3, 2, 2, 1), (6, 4, 4, 2)]
+
+
+class SkipsAfterFirst(Labeller):
+    """Answers the first batch, skips every later one, and records the contents of every pair asked
+    after the first batch."""
+
+    def __init__(self):
+        self.calls = 0
+        self.later: list[frozenset[bytes]] = []
+
+    def label(self, pairs, returns, rng):
+        self.calls += 1
+        if self.calls == 1:
+            return (returns[:, 0] > returns[:, 1]).astype(float)
+        self.later += [frozenset((content_key(pairs.first, k), content_key(pairs.second, k)))
+                       for k in range(len(pairs))]
+        return np.full(len(returns), SKIP)
+
+
+def test_sim_oprl_does_not_ask_a_skipped_pair_again():
+    """On Gridworld's near-deterministic learned model the max-u_P pairs recur round after round;
+    without ``drop_skipped`` 20 later queries held 8 distinct pairs."""
+    labeller = SkipsAfterFirst()
+    pbrl_bench.run_trial(dict(env="gridworld", strategy="sim-oprl", budget=24, batch_size=4),
+                         plugins={"labeller": lambda: labeller})
+    assert len(labeller.later) == 20 and len(set(labeller.later)) == 20
+
+
+def test_oprl_uniform_redraws_a_skipped_pair():
+    """Three distinct offline trajectories, two of their three pairs skipped: every draw is the third."""
+    offline = pairs_of(3).first
+    offline.observations[:, 0] = np.arange(3)
+    skipped = PreferencePairs(offline.take(np.array([0, 2])), offline.take(np.array([1, 1])))
+    context = SimpleNamespace(offline=offline, rng=np.random.default_rng(0), skipped=[skipped])
+    pairs = OPRLUniform().select(context, 20)
+    assert all({int(pairs.first.observations[k, 0]), int(pairs.second.observations[k, 0])} == {0, 2}
+               for k in range(20))
 
 
 def test_the_reward_ensemble_refuses_a_skip_as_a_label():
@@ -320,10 +360,10 @@ def test_the_teachers_suite_runs_every_strategy_under_every_preset_with_referenc
     seeds = get_suite("teachers").seeds
     assert len(refs) == 2 * seeds and {t.labeller for t in refs} == {None}
     assert {t.labeller for t in runs} == {name for name in LABELLERS if name.startswith("teacher/")}
-    assert len(runs) == 2 * 3 * 6 * seeds and len({t.trial_id for t in trials}) == len(trials)
+    assert len(runs) == 2 * 4 * 6 * seeds and len({t.trial_id for t in trials}) == len(trials)
     single = expand(get_suite("teachers"), labeller="teacher/noisy")
     assert {t.labeller for t in single if t.kind == "elicitation"} == {"teacher/noisy"}
-    assert len(single) == 2 * seeds + 2 * 3 * seeds
+    assert len(single) == 2 * seeds + 2 * 4 * seeds
 
 
 @pytest.mark.parametrize("extra, message", [

@@ -5,18 +5,34 @@ from __future__ import annotations
 import numpy as np
 
 from pbrl_bench import ElicitationContext, ElicitationStrategy, PreferencePairs
-from pbrl_bench_plugins.strategies.pairing import most_uncertain, pair_up, with_uncertainty
+from pbrl_bench_plugins.strategies.pairing import (
+    most_uncertain,
+    pair_up,
+    skipped_pairs,
+    was_skipped,
+    with_uncertainty,
+)
 
 
 class OPRLUniform(ElicitationStrategy):
-    """Two distinct offline trajectories drawn uniformly at random per query."""
+    """Two distinct offline trajectories drawn uniformly at random per query; a pair the
+    labeller skipped before is drawn again (at most ``redraws`` times)."""
 
     online = False
+    redraws = 100
 
     def select(self, context: ElicitationContext, n_pairs: int) -> PreferencePairs:
         n = len(context.offline)
-        index = np.stack([context.rng.choice(n, size=2, replace=False) for _ in range(n_pairs)])
-        return pair_up(context.offline, index)
+        skipped = skipped_pairs(context)
+        index = []
+        for _ in range(n_pairs):
+            pair = context.rng.choice(n, size=2, replace=False)
+            for _ in range(self.redraws):
+                if not was_skipped(skipped, context.offline, *pair):
+                    break
+                pair = context.rng.choice(n, size=2, replace=False)
+            index.append(pair)
+        return pair_up(context.offline, np.stack(index))
 
 
 class OPRLUncertainty(ElicitationStrategy):

@@ -1,11 +1,12 @@
 name: teachers
-description: Robustness to imperfect teachers - the offline strategies on Gridworld and Star MDP under B-Pref's six teacher presets, 4 seeds.
-seeds: 4
+description: Robustness to imperfect teachers - the four strategies on Gridworld and Star MDP under B-Pref's six teacher presets, 6 seeds.
+seeds: 6
 learner: tabular-dp
 strategies:
   - sim-oprl
   - oprl-uncertainty
   - oprl-uniform
+  - pbop
 labellers:
   - teacher/oracle
   - teacher/noisy

@@ -138,6 +138,8 @@ def test_a_good_suite_loads(tmp_path: Path):
 
 
 def test_list_json_names_every_first_party_plugin(capsys):
+    from pbrl_bench.experiment.suite import expand, get_suite
+
     assert cli.main(["list", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
     for row in rows:
@@ -149,6 +151,9 @@ def test_list_json_names_every_first_party_plugin(capsys):
     assert all(row["version"] == "0.1.0" for row in mine)
     online = {row["name"] for row in mine if row["kind"] == "strategy" and row["online"]}
     assert online == {"pbop"}
+    trials = {row["name"]: row["trials"] for row in mine if row["kind"] == "suite"}
+    assert trials["smoke"] == len(expand(get_suite("smoke"))) > 0
+    assert all(("trials" in row) == (row["kind"] == "suite") for row in rows)
 
 
 def test_list_kind_filter_and_table(capsys, monkeypatch):
@@ -173,4 +178,72 @@ def test_the_labeller_override_reaches_every_trial():
     from pbrl_bench.experiment.suite import expand, get_suite
 
     trials = expand(get_suite("smoke"), labeller="deterministic", seeds=1)
-    assert trials and {t.labeller for t in trials} == {"deterministic"}
+    assert trials and {t.labeller for t in trials if t.kind == "elicitation"} == {"deterministic"}
+    assert {t.labeller for t in trials if t.kind == "references"} == {None}  # references ask nothing
+
+
+# ------------------------------------------------------------------ include
+
+
+def write_suites(tmp_path: Path, **texts: str) -> dict[str, Path]:
+    paths = {}
+    for name, text in texts.items():
+        paths[name] = tmp_path / f"{name}.yaml"
+        paths[name].write_text(text)
+    return paths
+
+
+def test_an_included_suite_keeps_its_seeds_and_takes_overrides(tmp_path: Path):
+    from pbrl_bench.experiment.suite import expand
+
+    paths = write_suites(tmp_path, mine=GOOD.replace("seeds: 1", "seeds: 3"),
+                         more=GOOD.replace("budget: 4", "budget: 6"))
+    path = tmp_path / "both.yaml"
+    path.write_text(f"name: both\nseeds: 1\ninclude:\n  - {paths['mine']}\n"
+                    f"  - {{suite: {paths['more']}, seeds: 2, labellers: [deterministic, teacher/noisy]}}\n")
+    suite = load_suite(path)
+    trials = expand(suite)
+    mine = [t for t in trials if t.kind == "elicitation" and t.budget == 4]
+    more = [t for t in trials if t.kind == "elicitation" and t.budget == 6]
+    assert sorted(t.seed for t in mine) == [0, 1, 2] and {t.labeller for t in mine} == {None}
+    assert sorted((t.labeller, t.seed) for t in more) == [
+        ("deterministic", 0), ("deterministic", 1), ("teacher/noisy", 0), ("teacher/noisy", 1)]
+    # the references of star-mdp/paper do not depend on the budget or the labeller: once per seed
+    assert sorted(t.seed for t in trials if t.kind == "references") == [0, 1, 2]
+    assert len({t.trial_id for t in trials}) == len(trials)
+    assert len(expand(suite, seeds=1)) == 1 + 1 + 2
+
+
+def test_the_paper_suite_is_the_union_of_its_parts():
+    from pbrl_bench.experiment.suite import expand, get_suite
+
+    parts = [expand(get_suite(name)) for name in ("paper-tabular", "paper-sepsis", "paper-minigrid",
+                                                 "ablations", "sweeps")]
+    union = {t.trial_id for part in parts for t in part}
+    paper = expand(get_suite("paper"))
+    assert [t.trial_id for t in paper] == list(dict.fromkeys(t.trial_id for t in paper))
+    assert {t.trial_id for t in paper} == union
+    assert len(paper) < sum(map(len, parts))  # Star MDP's references are shared by three parts
+
+
+@pytest.mark.parametrize("include, message", [
+    ("[nowhere]", "unknown suite 'nowhere'"),
+    ("[{budget: 3}]", "expected a suite name"),
+    ("[{suite: smoke, budgett: 3}]", "unknown field 'budgett'"),
+    ("[{suite: smoke, seeds: 0}]", "seeds must be a positive integer"),
+    ("smoke", "include: expected a list"),
+])
+def test_a_bad_include_is_one_line(tmp_path: Path, include, message):
+    path = tmp_path / "bad.yaml"
+    path.write_text(f"name: bad\ninclude: {include}\n")
+    with pytest.raises(SuiteError) as info:
+        load_suite(path)
+    assert message in str(info.value) and str(path) in str(info.value) and "\n" not in str(info.value)
+
+
+def test_a_suite_that_includes_itself_is_refused(tmp_path: Path):
+    a, b = tmp_path / "a.yaml", tmp_path / "b.yaml"
+    a.write_text(f"name: a\ninclude: [{b}]\n")
+    b.write_text(f"name: b\ninclude: [{a}]\n")
+    with pytest.raises(SuiteError, match="includes itself"):
+        load_suite(a)

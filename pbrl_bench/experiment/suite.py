@@ -17,7 +17,20 @@ A suite file::
 
 Each experiment yields one trial per (strategy, labeller, seed) plus one
 ``references`` trial per seed. ``labellers`` (instead of ``labeller``) runs every
-strategy under each of them; the references then take the ``labeller`` default.
+strategy under each of them. An experiment may set its own ``seeds``.
+
+A suite may ``include`` other suites, by name, or as a mapping with overrides that
+apply to each of the included suite's experiments::
+
+    include:
+      - paper-tabular
+      - {suite: paper-sepsis, labellers: [bradley-terry], seeds: 3}
+
+Its own top-level fields apply to its own ``experiments`` only (it may have none).
+References do not depend on the budget, batch size, evaluation schedule, labeller or
+strategy, so they are written without them (``references_config``): the references of
+(env, dataset, settings, seed) are one trial however many experiments share them, and
+identical trials of two included suites run once.
 """
 
 from __future__ import annotations
@@ -37,8 +50,10 @@ from pbrl_bench.run import registry
 
 _TRIAL_FIELDS = {f.name for f in dataclasses.fields(TrialConfig)} - {"seed", "strategy", "kind"}
 _LISTS = ("strategies", "labellers")
-_SUITE_FIELDS = {"name", "description", "seeds", "experiments", *_LISTS} | _TRIAL_FIELDS
-_EXPERIMENT_FIELDS = _TRIAL_FIELDS | set(_LISTS)
+_SUITE_FIELDS = {"name", "description", "seeds", "experiments", "include", *_LISTS} | _TRIAL_FIELDS
+_EXPERIMENT_FIELDS = _TRIAL_FIELDS | set(_LISTS) | {"seeds"}
+_NOT_TRIAL = (*_LISTS, "seeds")
+"""Experiment fields that are not TrialConfig fields."""
 MAX_SEEDS = 1000
 """Most seeds a suite (or ``--seeds``) may ask for."""
 MAX_DEPTH = 20
@@ -81,8 +96,9 @@ def _check_depth(path: Path, text: str) -> None:
             depth -= 1
 
 
-def load_suite(path: Path) -> Suite:
-    """Parse and validate one suite file; errors name the file and the field."""
+def load_suite(path: Path, including: tuple[Path, ...] = ()) -> Suite:
+    """Parse and validate one suite file, with the suites it includes; errors name the file and
+    the field. ``including``: the files whose ``include`` led here (to refuse a cycle)."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -98,47 +114,98 @@ def load_suite(path: Path) -> Suite:
     except OSError as exc:
         raise SuiteError(f"{path}: cannot read ({exc.strerror or exc})") from None
     _check_fields(path, "top level", data, _SUITE_FIELDS)
-    for key in ("name", "experiments"):
-        if key not in data:
-            raise _fail(path, key, "missing required field")
+    if "name" not in data:
+        raise _fail(path, "name", "missing required field")
+    if "experiments" not in data and "include" not in data:
+        raise _fail(path, "experiments", "missing required field (or include)")
     for key in ("name", "description"):
         if key in data and (not isinstance(data[key], str) or not data[key].strip() and key == "name"):
             raise _fail(path, key, f"expected a non-empty string, got {type(data[key]).__name__}")
-    try:
-        seeds = check_positive_int("seeds", data.get("seeds", 1), MAX_SEEDS)
-    except PbrlBenchError as exc:
-        raise _fail(path, "seeds", str(exc)) from None
+    seeds = _seeds(path, "seeds", data.get("seeds", 1))
     shared = {k: v for k, v in data.items() if k in _TRIAL_FIELDS or k in _LISTS}
-    if not isinstance(data["experiments"], list) or not data["experiments"]:
+    own = data.get("experiments", [])
+    if not isinstance(own, list) or "experiments" in data and not own:
         raise _fail(path, "experiments", "expected a non-empty list of experiments")
-    experiments = []
-    for i, raw in enumerate(data["experiments"]):
-        where = f"experiments[{i}]"
-        _check_fields(path, where, raw, _EXPERIMENT_FIELDS)
-        experiment = {**shared, **raw}
-        for key in ("env", "budget", "strategies"):
-            if key not in experiment:
-                raise _fail(path, f"{where}.{key}", "missing required field")
-        for key, kind in zip(_LISTS, ("strategy", "labeller")):
-            names = experiment.get(key, [kind])
-            if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
-                raise _fail(path, f"{where}.{key}", f"expected a non-empty list of {kind} names")
-        if "labellers" in experiment and experiment.get("labeller") is not None:
-            raise _fail(path, where, "set labeller or labellers, not both")
-        try:
-            TrialConfig(strategy="check", seed=0, **{k: v for k, v in experiment.items() if k not in _LISTS})
-        except (PbrlBenchError, TypeError) as exc:
-            raise _fail(path, where, str(exc)) from None
-        experiments.append(experiment)
+    experiments = [_experiment(path, f"experiments[{i}]", {**shared, **raw}, raw)
+                   for i, raw in enumerate(own)]
+    for i, entry in enumerate(_list_of(path, "include", data.get("include", []))):
+        experiments += _included(path, f"include[{i}]", entry, (*including, path.resolve()))
     return Suite(data["name"], data.get("description", ""), seeds, tuple(experiments), path)
+
+
+def _seeds(path: Path, where: str, value: Any) -> int:
+    try:
+        return check_positive_int("seeds", value, MAX_SEEDS)
+    except PbrlBenchError as exc:
+        raise _fail(path, where, str(exc)) from None
+
+
+def _list_of(path: Path, where: str, value: Any) -> list[Any]:
+    if not isinstance(value, list):
+        raise _fail(path, where, f"expected a list, got {type(value).__name__}")
+    return value
+
+
+def _experiment(path: Path, where: str, experiment: dict[str, Any], raw: Any) -> dict[str, Any]:
+    """One experiment (the suite's shared fields merged in), checked."""
+    _check_fields(path, where, raw, _EXPERIMENT_FIELDS)
+    for key in ("env", "budget", "strategies"):
+        if key not in experiment:
+            raise _fail(path, f"{where}.{key}", "missing required field")
+    for key, kind in zip(_LISTS, ("strategy", "labeller")):
+        names = experiment.get(key, [kind])
+        if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
+            raise _fail(path, f"{where}.{key}", f"expected a non-empty list of {kind} names")
+    if "labellers" in experiment and experiment.get("labeller") is not None:
+        raise _fail(path, where, "set labeller or labellers, not both")
+    if "seeds" in experiment:
+        experiment["seeds"] = _seeds(path, f"{where}.seeds", experiment["seeds"])
+    try:
+        TrialConfig(strategy="check", seed=0, **{k: v for k, v in experiment.items() if k not in _NOT_TRIAL})
+    except (PbrlBenchError, TypeError) as exc:
+        raise _fail(path, where, str(exc)) from None
+    return experiment
+
+
+def _included(path: Path, where: str, entry: Any, including: tuple[Path, ...]) -> list[dict[str, Any]]:
+    """The experiments of one ``include`` entry (a suite name, or ``{suite: name, **overrides}``),
+    each with the overrides and the included suite's seeds (unless overridden)."""
+    overrides = dict(entry) if isinstance(entry, dict) else {"suite": entry}
+    name = overrides.pop("suite", None)
+    if not isinstance(name, str):
+        raise _fail(path, where, "expected a suite name, or a mapping with 'suite: NAME' and overrides")
+    _check_fields(path, where, overrides, _EXPERIMENT_FIELDS)
+    try:
+        file = _suite_path(name)
+    except UnknownNameError as exc:
+        raise _fail(path, where, str(exc)) from None
+    if file.resolve() in including:
+        chain = ", ".join(p.name for p in including)
+        raise _fail(path, where, f"suite {name!r} includes itself (through {chain})")
+    included = load_suite(file, including)
+    experiments = []
+    for i, experiment in enumerate(included.experiments):
+        merged = {"seeds": included.seeds, **experiment}
+        if "labeller" in overrides:
+            merged.pop("labellers", None)
+        if "labellers" in overrides:
+            merged.pop("labeller", None)
+        merged.update(overrides)
+        experiments.append(_experiment(path, f"{where} ({name} experiment {i})", merged, overrides))
+    return experiments
+
+
+def _suite_path(name: str) -> Path:
+    """The file of the installed suite ``name``, or ``name`` itself when it is a YAML path."""
+    if name.endswith((".yaml", ".yml")) and name not in registry.registry()["suite"]:
+        return Path(name)
+    return Path(registry.get("suite", name).factory)
 
 
 def get_suite(name: str) -> Suite:
     """The installed suite ``name`` (from the ``pbrl_bench_suites`` hook), or the suite file at
     path ``name`` when it ends in ``.yaml`` or ``.yml``."""
-    if name.endswith((".yaml", ".yml")) and name not in registry.registry()["suite"]:
-        return load_suite(Path(name))
-    return load_suite(registry.get("suite", name).factory)
+    return load_suite(_suite_path(name))
 
 
 def expand(
@@ -176,7 +243,7 @@ def expand(
     for experiment in suite.experiments:
         if envs and experiment["env"] not in envs:
             continue
-        fields = {k: v for k, v in experiment.items() if k not in _LISTS}
+        fields = {k: v for k, v in experiment.items() if k not in _NOT_TRIAL}
         if budget is not None:
             fields["budget"] = budget
         labellers: list[str | None] = [fields.get("labeller")]
@@ -190,16 +257,24 @@ def expand(
         names = strategies or experiment["strategies"]
         for name in names:
             _check_params("strategy", name, fields.get("strategy_params") or {})
-        n_seeds = seeds or suite.seeds
-        references = {**fields, "strategy_params": {}}  # a strategy's parameters do not change them
-        trials.extend(
-            TrialConfig(strategy="references", kind="references", seed=seed, **references)
-            for seed in range(n_seeds)
-        )
+        n_seeds = seeds or experiment.get("seeds", suite.seeds)
+        trials.extend(references_config(fields, seed) for seed in range(n_seeds))
         trials.extend(TrialConfig(strategy=name, seed=seed, **{**fields, "labeller": teacher})
                       for name in names for teacher in labellers for seed in range(n_seeds))
     unique = {t.trial_id: t for t in reversed(trials)}  # experiments sharing (env, dataset) share references
     return [t for t in trials if unique.get(t.trial_id) is t]
+
+
+REFERENCES_IGNORE: dict[str, Any] = {
+    "budget": 0, "labeller": None, "batch_size": None, "eval_every": 1, "eval_pairs": None, "count_skips": None,
+    "strategy_params": {}, "labeller_params": {},
+}
+"""Trial fields the references trial does not read, and the values it is written with."""
+
+
+def references_config(fields: dict[str, Any], seed: int) -> TrialConfig:
+    """The references trial of an experiment's ``fields`` (TrialConfig fields) and ``seed``."""
+    return TrialConfig(strategy="references", kind="references", seed=seed, **{**fields, **REFERENCES_IGNORE})
 
 
 def _check_names(fields: dict[str, Any]) -> None:

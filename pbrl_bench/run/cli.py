@@ -66,6 +66,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--retries", help="restarts of a trial whose worker died (default 2)")
     p.add_argument("--force", action="store_true",
                    help="run even when the trials' estimated memory exceeds what this machine has available")
+    p.add_argument("--dry-run", action="store_true",
+                   help="print the plan (trials per environment and strategy, estimated wall time); run nothing")
+    p.add_argument("--history", action="append", type=Path,
+                   help="a run folder whose trial times the --dry-run estimate uses (repeatable; "
+                        "default: the folders under runs/ and --output)")
     p.add_argument("--unsealed", action="store_true",
                    help="run strategies in the trial's process, for debugging (default: sealed workers)")
 
@@ -95,6 +100,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--budgets", default="", help="comma-separated N_p for the score-at-budget columns")
     p.add_argument("--out", type=Path, help="write OUT.md, OUT.csv and OUT-*.png (e.g. leaderboards/NAME)")
     p.add_argument("--reference-labeller", help="rank strategies against this labeller's order (robustness)")
+    p.add_argument("--suite", help="only the trials of this suite (e.g. one part of a 'paper' run folder)")
+    p.add_argument("--claims", type=Path,
+                   help="a claims file (leaderboards/paper-claims.yaml): write the scoreboard of the paper's "
+                        "claims, each with a verdict, instead of the leaderboard")
     return parser
 
 
@@ -110,6 +119,10 @@ def _list(args) -> int:
                                    "version": info.version}
             if kind == "strategy":
                 row["online"] = bool(getattr(info.factory, "online", False))
+            if kind == "suite":
+                from pbrl_bench.experiment.suite import expand, get_suite
+
+                row["trials"] = len(expand(get_suite(name)))
             rows.append(row)
     if args.json:
         print(json.dumps(rows, indent=2))
@@ -117,10 +130,11 @@ def _list(args) -> int:
     from rich.console import Console
     from rich.table import Table
 
-    table = Table("kind", "name", "distribution", "version", "online")
+    table = Table("kind", "name", "distribution", "version", "online", "trials")
     for row in rows:
         online = "" if "online" not in row else ("yes" if row["online"] else "no")
-        table.add_row(row["kind"], row["name"], row["distribution"], row["version"], online)
+        table.add_row(row["kind"], row["name"], row["distribution"], row["version"], online,
+                      str(row.get("trials", "")))
     Console().print(table)
     return 0
 
@@ -139,6 +153,13 @@ def _run(args) -> int:
     trials = suite.expand(chosen, envs=args.env, strategies=args.strategy, seeds=seeds, budget=budget,
                           labeller=args.labeller)
     output = args.output or Path("runs") / file_name(chosen.name)
+    if args.dry_run:
+        from pbrl_bench.run.plan import describe, plan
+
+        folders = args.history or sorted({p.parent for p in Path("runs").glob("*/trials.csv")} | {output})
+        print(f"suite {chosen.name}: {len(trials)} trials into {output}")
+        print(describe(plan(trials, workers or os.cpu_count() or 1, folders)))
+        return 0
     if not (args.force or args.address or os.environ.get("RAY_ADDRESS")):  # a cluster: its nodes' memory
         check_memory(trials, workers)
     prepare_datasets(trials)  # a dataset an environment cannot build is bad input: before any folder exists
@@ -157,7 +178,7 @@ def _run(args) -> int:
 def _run_locked(args, suite_name: str, trials, output: Path, workers: int | None, retries: int) -> int:
     """``run`` once ``output`` is this process's alone."""
     from pbrl_bench.report import leaderboard
-    from pbrl_bench.run.runner import finished_trials, run_trials, write_run_record
+    from pbrl_bench.run.runner import finished_trials, provenance, run_trials, write_run_record
 
     if args.resume:
         missing = {t.trial_id for t in trials} - finished_trials(output)
@@ -166,9 +187,10 @@ def _run_locked(args, suite_name: str, trials, output: Path, workers: int | None
             return 0
         print(f"resuming {output}: {len(missing)} of {len(trials)} trials to run")
     log.info("suite %s: %d trials into %s", suite_name, len(trials), output)
+    source = provenance()
     result = run_trials(trials, output, address=args.address, workers=workers, resume=args.resume,
                         retries=retries, sealed=not args.unsealed)
-    write_run_record(output, sys.argv[1:], result.wall_time_s, len(trials))
+    write_run_record(output, sys.argv[1:], result.wall_time_s, len(trials), source)
     if len(result.curves):  # no board when no trial finished (the failures are listed below)
         board = leaderboard.page(result.curves, args.epsilon)
         (Path(output) / "leaderboard.md").write_text(board)
@@ -254,7 +276,7 @@ def _datasets(args) -> int:
 def _leaderboard(args) -> int:
     import pandas as pd
 
-    from pbrl_bench.report import leaderboard
+    from pbrl_bench.report import leaderboard, scoreboard
     from pbrl_bench.run.runner import EXPERIMENT, FINISHED, finished_trials
 
     frames, records, notes = [], [], []
@@ -280,6 +302,14 @@ def _leaderboard(args) -> int:
     except ValueError:
         raise PbrlBenchError(f"--budgets must be comma-separated integers, got {args.budgets!r}") from None
     curves = pd.concat(frames, ignore_index=True)
+    if args.suite or args.claims:  # matched to suites by id: the ids the current code gives them
+        curves["trial_id"] = curves["trial_id"].replace(_current_ids(args.dirs))
+    if args.suite:
+        curves = scoreboard.of_trials(curves, _suite_trials(args.suite))
+        if curves.empty:
+            raise PbrlBenchError(f"no curves of suite {args.suite!r} in {', '.join(map(str, args.dirs))}")
+    if args.claims:
+        return _scoreboard(args, curves, records, notes)
     board = leaderboard.page(curves, args.epsilon, budgets, args.reference_labeller)
     print(board)
     if args.out:
@@ -288,19 +318,7 @@ def _leaderboard(args) -> int:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         pngs = (plot_curves(curves, args.out) + plot_sweeps(curves, args.out, args.epsilon)
                 + plot_robustness(curves, args.out, args.epsilon))
-        header = [f"# {args.out.name}", "", "Produced by:", ""]
-        for record in records:
-            header.append(
-                f"- `{record['command']}` at commit `{record['commit']}`, "
-                f"{record['trials']} trials, wall time {record['wall_time_s']:.0f} s"
-            )
-        header.append(
-            f"- `pbrl-bench leaderboard {' '.join(map(str, args.dirs))} --epsilon {args.epsilon:g}"
-            + (f" --budgets {args.budgets}" if budgets else "")
-            + (f" --reference-labeller {args.reference_labeller}" if args.reference_labeller else "")
-            + f" --out {args.out}`"
-        )
-        header += notes
+        header = _produced_by(args, records, notes)
         plots = [f"![{p.stem}]({p.name})" for p in pngs]
         args.out.with_suffix(".md").write_text("\n".join([*header, "", board, *plots, ""]))
         leaderboard.summary(curves, args.epsilon, budgets).to_csv(args.out.with_suffix(".csv"), index=False)
@@ -309,6 +327,66 @@ def _leaderboard(args) -> int:
         robust = leaderboard.robustness(curves, args.epsilon)
         if not robust.empty:
             robust.to_csv(args.out.with_name(f"{args.out.name}-robustness.csv"), index=False)
+    return 0
+
+
+def _produced_by(args, records: list[dict[str, Any]], notes: list[str]) -> list[str]:
+    """The header of a written board: the runs behind it and the command that wrote it."""
+    header = [f"# {args.out.name}", "", "Produced by:", ""]
+    for record in records:
+        header.append(f"- `{record['command']}` at commit `{record['commit']}`, "
+                      f"{record['trials']} trials, wall time {record['wall_time_s']:.0f} s")
+    header.append(
+        f"- `pbrl-bench leaderboard {' '.join(map(str, args.dirs))} --epsilon {args.epsilon:g}"
+        + (f" --budgets {args.budgets}" if args.budgets else "")
+        + (f" --reference-labeller {args.reference_labeller}" if args.reference_labeller else "")
+        + (f" --suite {args.suite}" if args.suite else "")
+        + (f" --claims {args.claims}" if args.claims else "")
+        + f" --out {args.out}`"
+    )
+    return header + notes
+
+
+def _current_ids(folders: list[Path]) -> dict[str, str]:
+    """Finished trials' ids in ``folders`` -> the id their config has at the current code (a field
+    added since they ran takes its default, which changes the hash); configs it cannot read keep theirs."""
+    import yaml
+
+    from pbrl_bench.experiment.config import TrialConfig
+    from pbrl_bench.run.runner import FINISHED
+
+    ids = {}
+    for path in (p for folder in folders for p in (folder / FINISHED).glob("*/config.yaml")):
+        try:
+            ids[path.parent.name] = TrialConfig.from_dict(yaml.safe_load(path.read_text())).trial_id
+        except (PbrlBenchError, TypeError, yaml.YAMLError):
+            continue
+    return ids
+
+
+def _suite_trials(name: str) -> set[str]:
+    from pbrl_bench.experiment.suite import expand, get_suite
+
+    return {t.trial_id for t in expand(get_suite(name))}
+
+
+def _scoreboard(args, curves, records: list[dict[str, Any]], notes: list[str]) -> int:
+    """``leaderboard --claims``: the paper's claims beside ours, printed, and with ``--out``
+    written to ``OUT.md`` and ``OUT.csv``."""
+    from pbrl_bench.report import scoreboard
+
+    board = scoreboard.scoreboard(curves, scoreboard.load_claims(args.claims), args.epsilon, _suite_trials)
+    table = scoreboard.to_markdown(board)
+    print(table)
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        intro = ["", "Each claim of the paper beside ours. A comparison holds when the 95% bootstrap CI of its "
+                 "per-seed difference excludes 0 in the paper's direction (`N_p` to ε counts a seed that never "
+                 "reached the target as its budget); a claim is *reproduced* when all its comparisons hold, "
+                 "*partly* when some do, *not* when none does. Every number below comes from the run folders "
+                 "named above; the paper's from the claims file.", ""]
+        args.out.with_suffix(".md").write_text("\n".join([*_produced_by(args, records, notes), *intro, table]))
+        board.to_csv(args.out.with_suffix(".csv"), index=False)
     return 0
 
 

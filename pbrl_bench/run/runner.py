@@ -18,7 +18,14 @@ from typing import Any
 import pandas as pd
 import ray
 from ray import tune
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.config import TrialConfig
@@ -255,11 +262,13 @@ def provenance() -> dict[str, str]:
     return {"commit": commit + ("-dirty" if dirty else "")}
 
 
-def write_run_record(output: Path, command: list[str], wall_time_s: float, n_trials: int) -> None:
-    """``run.json``: the command, commit, wall time and trial count of a run folder."""
+def write_run_record(output: Path, command: list[str], wall_time_s: float, n_trials: int,
+                     source: dict[str, str] | None = None) -> None:
+    """``run.json``: the command, commit (``source``: :func:`provenance` taken when the run
+    started; the checkout may have moved on by its end), wall time and trial count of a run folder."""
     record = {
         "command": " ".join(["pbrl-bench", *command]),
-        **provenance(),
+        **(source or provenance()),
         "wall_time_s": round(wall_time_s, 1),
         "trials": n_trials,
         "finished_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
@@ -315,8 +324,8 @@ class _ProgressCallback(tune.Callback):
               **info: Any) -> None:
         self.progress = Progress(
             TextColumn("[bold]trials"), BarColumn(), MofNCompleteColumn(),
-            TextColumn("{task.fields[failed]} failed"), TimeElapsedColumn(),
-            TextColumn("{task.fields[last]}"),
+            TextColumn("{task.fields[failed]} failed"), TimeElapsedColumn(), TextColumn("ETA"),
+            TimeRemainingColumn(), TextColumn("{task.fields[last]}"),
         )
         self.task = self.progress.add_task("trials", total=self.total, failed=0, last="")
         self.progress.start()

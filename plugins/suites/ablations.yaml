@@ -1,6 +1,6 @@
 name: ablations
-description: Paper Fig. 2 - Star MDP, Sim-OPRL and its three ablations beside OPRL and PbOP, 6 seeds.
-seeds: 6
+description: Paper Fig. 2 - Star MDP, Sim-OPRL and its three ablations beside OPRL and PbOP, 20 seeds.
+seeds: 20
 labeller: bradley-terry
 learner: tabular-dp
 strategies:

@@ -1,7 +1,9 @@
 name: paper-tabular
-description: Paper protocol (Table 2) on Star MDP and Gridworld - 6 seeds, batches of 4.
-seeds: 6
-labeller: bradley-terry
+description: Paper protocol (Table 2) on Star MDP and Gridworld - 20 seeds, batches of 4, under bradley-terry and deterministic.
+seeds: 20
+labellers:
+  - bradley-terry
+  - deterministic
 learner: tabular-dp
 strategies:
   - oprl-uniform

@@ -1,0 +1,124 @@
+"""The plan of a run (``run --dry-run``): its trials per environment and strategy, and an estimated
+wall time for a number of workers, from the per-trial times of earlier runs.
+
+A trial's time is estimated from the finished trials of earlier run folders (their ``trials.csv``
+and each trial's ``config.yaml``), else from the committed figures in ``trial_times.csv``
+(written by ``benchmarks/trial_times.py --figures``). The first match wins:
+(env, dataset, strategy), then (env, strategy). An elicitation trial's time is scaled by
+its budget over the median budget of the matched trials (rounds cost about the same), and a
+references trial's time is not scaled. The wall time is the time at which the last trial ends
+when the trials start in the run's order, each on the first free worker (Tune's order on a
+local Ray with one CPU per trial).
+"""
+
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from pbrl_bench.experiment.config import TrialConfig
+
+FIGURES = Path(__file__).with_name("trial_times.csv")
+"""Committed per-trial times: env, dataset, strategy, budget (median), time_s (mean), trials, run."""
+KEYS = (("env", "dataset", "strategy"), ("env", "strategy"))
+
+
+def recorded_times(folders: list[Path]) -> pd.DataFrame:
+    """Finished trials of ``folders``: one row per trial (env, dataset, strategy, budget, time_s)."""
+    rows = []
+    for folder in folders:
+        table = Path(folder) / "trials.csv"
+        if not table.is_file():
+            continue
+        trials = pd.read_csv(table)
+        for trial in trials[(trials["status"] == "finished") & trials["time_s"].notna()].itertuples():
+            config = Path(folder) / "finished" / str(trial.trial_id) / "config.yaml"
+            budget = yaml.safe_load(config.read_text()).get("budget") if config.is_file() else None
+            rows.append({"env": trial.env, "dataset": str(trial.dataset), "strategy": trial.strategy,
+                         "budget": float(budget) if budget else np.nan, "time_s": float(trial.time_s)})
+    return pd.DataFrame(rows, columns=["env", "dataset", "strategy", "budget", "time_s"])
+
+
+def committed_figures() -> pd.DataFrame:
+    """The committed figures, as rows of (env, dataset, strategy, budget, time_s)."""
+    figures = pd.read_csv(FIGURES, comment="#", dtype={"dataset": str})
+    return figures[["env", "dataset", "strategy", "budget", "time_s"]]
+
+
+def _estimate(trial: TrialConfig, times: pd.DataFrame) -> float:
+    """Seconds ``trial`` is expected to take by ``times`` (NaN when nothing matches)."""
+    for keys in KEYS:
+        match = times
+        for key in keys:
+            match = match[match[key] == getattr(trial, key)]
+        if len(match):
+            seconds = float(match["time_s"].mean())
+            budget = float(match["budget"].median())
+            if trial.kind == "elicitation" and budget > 0:
+                seconds *= trial.budget / budget
+            return seconds
+    return float("nan")
+
+
+@dataclass(frozen=True)
+class Plan:
+    """trials: one row per trial (env, dataset, strategy, seconds, source); wall_time_s: the
+    estimated wall time of the known trials on ``workers``."""
+
+    trials: pd.DataFrame
+    workers: int
+    wall_time_s: float
+
+
+def plan(trials: list[TrialConfig], workers: int, folders: list[Path]) -> Plan:
+    """Estimate each trial from ``folders``' records, else the committed figures."""
+    sources = (("earlier runs", recorded_times(folders)), ("committed figures", committed_figures()))
+    rows = []
+    for trial in trials:
+        seconds, source = float("nan"), "unknown"
+        for name, times in sources:
+            seconds = _estimate(trial, times)
+            if np.isfinite(seconds):
+                source = name
+                break
+        rows.append({"env": trial.env, "dataset": trial.dataset, "strategy": trial.strategy,
+                     "seconds": seconds, "source": source})
+    frame = pd.DataFrame(rows, columns=["env", "dataset", "strategy", "seconds", "source"])
+    return Plan(frame, workers, makespan(frame["seconds"].dropna().tolist(), workers))
+
+
+def makespan(seconds: list[float], workers: int) -> float:
+    """When the last of ``seconds`` (in start order) ends, each started on the first free worker."""
+    free = [0.0] * workers
+    end = 0.0
+    for duration in seconds:
+        start = heapq.heappop(free)
+        end = max(end, start + duration)
+        heapq.heappush(free, start + duration)
+    return end
+
+
+def describe(result: Plan) -> str:
+    """The plan as a markdown table and a closing line with the estimate."""
+    frame = result.trials
+    table = (frame.groupby(["env", "strategy"], sort=False)
+             .agg(trials=("seconds", "size"), mean_s=("seconds", "mean"), total_s=("seconds", "sum"))
+             .reset_index())
+    lines = ["| env | strategy | trials | estimated s per trial | trial-seconds |", "|---|---|---|---|---|"]
+    for row in table.itertuples(index=False):
+        each = "?" if np.isnan(row.mean_s) else f"{row.mean_s:.0f}"
+        lines.append(f"| {row.env} | {row.strategy} | {row.trials} | {each} | {row.total_s:.0f} |")
+    counts = frame["source"].value_counts()
+    named = {"earlier runs": "from earlier runs", "committed figures": "from committed figures",
+             "unknown": "of unknown time"}
+    sources = ", ".join(f"{counts[name]} {text}" for name, text in named.items() if name in counts)
+    lines += ["", f"{len(frame)} trials ({sources}); estimated wall time with {result.workers} "
+              f"worker{'s' if result.workers != 1 else ''}: {result.wall_time_s / 3600:.2f} h "
+              f"({result.wall_time_s:.0f} s)" + (", not counting the trials of unknown time"
+                                                 if "unknown" in counts else "")]
+    return "\n".join(lines)

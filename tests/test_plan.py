@@ -1,0 +1,67 @@
+"""``run --dry-run``: the plan of a suite and its estimated wall time."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+
+from pbrl_bench.experiment.config import TrialConfig
+from pbrl_bench.run import cli
+from pbrl_bench.run.plan import committed_figures, makespan, plan
+
+
+def test_makespan_starts_each_trial_on_the_first_free_worker():
+    assert makespan([], 2) == 0
+    assert makespan([3, 1, 1, 1], 2) == 3  # 3 | 1+1+1
+    assert makespan([1, 1, 1, 3], 2) == 4  # the long one starts last
+    assert makespan([5, 5, 5], 1) == 15 and makespan([5, 5, 5], 3) == 5
+
+
+def fake_run(folder: Path, rows: list[tuple[str, str, int, float]]) -> Path:
+    """A run folder with finished trials (env, strategy, budget, seconds) of dataset ``paper``."""
+    records = []
+    for k, (env, strategy, budget, seconds) in enumerate(rows):
+        trial_id = f"{env}_{strategy}_{k}"
+        (folder / "finished" / trial_id).mkdir(parents=True)
+        (folder / "finished" / trial_id / "config.yaml").write_text(yaml.safe_dump({"budget": budget}))
+        records.append({"trial_id": trial_id, "env": env, "dataset": "paper", "strategy": strategy, "seed": k,
+                        "status": "finished", "error": "", "time_s": seconds, "path": ""})
+    records.append({**records[-1], "trial_id": "broken", "status": "failed", "time_s": 1e6})
+    pd.DataFrame(records).to_csv(folder / "trials.csv", index=False)
+    return folder
+
+
+def test_a_trial_is_estimated_from_earlier_runs_scaled_by_its_budget(tmp_path: Path):
+    folder = fake_run(tmp_path, [("star-mdp", "sim-oprl", 40, 10.0), ("star-mdp", "sim-oprl", 40, 20.0),
+                                 ("star-mdp", "references", 40, 4.0)])
+    trials = [TrialConfig(env="star-mdp", strategy="sim-oprl", budget=80, seed=0),
+              TrialConfig(env="star-mdp", strategy="references", kind="references", budget=0, seed=0),
+              TrialConfig(env="star-mdp", strategy="sim-oprl", budget=40, seed=1, dataset="size-5"),
+              TrialConfig(env="star-mdp", strategy="no-such-thing", budget=40, seed=0)]
+    result = plan(trials, 2, [folder])
+    assert result.trials["seconds"].tolist()[:3] == [30.0, 4.0, 15.0]  # 15 s at 40, doubled; not scaled
+    assert result.trials["source"].tolist()[:3] == ["earlier runs"] * 3  # the third by (env, strategy)
+    assert result.trials.loc[3, "source"] in ("committed figures", "unknown")
+    known = result.trials["seconds"].dropna().tolist()
+    assert result.wall_time_s == pytest.approx(makespan(known, 2)) and result.wall_time_s >= 30.0
+
+
+def test_the_committed_figures_cover_the_paper_suites_first_experiments():
+    figures = committed_figures()
+    for env in ("star-mdp", "gridworld", "sepsis", "minigrid-fourrooms"):
+        assert {"references", "sim-oprl", "oprl-uniform"} <= set(figures.loc[figures["env"] == env, "strategy"])
+    assert (figures["time_s"] > 0).all()
+
+
+def test_dry_run_prints_the_plan_and_runs_nothing(capsys, tmp_path: Path):
+    output = tmp_path / "out"
+    assert cli.main(["run", "--suite", "smoke", "--dry-run", "--workers", "2", "--output", str(output),
+                     "--history", str(tmp_path / "none")]) == 0
+    text = capsys.readouterr().out
+    assert "suite smoke: 32 trials" in text and "| star-mdp | sim-oprl | 2 |" in text
+    assert "estimated wall time with 2 workers" in text and "from committed figures" in text
+    assert "| star-mdp | sim-oprl/no-optimism | 2 | ? | 0 |" in text and "of unknown time" in text
+    assert not output.exists()

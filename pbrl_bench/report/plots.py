@@ -37,7 +37,8 @@ def plot_curves(curves: pd.DataFrame, path: Path, title: str = "") -> list[Path]
     """One PNG per (env, dataset) at ``path`` with the suffix ``-<env>-<dataset>.png``.
 
     Online strategies are drawn dashed; reference rows are horizontal lines. Strategies run
-    under several labellers get one panel per labeller (a strategy keeps its colour).
+    under several labellers or settings get one panel per (labeller, setting), with the
+    references of that setting (a strategy keeps its colour).
     Returns the written paths.
     """
     import matplotlib
@@ -49,33 +50,37 @@ def plot_curves(curves: pd.DataFrame, path: Path, title: str = "") -> list[Path]
     curves = with_settings(curves)
     for (env, dataset), group in curves.groupby(["env", "dataset"], sort=True):
         runs = group[~group["strategy"].isin(REFERENCE_ROWS)]
-        labellers = sorted(runs["labeller"].unique()) if runs["labeller"].nunique() > 1 else [None]
-        cols = min(3, len(labellers))
-        rows = -(-len(labellers) // cols)
-        size = (6.4, 4.2) if len(labellers) == 1 else (4.6 * cols, 3.6 * rows)
+        pairs = sorted(set(zip(runs["labeller"], runs["setting"])))
+        panels: list[tuple[str, str] | None] = [None] if len(pairs) == 1 else list(pairs)
+        cols = min(3, len(panels))
+        rows = -(-len(panels) // cols)
+        size = (6.4, 4.2) if len(panels) == 1 else (4.6 * cols, 3.6 * rows)
         fig, axes = plt.subplots(rows, cols, figsize=size, dpi=120, squeeze=False, sharey=True)
-        lines = sorted(set(zip(runs["strategy"], runs["setting"])))
-        colours = {line: f"C{i % 10}" for i, line in enumerate(lines)}
+        colours = {name: f"C{i % 10}" for i, name in enumerate(sorted(set(runs["strategy"])))}
         refs = group[group["strategy"].isin(REFERENCE_ROWS)]
-        for ax, labeller in zip(axes.flat, labellers):
-            shown = runs if labeller is None else runs[runs["labeller"] == labeller]
-            for (strategy, online, setting), curve in shown.groupby(["strategy", "online", "setting"], sort=True):
+        for ax, panel in zip(axes.flat, panels):
+            shown, shown_refs = runs, refs
+            if panel is not None:
+                shown = runs[(runs["labeller"] == panel[0]) & (runs["setting"] == panel[1])]
+                shown_refs = refs[refs["setting"] == panel[1]]
+            for (strategy, online), curve in shown.groupby(["strategy", "online"], sort=True):
                 stats = _band(curve)
-                label = (f"{strategy} (online)" if online else strategy) + (f" [{setting}]" if setting else "")
-                colour = colours[(strategy, setting)]
-                ax.plot(stats["n_prefs"], stats["mean"], "--" if online else "-", label=label, color=colour)
+                colour = colours[strategy]
+                ax.plot(stats["n_prefs"], stats["mean"], "--" if online else "-",
+                        label=f"{strategy} (online)" if online else strategy, color=colour)
                 ax.fill_between(
                     stats["n_prefs"], stats["mean"] - stats["half"], stats["mean"] + stats["half"],
                     color=colour, alpha=0.2, linewidth=0,
                 )
-            for strategy, ref in refs.groupby("strategy"):
+            for strategy, ref in shown_refs.groupby("strategy"):
                 color, style = _REFERENCE_STYLE[strategy]
                 ax.axhline(ref["score"].mean(), color=color, linestyle=style, linewidth=1.2, label=strategy)
             ax.set_xlabel("preferences queried $N_p$")
-            ax.set_title(title or f"{env} — dataset {dataset}" if labeller is None else f"{env}: {labeller}",
-                         fontsize=None if labeller is None else 10)
+            ax.set_title(title or f"{env} — dataset {dataset}" if panel is None else
+                         f"{env}: {panel[0]}" + (f"\n{panel[1]}" if panel[1] else ""),
+                         fontsize=None if panel is None else 9)
             ax.grid(alpha=0.3)
-        for ax in axes.flat[len(labellers):]:
+        for ax in axes.flat[len(panels):]:
             ax.set_visible(False)
         for ax in axes[:, 0]:
             ax.set_ylabel("normalised return (0 = random, 100 = $\\pi^*$)")

@@ -178,8 +178,7 @@ def test_the_labeller_override_reaches_every_trial():
     from pbrl_bench.experiment.suite import expand, get_suite
 
     trials = expand(get_suite("smoke"), labeller="deterministic", seeds=1)
-    assert trials and {t.labeller for t in trials if t.kind == "elicitation"} == {"deterministic"}
-    assert {t.labeller for t in trials if t.kind == "references"} == {None}  # references ask nothing
+    assert trials and {t.labeller for t in trials} == {"deterministic"}
 
 
 # ------------------------------------------------------------------ include
@@ -215,15 +214,16 @@ def test_an_included_suite_keeps_its_seeds_and_takes_overrides(tmp_path: Path):
 
 
 def test_the_paper_suite_is_the_union_of_its_parts():
-    from pbrl_bench.experiment.suite import expand, get_suite
+    from pbrl_bench.experiment.suite import _references_key, expand, get_suite
+
+    def keys(trials):  # references that compute the same count once
+        return {_references_key(t) if t.kind == "references" else t.trial_id for t in trials}
 
     parts = [expand(get_suite(name)) for name in ("paper-tabular", "paper-sepsis", "paper-minigrid",
                                                  "ablations", "sweeps")]
-    union = {t.trial_id for part in parts for t in part}
     paper = expand(get_suite("paper"))
-    assert [t.trial_id for t in paper] == list(dict.fromkeys(t.trial_id for t in paper))
-    assert {t.trial_id for t in paper} == union
-    assert len(paper) < sum(map(len, parts))  # Star MDP's references are shared by three parts
+    assert keys(paper) == set().union(*map(keys, parts)) and len(keys(paper)) == len(paper)
+    assert len(paper) == sum(map(len, parts)) - 20  # ablations' 20 Star MDP references are paper-tabular's
 
 
 @pytest.mark.parametrize("include, message", [

@@ -343,7 +343,7 @@ def test_a_teacher_name_with_a_slash_runs_a_trial(tmp_path):
 def test_the_cli_labeller_override_takes_a_teacher():
     from pbrl_bench.experiment.suite import expand, get_suite
 
-    trials = [t for t in expand(get_suite("smoke"), labeller="teacher/myopic", seeds=1) if t.kind == "elicitation"]
+    trials = expand(get_suite("smoke"), labeller="teacher/myopic", seeds=1)
     assert trials and {t.labeller for t in trials} == {"teacher/myopic"}
     assert all(file_name("teacher/myopic") in t.trial_id for t in trials)
 

@@ -287,3 +287,14 @@ def test_an_absorbing_table_model_loops_on_its_terminal_states_and_charges_them_
     ends = policy_value(model.as_mdp(penalty), np.ones((4, 3, 1)))
     absorbs = policy_value(absorbing.as_mdp(penalty), np.ones((4, 3, 1)))
     assert ends == pytest.approx(0.0) and absorbs == pytest.approx(-3.0)
+
+
+def test_a_fit_on_pairs_without_a_step_keeps_the_members():
+    """The oracle may cut both trajectories of every pair at their first step (model rollouts the
+    true dynamics reject at once, as Sim-OPRL without rollout pessimism produced on Star MDP): the
+    labels then say nothing and the members stay as they were (this fit raised a ValueError)."""
+    rewards = RewardEnsemble(4, kind="mlp", seed=0)
+    feats, full = np.eye(4)[None, :2].repeat(3, axis=0), np.ones((3, 2), bool)
+    before = rewards.returns(feats, full)
+    rewards.fit(feats, ~full, feats, ~full, np.ones(3), np.random.default_rng(0))
+    assert np.array_equal(rewards.returns(feats, full), before)

@@ -38,7 +38,7 @@ def test_a_trial_is_estimated_from_earlier_runs_scaled_by_its_budget(tmp_path: P
     folder = fake_run(tmp_path, [("star-mdp", "sim-oprl", 40, 10.0), ("star-mdp", "sim-oprl", 40, 20.0),
                                  ("star-mdp", "references", 40, 4.0)])
     trials = [TrialConfig(env="star-mdp", strategy="sim-oprl", budget=80, seed=0),
-              TrialConfig(env="star-mdp", strategy="references", kind="references", budget=0, seed=0),
+              TrialConfig(env="star-mdp", strategy="references", kind="references", budget=40, seed=0),
               TrialConfig(env="star-mdp", strategy="sim-oprl", budget=40, seed=1, dataset="size-5"),
               TrialConfig(env="star-mdp", strategy="no-such-thing", budget=40, seed=0)]
     result = plan(trials, 2, [folder])

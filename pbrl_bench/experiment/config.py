@@ -100,8 +100,7 @@ class TrialConfig:
             _check_type(name, getattr(self, name), (str, type(None)), "a name (a string) or left out")
         for name in ("budget", "eval_every", "eval_pairs", "batch_size"):  # digit strings become ints
             if name in ("budget", "eval_every") or getattr(self, name) is not None:
-                minimum = 0 if name == "budget" and self.kind == "references" else 1  # references ask nothing
-                object.__setattr__(self, name, check_positive_int(name, getattr(self, name), minimum=minimum))
+                object.__setattr__(self, name, check_positive_int(name, getattr(self, name)))
         if self.eval_pairs is not None and self.eval_every != 1:
             raise PbrlBenchError("set eval_every (rounds) or eval_pairs (queries), not both")
         if self.termination is not None and self.termination not in TERMINATIONS:

@@ -27,15 +27,16 @@ apply to each of the included suite's experiments::
       - {suite: paper-sepsis, labellers: [bradley-terry], seeds: 3}
 
 Its own top-level fields apply to its own ``experiments`` only (it may have none).
-References do not depend on the budget, batch size, evaluation schedule, labeller or
-strategy, so they are written without them (``references_config``): the references of
-(env, dataset, settings, seed) are one trial however many experiments share them, and
-identical trials of two included suites run once.
+Identical trials of two included suites run once. So do references that differ only in
+fields they do not read (budget, batch size, evaluation schedule, skip rule, labeller,
+strategy parameters: ``REFERENCES_IGNORE``): the references of (env, dataset, settings,
+seed) are one trial, the first experiment's, however many experiments share them.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -258,23 +259,31 @@ def expand(
         for name in names:
             _check_params("strategy", name, fields.get("strategy_params") or {})
         n_seeds = seeds or experiment.get("seeds", suite.seeds)
-        trials.extend(references_config(fields, seed) for seed in range(n_seeds))
+        references = {**fields, "strategy_params": {}}  # a strategy's parameters do not change them
+        trials.extend(
+            TrialConfig(strategy="references", kind="references", seed=seed, **references)
+            for seed in range(n_seeds)
+        )
         trials.extend(TrialConfig(strategy=name, seed=seed, **{**fields, "labeller": teacher})
                       for name in names for teacher in labellers for seed in range(n_seeds))
-    unique = {t.trial_id: t for t in reversed(trials)}  # experiments sharing (env, dataset) share references
-    return [t for t in trials if unique.get(t.trial_id) is t]
+    kept, seen = [], set()
+    for trial in trials:  # the first of identical trials, and of references that compute the same
+        key = _references_key(trial) if trial.kind == "references" else trial.trial_id
+        if key not in seen:
+            seen.add(key)
+            kept.append(trial)
+    return kept
 
 
 REFERENCES_IGNORE: dict[str, Any] = {
     "budget": 0, "labeller": None, "batch_size": None, "eval_every": 1, "eval_pairs": None, "count_skips": None,
     "strategy_params": {}, "labeller_params": {},
 }
-"""Trial fields the references trial does not read, and the values it is written with."""
+"""Trial fields a references trial does not read: two that differ only in these compute the same."""
 
 
-def references_config(fields: dict[str, Any], seed: int) -> TrialConfig:
-    """The references trial of an experiment's ``fields`` (TrialConfig fields) and ``seed``."""
-    return TrialConfig(strategy="references", kind="references", seed=seed, **{**fields, **REFERENCES_IGNORE})
+def _references_key(trial: TrialConfig) -> str:
+    return json.dumps({**trial.to_dict(), **REFERENCES_IGNORE}, sort_keys=True)
 
 
 def _check_names(fields: dict[str, Any]) -> None:

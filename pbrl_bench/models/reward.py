@@ -126,7 +126,9 @@ class RewardEnsemble:
         """first, second: (N, H, F) step features; masks (N, H); labels (N,) in [0, 1]: 1 = first
         preferred, 0.5 equal (no NaN: skipped queries are left out).
 
-        Warm refits expect the preferences of the previous fit as the leading rows.
+        Warm refits expect the preferences of the previous fit as the leading rows. When no
+        trajectory has a step (the oracle cut every one at its first step), the labels say
+        nothing about any reward and the members stay as they are.
         """
         if not np.isfinite(labels).all():
             raise ValueError("labels must be numbers in [0, 1]; skipped queries (NaN) must be left out "
@@ -134,7 +136,7 @@ class RewardEnsemble:
         self.n_fits += 1
         n = len(labels)
         weights_np = self._prepare((first, first_mask, second, second_mask, labels), rng)
-        if n == 0:
+        if n == 0 or not (first_mask.any() or second_mask.any()):
             return self
         weights = torch.from_numpy(weights_np)
         # Evaluate the members once per distinct step feature and sum into returns:

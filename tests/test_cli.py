@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from pbrl_bench import SuiteError
@@ -247,3 +248,25 @@ def test_a_suite_that_includes_itself_is_refused(tmp_path: Path):
     b.write_text(f"name: b\ninclude: [{a}]\n")
     with pytest.raises(SuiteError, match="includes itself"):
         load_suite(a)
+
+
+def test_a_resumed_run_keeps_the_record_of_the_run_before_it(tmp_path: Path, capsys):
+    from pbrl_bench.run.runner import write_run_record
+
+    write_run_record(tmp_path, ["run", "--suite", "smoke"], 100.0, 4, {"commit": "aaa"})
+    write_run_record(tmp_path, ["run", "--suite", "smoke", "--resume"], 5.0, 4, {"commit": "bbb"}, resumed=True)
+    write_run_record(tmp_path, ["run", "--suite", "smoke", "--resume"], 1.0, 4, {"commit": "ccc"}, resumed=True)
+    record = json.loads((tmp_path / "run.json").read_text())
+    assert record["commit"] == "ccc" and [r["commit"] for r in record["earlier"]] == ["aaa", "bbb"]
+    row = dict(env="star-mdp", dataset="paper", labeller="l", learner="x", lambda_T=1.0, lambda_R=0.1,
+               reward_model="mlp", termination="end", seed=0, online=False, value=0.0, stderr=0.0)
+    pd.DataFrame([{**row, "strategy": "random", "n_prefs": 0, "score": 0.0, "trial_id": "r"},
+                  {**row, "strategy": "s", "n_prefs": 0, "score": 0.0, "trial_id": "s"},
+                  {**row, "strategy": "s", "n_prefs": 4, "score": 90.0, "trial_id": "s"}]).to_csv(
+        tmp_path / "curves.csv", index=False)
+    assert cli.main(["leaderboard", str(tmp_path), "--out", str(tmp_path / "board")]) == 0
+    header = (tmp_path / "board.md").read_text().split("## ")[0]
+    commits = [line.split("commit `")[1][:3] for line in header.splitlines() if "commit `" in line]
+    assert commits == ["aaa", "bbb", "ccc"]
+    write_run_record(tmp_path, ["run", "--suite", "smoke"], 2.0, 4, {"commit": "ddd"})  # a fresh run: no history
+    assert "earlier" not in json.loads((tmp_path / "run.json").read_text())

@@ -190,7 +190,7 @@ def _run_locked(args, suite_name: str, trials, output: Path, workers: int | None
     source = provenance()
     result = run_trials(trials, output, address=args.address, workers=workers, resume=args.resume,
                         retries=retries, sealed=not args.unsealed)
-    write_run_record(output, sys.argv[1:], result.wall_time_s, len(trials), source)
+    write_run_record(output, sys.argv[1:], result.wall_time_s, len(trials), source, resumed=args.resume)
     if len(result.curves):  # no board when no trial finished (the failures are listed below)
         board = leaderboard.page(result.curves, args.epsilon)
         (Path(output) / "leaderboard.md").write_text(board)
@@ -333,7 +333,7 @@ def _leaderboard(args) -> int:
 def _produced_by(args, records: list[dict[str, Any]], notes: list[str]) -> list[str]:
     """The header of a written board: the runs behind it and the command that wrote it."""
     header = [f"# {args.out.name}", "", "Produced by:", ""]
-    for record in records:
+    for record in (r for last in records for r in [*last.get("earlier", []), last]):
         header.append(f"- `{record['command']}` at commit `{record['commit']}`, "
                       f"{record['trials']} trials, wall time {record['wall_time_s']:.0f} s")
     header.append(

@@ -263,17 +263,27 @@ def provenance() -> dict[str, str]:
 
 
 def write_run_record(output: Path, command: list[str], wall_time_s: float, n_trials: int,
-                     source: dict[str, str] | None = None) -> None:
+                     source: dict[str, str] | None = None, resumed: bool = False) -> None:
     """``run.json``: the command, commit (``source``: :func:`provenance` taken when the run
-    started; the checkout may have moved on by its end), wall time and trial count of a run folder."""
+    started; the checkout may have moved on by its end), wall time and trial count of a run folder.
+    A resumed run keeps the records of the runs before it under ``earlier`` (oldest first)."""
+    path = Path(output) / "run.json"
+    earlier: list[dict[str, Any]] = []
+    if resumed and path.exists():
+        try:
+            previous = json.loads(path.read_text())
+            earlier = [*previous.pop("earlier", []), previous]
+        except (OSError, ValueError):  # a damaged record: this run's own is still written
+            earlier = []
     record = {
         "command": " ".join(["pbrl-bench", *command]),
         **(source or provenance()),
         "wall_time_s": round(wall_time_s, 1),
         "trials": n_trials,
         "finished_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        **({"earlier": earlier} if earlier else {}),
     }
-    (Path(output) / "run.json").write_text(json.dumps(record, indent=2) + "\n")
+    path.write_text(json.dumps(record, indent=2) + "\n")
 
 
 def finished_trials(output: Path) -> set[str]:

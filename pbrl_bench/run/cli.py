@@ -384,7 +384,8 @@ def _scoreboard(args, curves, records: list[dict[str, Any]], notes: list[str]) -
                  "per-seed difference excludes 0 in the paper's direction (`N_p` to ε counts a seed that never "
                  "reached the target as its budget); a claim is *reproduced* when all its comparisons hold, "
                  "*partly* when some do, *not* when none does. Every number below comes from the run folders "
-                 "named above; the paper's from the claims file.", ""]
+                 "named above, the paper's from the claims file. Each CI is its own 2000-draw bootstrap, so "
+                 "its ends can differ from the detailed page's by a point.", ""]
         args.out.with_suffix(".md").write_text("\n".join([*_produced_by(args, records, notes), *intro, table]))
         board.to_csv(args.out.with_suffix(".csv"), index=False)
     return 0

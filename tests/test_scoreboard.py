@@ -74,7 +74,14 @@ def test_trend_and_interior_claims():
     assert board["verdict"].tolist() == ["reproduced"] and "a d1 − d3 +10" in board.loc[0, "reason"]
     at_an_end = claim(kind="interior", strategies=["a"], datasets=["d1", "d2", "d3"])
     board = scoreboard(data, {"claims": [at_an_end]})
-    assert board["verdict"].tolist() == ["partly"] and "a lowest at the end d3" in board.loc[0, "reason"]
+    assert board["verdict"].tolist() == ["not"] and "a lowest at the end d3" in board.loc[0, "reason"]
+    reach["b"] = {"d1": [16] * 6, "d2": [12, 16, 12, 16, 12, 16], "d3": [8] * 6}  # lowest inside for b only
+    two = claim(kind="interior", strategies=["a", "b"], datasets=["d1", "d3", "d2"])
+    board = scoreboard(curves(("d1", "d2", "d3"), reach), {"claims": [two]})
+    assert board["verdict"].tolist() == ["reproduced"]
+    reach["b"]["d2"] = [4] * 6
+    board = scoreboard(curves(("d1", "d2", "d3"), reach), {"claims": [two]})
+    assert board["verdict"].tolist() == ["partly"] and "b lowest at the end d2" in board.loc[0, "reason"]
 
 
 def test_claims_of_a_suite_see_only_its_trials_and_their_references():

@@ -10,7 +10,8 @@ direction of each claim; the verdicts come from the run folders' curves only:
 - ``trend`` claims name an ordered list of ``datasets`` and ``falls``: the censored ``N_p``
   of the first dataset minus that of the last, per strategy, with its CI.
 - ``interior`` claims name an ordered list of ``datasets``: the censored ``N_p`` is lowest
-  at neither end; per strategy, both ends minus the dataset of lowest mean, with their CIs.
+  at neither end; per strategy one comparison, which holds when the dataset of lowest mean is
+  inside and both ends minus it have CIs above 0.
 
 A comparison **holds** when its CI excludes 0 in the paper's direction. The verdict of a claim
 (one per labeller present) is *reproduced* when all its comparisons hold, *partly* when some
@@ -113,6 +114,22 @@ def _cell(seeds: pd.DataFrame, measure: str, strategy: str, dataset: str) -> str
     return f"{strategy}: {mean:.1f} ± {half:.1f}"
 
 
+def _interior(seeds: pd.DataFrame, measure: str, strategy: str, datasets: list[str], means: list[float],
+              digits: int, rng: np.random.Generator) -> Comparison | None:
+    """One comparison for an ``interior`` claim on one strategy: it holds when the dataset of lowest
+    mean is at neither end and both ends are higher, each with a CI above 0."""
+    best = datasets[int(np.nanargmin(means))]
+    if best in (datasets[0], datasets[-1]):
+        return Comparison(f"{strategy} lowest at the end {best}", np.nan, np.nan, np.nan, False)
+    ends = [_difference(seeds, measure, (strategy, end), (strategy, best), 1, f"{end} − {best}", rng)
+            for end in (datasets[0], datasets[-1])]
+    if any(end is None for end in ends):
+        return None
+    both = [end for end in ends if end is not None]
+    return Comparison(f"{strategy} " + " and ".join(end.text(digits) for end in both), np.nan, np.nan, np.nan,
+                      all(end.holds for end in both))
+
+
 def _judge(claim: dict[str, Any], seeds: pd.DataFrame, rng: np.random.Generator) -> tuple[str, str, str]:
     """(ours, verdict, reason) of one claim on one labeller's per-seed rows."""
     measure = claim.get("measure", "np_to_eps")
@@ -140,13 +157,7 @@ def _judge(claim: dict[str, Any], seeds: pd.DataFrame, rng: np.random.Generator)
             elif np.isnan(means).all():
                 comparisons.append(None)
             else:
-                best = claim["datasets"][int(np.nanargmin(means))]
-                for end in (first, last):
-                    comparisons.append(
-                        Comparison(f"{strategy} lowest at the end {end}", np.nan, np.nan, np.nan, False)
-                        if end == best else
-                        _difference(seeds, measure, (strategy, end), (strategy, best), 1,
-                                    f"{strategy} {end} − {best}", rng))
+                comparisons.append(_interior(seeds, measure, strategy, claim["datasets"], means, digits, rng))
         ours = "; ".join(cells)
     if any(c is None for c in comparisons):
         return ours, "not run", "no curves for every strategy and dataset the claim needs"

@@ -1,5 +1,6 @@
 """What one HalfCheetah trial costs on this machine: the gaussian fit, one SAC call, the rest of a
-round, and each strategy's projected trial time (not a test; run it niced on a busy machine).
+round, and each strategy's projected trial time, with queries of whole 1000-step episodes and of
+``query_length``-step segments (not a test; run it niced on a busy machine).
 
     python benchmarks/halfcheetah_costs.py [--dataset medium] [--budget 30] [--batch-size 5]
 
@@ -59,16 +60,20 @@ def main() -> None:
     objective = model.objective(rewards, member=0, transition_coef=-1.0)
     sac_s, policy = seconds(lambda: learner_type(steps=TIMED_SAC_STEPS).optimize(model, objective, seed=0))
     t["fresh"], t["warm"] = (sac_s / TIMED_SAC_STEPS * n for n in (learner.steps, learner.warm_steps))
-    t["simulate"], _ = seconds(lambda: model.simulate(policy, 50, np.random.default_rng(0)))
-    gym_env = env.make_for_models()
-    t["true_rollouts"], _ = seconds(
-        lambda: rollout_gym([gym_env], policy, 50, env.horizon, np.random.default_rng(0)))
-    t["evaluation"], _ = seconds(lambda: evaluate(env, policy, np.random.default_rng(0)))
-    pairs = data.take(np.arange(2 * args.budget))
-    feats = env.features(pairs.observations[:, :-1], pairs.actions, pairs.observations[:, 1:])
+    gym_env, length = env.make_for_models(), env.query_length
+    segments = data.segments(length)
     n, labels = args.budget, np.random.default_rng(0).integers(0, 2, args.budget).astype(float)
-    t["reward_fit"], _ = seconds(lambda: rewards.fit(feats[:n], pairs.mask[:n], feats[n:], pairs.mask[n:], labels,
-                                                     np.random.default_rng(0)))
+    for suffix, horizon, pool in (("", env.horizon, data), ("_segments", length, segments)):
+        t["simulate" + suffix], _ = seconds(
+            lambda h=horizon: model.simulate(policy, 50, np.random.default_rng(0), horizon=h))
+        t["true_rollouts" + suffix], _ = seconds(
+            lambda h=horizon: rollout_gym([gym_env], policy, 50, h, np.random.default_rng(0)))
+        pairs = pool.take(np.arange(2 * n))
+        feats = env.features(pairs.observations[:, :-1], pairs.actions, pairs.observations[:, 1:])
+        fresh = RewardEnsemble(env.feature_dim, kind="mlp", scale=env.r_max, seed=0)
+        t["reward_fit" + suffix], _ = seconds(lambda f=feats, p=pairs, r=fresh: r.fit(
+            f[:n], p.mask[:n], f[n:], p.mask[n:], labels, np.random.default_rng(0)))
+    t["evaluation"], _ = seconds(lambda: evaluate(env, policy, np.random.default_rng(0)))
 
     labels_of = {
         "load": f"dataset load ({args.dataset})",
@@ -76,24 +81,30 @@ def main() -> None:
         "fit_tenth": f"gaussian fit, {len(tenth)} episodes, projected to {family.steps} steps",
         "refit": f"gaussian refit ({family.refit_steps} steps, PbOP)",
         "fresh": f"sb3-sac fresh ({learner.steps} steps)", "warm": f"sb3-sac warm ({learner.warm_steps} steps)",
-        "simulate": "simulate 50 rollouts of 1000 steps (sim-oprl)",
-        "true_rollouts": "true-env rollouts, 50 episodes (pbop)",
+        "simulate": f"simulate 50 rollouts of {env.horizon} steps (sim-oprl, episodes)",
+        "simulate_segments": f"simulate 50 rollouts of {length} steps (sim-oprl, segments)",
+        "true_rollouts": f"true-env rollouts, 50 of {env.horizon} steps (pbop, episodes)",
+        "true_rollouts_segments": f"true-env rollouts, 50 of {length} steps (pbop, segments)",
         "evaluation": f"evaluation ({env.evaluation_episodes} episodes)",
-        "reward_fit": f"reward fit ({args.budget} pairs of 1000 steps)",
+        "reward_fit": f"reward fit ({n} pairs of {env.horizon} steps)",
+        "reward_fit_segments": f"reward fit ({n} pairs of {length} steps)",
     }
     print("| piece | seconds |\n|---|---|")
     for key, label in labels_of.items():
         print(f"| {label} | {t[key]:.1f} |")
-    base = t["reward_fit"] + t["warm"] + t["evaluation"]  # a reward refit and a checkpoint
-    simulated = base + 5 * t["warm"]  # + the five candidate policies
-    round_cost = {"oprl-uniform": base, "oprl-uncertainty": base, "sim-oprl": simulated + t["simulate"],
-                  "pbop": simulated + t["true_rollouts"] + t["refit"]}
     n_rounds = -(-args.budget // args.batch_size)
-    print(f"\n| strategy | one round | trial ({args.budget} queries, {n_rounds} rounds of {args.batch_size};"
-          " the first fit cached) |\n|---|---|---|")
-    for name, cost in round_cost.items():
-        first = t["fresh"] * (6 if name in ("sim-oprl", "pbop") else 1)  # fresh final (+ candidates)
-        print(f"| {name} | {cost:.0f} | {t['load'] + first + t['evaluation'] + n_rounds * cost:.0f} |")
+    print(f"\n| strategy | queries | one round | trial ({n} queries, {n_rounds} rounds of {args.batch_size};"
+          " the first fit cached) |\n|---|---|---|---|")
+    for suffix, queries in (("", "episodes"), ("_segments", f"{length}-step segments")):
+        base = t["reward_fit" + suffix] + t["warm"] + t["evaluation"]  # a reward refit and a checkpoint
+        simulated = base + 5 * t["warm"]  # + the five candidate policies
+        round_cost = {"oprl-uniform": base, "oprl-uncertainty": base,
+                      "sim-oprl": simulated + t["simulate" + suffix],
+                      "pbop": simulated + t["true_rollouts" + suffix] + t["refit"]}
+        for name, cost in round_cost.items():
+            first = t["fresh"] * (6 if name in ("sim-oprl", "pbop") else 1)  # fresh final (+ candidates)
+            trial = t["load"] + first + t["evaluation"] + n_rounds * cost
+            print(f"| {name} | {queries} | {cost:.0f} | {trial:.0f} |")
 
 
 if __name__ == "__main__":

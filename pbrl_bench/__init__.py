@@ -30,6 +30,7 @@ _EXPORTS = {
     "pbrl_bench.api.model": ("BoxModel", "EnumerableModel", "FactoredModel", "Featurizer", "LearnedModel",
                              "ModelFamily", "ModelSpec", "SteppableModel"),
     "pbrl_bench.api.environment": ("Environment",),
+    "pbrl_bench.api.references": ("ReferenceValues",),
     "pbrl_bench.api.pictures": ("grid_svg", "html_table", "line_plot_svg", "state_chips", "steps_table",
                                  "trajectory_table"),
     "pbrl_bench.api.features": ("FeatureTable", "StepConcatenation"),
@@ -83,6 +84,7 @@ if TYPE_CHECKING:
         trajectory_table,
     )
     from pbrl_bench.api.policy import IndexedPolicy, Policy, TabularPolicy, UniformRandomPolicy
+    from pbrl_bench.api.references import ReferenceValues
     from pbrl_bench.api.strategy import ElicitationContext, ElicitationStrategy, OnlineContext
     from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
     from pbrl_bench.mdp.environment import Behaviour, TabularEnvironment, collect_episodes, register_gym

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 import pbrl_bench
-from pbrl_bench import PbrlBenchError, Policy, UniformRandomPolicy
+from pbrl_bench import PbrlBenchError, UniformRandomPolicy
 from pbrl_bench.experiment.datasets import episodes_to_trajectories
 from pbrl_bench.experiment.evaluation import evaluate
 from pbrl_bench.experiment.loop import _true_reward, model_spec
 from pbrl_bench.testing import toy
-from pbrl_bench_plugins.environments.halfcheetah.environment import HalfCheetah, behaviour_actor
+from pbrl_bench_plugins.environments.halfcheetah.environment import HalfCheetah
 
 SAC = pbrl_bench.learners()["sb3-sac"]
 GAUSSIAN = pbrl_bench.model_families()["gaussian"]
@@ -68,29 +68,19 @@ def test_sac_in_the_learned_model_improves_the_true_return():
     assert values["trained"] > values["random"] + 150, values
 
 
-class ExpertCheetah(HalfCheetah):
-    """Small datasets, two evaluation episodes, and the committed expert as ``pi-star`` (the
-    score's 100) for the tests."""
+class SmallCheetah(HalfCheetah):
+    """Small datasets and two evaluation episodes for the tests (the score is D4RL's)."""
 
     evaluation_episodes = 2
 
     def __init__(self):
         super().__init__(dataset_steps=2000)
 
-    def optimal_policy(self) -> Policy:
-        actor = behaviour_actor("expert")
-
-        class Expert(Policy):
-            def act(self, obs, t, rng):
-                return actor.act(np.asarray(obs), rng)
-
-        return Expert()
-
 
 def test_a_short_trial_is_reproducible_given_the_seed():
     config = {"env": "halfcheetah", "dataset": "random", "strategy": "oprl-uniform", "budget": 2,
               "batch_size": 1, "seed": 0, "learner_params": {"steps": 200, "warm_steps": 200, "n_envs": 20}}
-    plugins = {"environment": ExpertCheetah,
+    plugins = {"environment": SmallCheetah,
                "model": functools.partial(GAUSSIAN, hidden=(32, 32), steps=50, refit_steps=5)}
     first = pbrl_bench.run_trial(config, plugins=plugins)
     again = pbrl_bench.run_trial(config, plugins=plugins)
@@ -104,7 +94,7 @@ def test_a_family_without_box_observations_is_refused_in_one_line():
     config = {"env": "halfcheetah", "dataset": "random", "strategy": "oprl-uniform", "budget": 1, "seed": 0,
               "transition_model": "counts"}
     with pytest.raises(PbrlBenchError) as info:
-        pbrl_bench.run_trial(config, plugins={"environment": ExpertCheetah})
+        pbrl_bench.run_trial(config, plugins={"environment": SmallCheetah})
     message = str(info.value)
     assert "transition_model 'counts' supports Discrete observations, not Box" in message
     assert "models for it: gaussian" in message and "\n" not in message

@@ -13,6 +13,7 @@ from pbrl_bench.api.features import FeatureTable
 from pbrl_bench.api.model import Featurizer
 from pbrl_bench.api.pictures import trajectory_table
 from pbrl_bench.api.policy import Policy
+from pbrl_bench.api.references import ReferenceValues
 from pbrl_bench.mdp.tabular import TabularMDP
 
 
@@ -42,6 +43,11 @@ class Environment(ABC):
             ``observation_space`` is then that key's space.
         time_dependent_reward: ``reward`` takes the decision index ``t`` of each step.
         evaluation_episodes: Monte-Carlo episodes per evaluation (envs without ``tabular_mdp``).
+        query_length: decisions per queried trajectory; ``None`` (the default): whole episodes.
+            When set, offline strategies choose among the offline episodes cut into consecutive
+            segments of this length, and simulated and true-environment rollouts for queries
+            (``ElicitationContext.simulate``, ``OnlineContext.rollout``) run this many decisions
+            from the start states (docs/algorithms.md, "Segment queries").
         trial_memory_mb: peak resident memory of one trial's worker process, in MiB
             (``benchmarks/trial_memory.py`` measures it); ``run``'s resource guard counts it once
             per concurrent trial. ``None``: the guard counts
@@ -58,6 +64,7 @@ class Environment(ABC):
     observation_key: ClassVar[str | None] = None
     time_dependent_reward: ClassVar[bool] = False
     evaluation_episodes: ClassVar[int] = 1000
+    query_length: ClassVar[int | None] = None
     trial_memory_mb: ClassVar[int | None] = None
 
     @property
@@ -140,6 +147,12 @@ class Environment(ABC):
 
     def optimal_policy(self) -> Policy | None:
         """``pi-star`` of an environment without ``tabular_mdp`` (tabular ones get exact DP)."""
+        return None
+
+    def reference_returns(self) -> ReferenceValues | None:
+        """Fixed returns of score 0 and 100 (e.g. D4RL's random and expert references), used
+        instead of evaluating the uniform and optimal policies; ``None`` (the default): evaluate
+        them (exact DP, or ``optimal_policy()`` by Monte Carlo)."""
         return None
 
     def make_for_models(self) -> gym.Env:

@@ -53,7 +53,9 @@ class LearnedModel(Protocol):
     objective(...): ``R + transition_coef·u_T − lambda_R·u_R``, where R is member
         ``member`` of ``rewards`` (their mean when None) or the true reward
         ``base`` (reference rows), in the form the model's learners use.
-    simulate(policy, n, rng): ``n`` rollouts in ``T_hat`` (source ``"simulated"``).
+    simulate(policy, n, rng, horizon): ``n`` rollouts in ``T_hat`` from its start states, of at
+        most ``horizon`` decisions (default ``None``: the model's ``horizon``; a query length
+        when shorter), source ``"simulated"``.
     """
 
     horizon: int
@@ -69,7 +71,8 @@ class LearnedModel(Protocol):
         base: TrueReward | None = None,
     ) -> Objective: ...
 
-    def simulate(self, policy: Policy, n: int, rng: np.random.Generator) -> Trajectories: ...
+    def simulate(self, policy: Policy, n: int, rng: np.random.Generator,
+                 horizon: int | None = None) -> Trajectories: ...
 
 
 @runtime_checkable

@@ -35,6 +35,9 @@ class ElicitationContext:
     rng: the strategy's own generator.
     absorbing: whether an episode's end state is absorbing to the horizon (``termination:
         absorb``); predicted returns then count it on every remaining decision.
+    query_length: decisions per queried trajectory (``Environment.query_length``); ``None``:
+        whole episodes. When set, ``offline`` holds the episodes cut into consecutive segments
+        of this length, and ``simulate`` and ``OnlineContext.rollout`` run this many decisions.
     n_queries: queries counted against the budget so far (``N_p``; skipped ones included when
         the trial's ``count_skips`` is true).
     n_labels: answers the reward ensemble has been fit on (first, second or equal); a skipped
@@ -55,10 +58,12 @@ class ElicitationContext:
         lambda_R: float,
         rng: np.random.Generator,
         absorbing: bool = False,
+        query_length: int | None = None,
     ):
         self.offline, self.model, self.rewards, self.learner = offline, model, rewards, learner
         self._featurize = featurize
         self.lambda_T, self.lambda_R, self.rng, self.absorbing = lambda_T, lambda_R, rng, absorbing
+        self.query_length = query_length
         self.n_queries = self.n_labels = 0
         self.skipped: list[PreferencePairs] = []
         self._warm: dict[Any, Policy] = {}
@@ -102,8 +107,9 @@ class ElicitationContext:
         ]
 
     def simulate(self, policy: Policy, n: int) -> Trajectories:
-        """``n`` rollouts of ``policy`` in the learned model."""
-        return self.model.simulate(policy, n, self.rng)
+        """``n`` rollouts of ``policy`` in the learned model from its start states, of
+        ``query_length`` decisions when set (else the model's horizon)."""
+        return self.model.simulate(policy, n, self.rng, horizon=self.query_length)
 
     def pessimistic_objective(self, lambda_R: float | None = None, lambda_T: float | None = None) -> Objective:
         """``R_hat − λ_R·u_R − λ_T·u_T``, the objective of the final policy."""
@@ -128,9 +134,10 @@ class OnlineContext(ElicitationContext):
         self.experience: list[Trajectories] = []
 
     def rollout(self, policy: Policy, n: int) -> Trajectories:
-        """``n`` episodes of ``policy`` in the true environment (source ``"rollout"``)."""
+        """``n`` episodes of ``policy`` in the true environment from its resets (source
+        ``"rollout"``), of ``query_length`` decisions when set (else the horizon)."""
         assert self.env is not None
-        return rollout_gym([self.env], policy, n, self.model.horizon, self.rng)
+        return rollout_gym([self.env], policy, n, self.query_length or self.model.horizon, self.rng)
 
     def add_experience(self, trajectories: Trajectories) -> None:
         """Add true-environment transitions and refit the transition model on all data."""

@@ -81,6 +81,26 @@ class Trajectories:
             actions[i, self.lengths[i] :] = actions[i, self.lengths[i] - 1]
         return Trajectories(self.observations, actions, np.where(grow, self.horizon, self.lengths), self.source)
 
+    def segments(self, length: int) -> Trajectories:
+        """Each trajectory cut into consecutive segments of ``length`` decisions, in order
+        (decisions ``0..length−1``, ``length..2·length−1``, ...; a trajectory's last segment may be
+        shorter): a batch of horizon ``length``, ``Σ_i ⌈lengths[i] / length⌉`` segments."""
+        if length < 1:
+            raise ValueError(f"a segment needs at least one decision, got length {length}")
+        k = -(-self.horizon // length)
+        pad = k * length - self.horizon  # padding past the horizon repeats the last entries
+        obs = np.concatenate([self.observations, np.repeat(self.observations[:, -1:], pad, axis=1)], axis=1)
+        actions = np.concatenate([self.actions, np.repeat(self.actions[:, -1:], pad, axis=1)], axis=1)
+        starts = np.arange(k) * length
+        window = starts[:, None] + np.arange(length + 1)  # (k, length+1)
+        lengths = np.clip(self.lengths[:, None] - starts[None, :], 0, length).reshape(-1)
+        keep = lengths > 0
+        return Trajectories(
+            obs[:, window].reshape(-1, length + 1, *obs.shape[2:])[keep],
+            actions[:, window[:, :-1]].reshape(-1, length, *actions.shape[2:])[keep],
+            lengths[keep].astype(self.lengths.dtype), self.source,
+        )
+
     @staticmethod
     def concatenate(batches: list[Trajectories], source: str | None = None) -> Trajectories:
         """Stack batches of equal horizon; ``source`` defaults to the first batch's."""

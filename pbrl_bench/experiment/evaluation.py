@@ -8,6 +8,7 @@ import numpy as np
 
 from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.policy import Policy, TabularPolicy, UniformRandomPolicy
+from pbrl_bench.api.references import ReferenceValues
 from pbrl_bench.experiment.oracle import true_returns
 from pbrl_bench.mdp.rollout import rollout_gym
 from pbrl_bench.mdp.tabular import optimal_policy_of, policy_value
@@ -19,18 +20,6 @@ class Evaluation:
 
     value: float
     stderr: float = 0.0
-
-
-@dataclass(frozen=True)
-class ReferenceValues:
-    """True values of the uniform policy (score 0) and of the optimal policy (score 100)."""
-
-    random: float
-    optimal: float
-
-    def score(self, value: float) -> float:
-        """``100 · (V − V_random) / (V* − V_random)``."""
-        return 100.0 * (value - self.random) / (self.optimal - self.random)
 
 
 REFERENCE_SEED = 20250101
@@ -51,8 +40,12 @@ def optimal_policy(env: Environment) -> Policy:
 
 
 def reference_values(env: Environment) -> ReferenceValues:
-    """Values of the uniform and the optimal policy: exact for tabular envs, else
-    Monte-Carlo over ``env.evaluation_episodes`` with ``REFERENCE_SEED``."""
+    """Values of the uniform and the optimal policy: the environment's declared ones
+    (``env.reference_returns()``, e.g. D4RL's), else exact for tabular envs, else Monte-Carlo
+    over ``env.evaluation_episodes`` with ``REFERENCE_SEED``."""
+    declared = env.reference_returns()
+    if declared is not None:
+        return declared
     mdp = env.tabular_mdp()
     if mdp is None:
         rng = np.random.default_rng(REFERENCE_SEED)

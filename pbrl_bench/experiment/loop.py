@@ -26,6 +26,7 @@ from pbrl_bench.experiment.config import TrialConfig
 from pbrl_bench.experiment.datasets import data_dir, load_offline
 from pbrl_bench.experiment.defaults import Settings, resolve
 from pbrl_bench.experiment.evaluation import (
+    Evaluation,
     ReferenceValues,
     evaluate,
     optimal_policy,
@@ -238,13 +239,17 @@ def _references(config: TrialConfig, plugins: Plugins, emit: Reporter, sealed: b
     pessimism_only = learner.optimize(
         model, model.objective(base=_zero_reward(env), transition_coef=-settings.lambda_T), seed=config.seed,
     )
+    declared = env.reference_returns() is not None  # then pi-star and random are those values
     for name, policy in (
-        ("pi-star", optimal_policy(env)),
+        ("pi-star", None if declared else optimal_policy(env)),
         ("pi-star-offline", offline_policy),
-        ("random", random_policy(env)),
+        ("random", None if declared else random_policy(env)),
         ("pessimism-only", pessimism_only),
     ):
-        result = evaluate(env, policy, rngs["evaluation"])
+        if policy is None:
+            result = Evaluation(refs.optimal if name == "pi-star" else refs.random)
+        else:
+            result = evaluate(env, policy, rngs["evaluation"])
         emit(_row(config, settings, name, False, sealed, 0, result.value, result.stderr, refs))
 
 
@@ -267,9 +272,10 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter, sealed: bool,
     )
     oracle = Oracle(env, labeller, config.budget, rngs["oracle"], count_skips=settings.count_skips,
                     references=(refs.random, refs.optimal))
-    args = (offline, model, rewards, learner)
+    queryable = offline if env.query_length is None else offline.segments(env.query_length)
+    args = (queryable, model, rewards, learner)
     kwargs: dict[str, Any] = dict(featurize=featurize, lambda_T=settings.lambda_T, lambda_R=settings.lambda_R,
-                                  rng=rngs["strategy"], absorbing=absorbing)
+                                  rng=rngs["strategy"], absorbing=absorbing, query_length=env.query_length)
     side = (_sealed_side(config, plugins, run_folder, args, kwargs, rngs, fit) if sealed
             else _side(config, plugins, args, kwargs, rngs, fit))
     try:
@@ -303,7 +309,7 @@ def _sealed_side(config: TrialConfig, plugins: Plugins, run_folder: Path | None,
     def rollout(policy: Policy, n: int, rng: np.random.Generator) -> tuple[Trajectories, np.random.Generator]:
         if "env" not in held:
             held["env"] = env.make_for_models()
-        return rollout_gym([held["env"]], policy, n, env.horizon, rng), rng
+        return rollout_gym([held["env"]], policy, n, env.query_length or env.horizon, rng), rng
 
     def refit(data: Trajectories) -> LearnedModel:
         held["model"] = fit(data, held["model"])

@@ -132,9 +132,10 @@ class TableModel(EnumerableModel):
         assert objective.table is not None, "an enumerable model's objective has a table"
         return TabularMDP(self.P, objective.table, self.init, self.horizon, self.terminal)
 
-    def simulate(self, policy: Policy, n: int, rng: np.random.Generator) -> Trajectories:
-        """``n`` rollouts of ``policy`` in ``T_hat`` (source ``"simulated"``); episodes stop on
-        terminal states."""
+    def simulate(self, policy: Policy, n: int, rng: np.random.Generator,
+                 horizon: int | None = None) -> Trajectories:
+        """``n`` rollouts of ``policy`` in ``T_hat`` of at most ``horizon`` decisions (default the
+        model's; source ``"simulated"``); episodes stop on terminal states."""
         P, init, terminal = self.P, self.init, self.terminal
 
         def start(k: int, rng: np.random.Generator) -> np.ndarray:
@@ -144,4 +145,4 @@ class TableModel(EnumerableModel):
             nxt = inverse_cdf(P[obs, actions], rng.random(len(obs)))
             return nxt, terminal[nxt]
 
-        return rollout(start, step, policy, n, self.horizon, rng, "simulated")
+        return rollout(start, step, policy, n, horizon or self.horizon, rng, "simulated")

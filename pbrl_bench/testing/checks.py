@@ -715,7 +715,8 @@ def model_checks(factory: Callable[..., Any], env: Environment | None = None) ->
     :class:`~pbrl_bench.LearnedModel` of the environment's horizon, and two fits with one seed
     agree on ``u_T``. ``u-t``: ``u_T`` of a batch of the data's (obs, action) has one finite,
     non-negative value per row. ``simulate``: rollouts of uniformly random actions are
-    ``"simulated"`` trajectories of the horizon, starting at start observations of the data.
+    ``"simulated"`` trajectories of the horizon (of one decision with ``horizon=1``, a query
+    length), starting at start observations of the data.
     ``refit``: ``fit(..., previous=model)`` on the data returns a learned model.
     """
     from pbrl_bench.api.model import LearnedModel
@@ -771,6 +772,9 @@ def model_checks(factory: Callable[..., Any], env: Environment | None = None) ->
                  f"{label}: simulate(policy, 8, rng) must return 8 'simulated' Trajectories")
         _require(rollouts.horizon == target.horizon, f"{label}: simulated horizon {rollouts.horizon} is not "
                  f"{target.horizon}")
+        short = fitted()[0].simulate(UniformRandomPolicy(target.action_space), 2, np.random.default_rng(0),
+                                     horizon=1)
+        _require(short.horizon == 1, f"{label}: simulate(policy, 2, rng, horizon=1) has horizon {short.horizon}")
         starts = {np.asarray(o).tobytes() for o in offline().observations[:, 0]}
         _require(all(np.asarray(o).tobytes() in starts for o in rollouts.observations[:, 0]),
                  f"{label}: a simulated rollout starts outside the data's start observations")

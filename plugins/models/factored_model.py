@@ -195,7 +195,9 @@ class FactoredEnsembleModel(FactoredModel):
         """A draw of next obs (N, F) and ends (N,) bool from the member mean ``T_hat``."""
         return self.ensemble.sample(obs, actions, rng)
 
-    def simulate(self, policy: Policy, n: int, rng: np.random.Generator) -> Trajectories:
-        """``n`` rollouts of ``policy`` in ``T_hat`` (source ``"simulated"``)."""
+    def simulate(self, policy: Policy, n: int, rng: np.random.Generator,
+                 horizon: int | None = None) -> Trajectories:
+        """``n`` rollouts of ``policy`` in ``T_hat`` of at most ``horizon`` decisions (default the
+        model's; source ``"simulated"``)."""
         return rollout(self.start_states, lambda o, a, alive, rng: self.step(o, a, rng), policy, n,
-                       self.horizon, rng, "simulated")
+                       horizon or self.horizon, rng, "simulated")

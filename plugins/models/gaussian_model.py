@@ -62,7 +62,9 @@ class GaussianEnsembleModel(BoxModel):
         nxt = np.clip(self.ensemble.sample(obs, actions, rng), self.low, self.high)
         return nxt.astype(np.asarray(obs).dtype), np.zeros(len(obs), bool)
 
-    def simulate(self, policy: Policy, n: int, rng: np.random.Generator) -> Trajectories:
-        """``n`` rollouts of ``policy`` in ``T_hat`` from the data's start observations (``"simulated"``)."""
+    def simulate(self, policy: Policy, n: int, rng: np.random.Generator,
+                 horizon: int | None = None) -> Trajectories:
+        """``n`` rollouts of ``policy`` in ``T_hat`` from the data's start observations, of ``horizon``
+        decisions (default the model's; source ``"simulated"``)."""
         return rollout(self.start_states, lambda o, a, alive, rng: self.step(o, a, rng), policy, n,
-                       self.horizon, rng, "simulated")
+                       horizon or self.horizon, rng, "simulated")

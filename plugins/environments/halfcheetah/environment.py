@@ -4,6 +4,8 @@ Observations ``(17,)`` float64 are the joint positions without the x position (`
 8) followed by the joint velocities (``qvel``, 9); ``obs[8]`` is the forward velocity. Actions
 ``(6,)`` float32 in [-1, 1] are joint torques. Episodes never terminate and are truncated at
 1000 steps. The true reward of a step is ``forward velocity − 0.1·‖a‖²`` (docs/environments.md).
+Queries are 50-step segments (``query_length``), as in OPRL and B-Pref; the score is D4RL's
+normalised score (``reference_returns``: D4RL's random and expert returns).
 
 Datasets (``dataset_steps`` steps per behaviour policy, 1M by default, in 1000-step episodes):
 ``random`` (uniform actions), ``medium`` (the committed medium SAC policy) and ``medium-expert``
@@ -22,7 +24,7 @@ import numpy as np
 from minari.data_collector import EpisodeBuffer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-from pbrl_bench import Environment, StepConcatenation, line_plot_svg, steps_table
+from pbrl_bench import Environment, ReferenceValues, StepConcatenation, line_plot_svg, steps_table
 from pbrl_bench_plugins.environments.halfcheetah.actor import GYM_ID, SquashedGaussianActor
 
 HORIZON = 1000
@@ -32,6 +34,8 @@ FORWARD_VELOCITY = 8  # index of the torso's x-velocity in the observation
 POLICY_DIR = Path(__file__).parent / "policies"
 BEHAVIOUR = {"random": ("random",), "medium": ("medium",), "medium-expert": ("medium", "expert")}
 STREAM = {"random": 0, "medium": 1, "expert": 2}  # each behaviour policy's seed stream
+D4RL_REFERENCES = ReferenceValues(random=-280.178953, optimal=12135.0)
+"""D4RL's ``REF_MIN_SCORE`` and ``REF_MAX_SCORE`` of HalfCheetah: scores are D4RL-normalised."""
 
 
 def behaviour_actor(name: str) -> SquashedGaussianActor:
@@ -54,6 +58,7 @@ class HalfCheetah(Environment):
     feature_of = "state-action"
     dataset_variants = tuple(BEHAVIOUR)
     evaluation_episodes = 10
+    query_length = 50  # decisions per queried segment (OPRL, B-Pref)
     defaults = {"transition_model": "gaussian", "labeller": "bradley-terry", "learner": "sb3-sac"}
 
     def __init__(self, dataset_steps: int = DATASET_STEPS):
@@ -71,6 +76,10 @@ class HalfCheetah(Environment):
 
     def make(self) -> gym.Env:
         return gym.make(GYM_ID)
+
+    def reference_returns(self) -> ReferenceValues:
+        """D4RL's references (no optimal policy is known): score 0 at −280.18, 100 at 12135."""
+        return D4RL_REFERENCES
 
     def features(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
         """``(obs, action, next obs)`` concatenated: ``(..., 40)`` float32."""

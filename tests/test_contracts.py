@@ -33,7 +33,7 @@ def test_first_party_plugins_are_registered():
     assert {"oprl-uniform", "oprl-uncertainty", "sim-oprl", "pbop"} <= set(STRATEGIES)
     assert {"bradley-terry", "deterministic"} <= set(LABELLERS)
     assert {"tabular-dp", "sb3-ppo", "factored-dp", "sb3-sac"} <= set(LEARNERS)
-    assert {"smoke", "paper-tabular", "paper-sepsis", "paper-minigrid"} <= set(SUITES)
+    assert {"smoke", "paper-tabular", "paper-sepsis", "paper-minigrid", "paper-halfcheetah"} <= set(SUITES)
 
 
 # Environments whose full-size datasets take minutes to generate: checked here on a small

@@ -48,12 +48,14 @@ def test_the_references_trial_takes_the_declared_values_and_evaluates_pi_star_of
         assert np.isfinite(rows.loc[name, "score"]) and rows.loc[name, "stderr"] > 0
 
 
-@pytest.mark.parametrize("strategy, sealed", [("oprl-uniform", False), ("oprl-uncertainty", False),
-                                              ("sim-oprl", False), ("pbop", True)])
-def test_queries_are_50_step_segments(strategy, sealed, tmp_path):
-    config = {"env": "halfcheetah", "dataset": "random", "strategy": strategy, "budget": 2, "batch_size": 2,
-              "seed": 0, "learner_params": SAC_PARAMS}
-    curve = pbrl_bench.run_trial(config, trial_dir=tmp_path, plugins=TINY, sealed=sealed)
+def trial(strategy: str) -> dict:
+    return {"env": "halfcheetah", "dataset": "random", "strategy": strategy, "budget": 2, "batch_size": 2,
+            "seed": 0, "learner_params": SAC_PARAMS}
+
+
+@pytest.mark.parametrize("strategy", ["oprl-uniform", "oprl-uncertainty", "sim-oprl", "pbop"])
+def test_queries_are_50_step_segments(strategy, tmp_path):
+    curve = pbrl_bench.run_trial(trial(strategy), trial_dir=tmp_path, plugins=TINY)
     assert curve["n_prefs"].tolist() == [0, 2]
     queries = [json.loads(line) for line in (tmp_path / "queries.jsonl").read_text().splitlines()]
     env = TINY["environment"]()
@@ -72,3 +74,15 @@ def test_queries_are_50_step_segments(strategy, sealed, tmp_path):
                 assert (starts.reshape(-1, 17) == obs[0]).all(axis=1).any()
             step = env.reward(obs[:-1], np.asarray(query[side]["actions"]), obs[1:])
             assert query[f"{side}_return"] == pytest.approx(step.sum())  # the true reward on the segment
+
+
+def test_a_sealed_trial_gives_the_unsealed_curve(tmp_path):
+    """Sealed, PbOP's 50-step rollouts run in the trusted process and the SAC policies cross to it
+    (pickled as their networks)."""
+    sealed = pbrl_bench.run_trial(trial("pbop"), trial_dir=tmp_path / "sealed", plugins=TINY, sealed=True)
+    unsealed = pbrl_bench.run_trial(trial("pbop"), trial_dir=tmp_path / "unsealed", plugins=TINY)
+    columns = ["n_prefs", "score", "value", "stderr"]
+    assert sealed[columns].equals(unsealed[columns])
+    logs = [[json.loads(line) for line in (tmp_path / kind / "queries.jsonl").read_text().splitlines()]
+            for kind in ("sealed", "unsealed")]
+    assert [q["first"] for q in logs[0]] == [q["first"] for q in logs[1]]

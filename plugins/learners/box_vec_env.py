@@ -62,10 +62,17 @@ class BoxModelVecEnv(ModelVecEnv):
 
 @dataclass(frozen=True)
 class SACPolicy(Policy):
-    """The deterministic (mean) action of ``agent``, an SB3 ``SAC``, on float32 observations."""
+    """The deterministic (mean) action of ``agent``, an SB3 ``SAC`` (or, in a pickled copy, its
+    policy network, which predicts alike), on float32 observations."""
 
     agent: Any = field(compare=False, repr=False)
 
     def act(self, obs: np.ndarray, t: int, rng: np.random.Generator) -> np.ndarray:
         actions, _ = self.agent.predict(np.asarray(obs, np.float32), deterministic=True)
         return np.asarray(actions, np.float32)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickled as the agent's policy network alone (a sealed worker sends its policies to the
+        trusted process): the agent's environment holds the objective's closures and its replay
+        buffer tens of thousands of transitions."""
+        return (SACPolicy, (getattr(self.agent, "policy", self.agent),))

@@ -8,7 +8,7 @@ Times a few hundred steps of each piece and projects them to the family's and th
 default step counts (``gaussian``: ``steps`` from scratch, ``refit_steps`` for PbOP; ``sb3-sac``:
 ``steps`` fresh, ``warm_steps`` warm). The fit is timed on the full dataset and on a tenth of its
 episodes (the cost of a step depends on the data only through memory traffic). Needs the dataset
-built in ``PBRL_BENCH_DATA``. Prints a markdown table of seconds.
+built in ``PBRL_BENCH_DATA``. Prints markdown tables of wall and CPU seconds.
 """
 
 from __future__ import annotations
@@ -31,10 +31,12 @@ TIMED_FIT_STEPS = 100
 TIMED_SAC_STEPS = 1000
 
 
-def seconds(fn) -> tuple[float, object]:
-    start = time.perf_counter()
+def seconds(fn) -> tuple[np.ndarray, object]:
+    """``fn()``'s (wall, CPU) seconds as an array (so projections scale both) and its value. On a
+    shared machine the CPU seconds are what the piece costs a core of its own."""
+    start, cpu = time.perf_counter(), time.process_time()
     value = fn()
-    return time.perf_counter() - start, value
+    return np.array([time.perf_counter() - start, time.process_time() - cpu]), value
 
 
 def main() -> None:
@@ -89,12 +91,12 @@ def main() -> None:
         "reward_fit": f"reward fit ({n} pairs of {env.horizon} steps)",
         "reward_fit_segments": f"reward fit ({n} pairs of {length} steps)",
     }
-    print("| piece | seconds |\n|---|---|")
+    print("| piece | wall s | CPU s |\n|---|---|---|")
     for key, label in labels_of.items():
-        print(f"| {label} | {t[key]:.1f} |")
+        print(f"| {label} | {t[key][0]:.1f} | {t[key][1]:.1f} |")
     n_rounds = -(-args.budget // args.batch_size)
-    print(f"\n| strategy | queries | one round | trial ({n} queries, {n_rounds} rounds of {args.batch_size};"
-          " the first fit cached) |\n|---|---|---|---|")
+    print(f"\n| strategy | queries | one round, wall / CPU s | trial ({n} queries, {n_rounds} rounds of "
+          f"{args.batch_size}; the first fit cached), wall / CPU s |\n|---|---|---|---|")
     for suffix, queries in (("", "episodes"), ("_segments", f"{length}-step segments")):
         base = t["reward_fit" + suffix] + t["warm"] + t["evaluation"]  # a reward refit and a checkpoint
         simulated = base + 5 * t["warm"]  # + the five candidate policies
@@ -104,7 +106,7 @@ def main() -> None:
         for name, cost in round_cost.items():
             first = t["fresh"] * (6 if name in ("sim-oprl", "pbop") else 1)  # fresh final (+ candidates)
             trial = t["load"] + first + t["evaluation"] + n_rounds * cost
-            print(f"| {name} | {queries} | {cost:.0f} | {trial:.0f} |")
+            print(f"| {name} | {queries} | {cost[0]:.0f} / {cost[1]:.0f} | {trial[0]:.0f} / {trial[1]:.0f} |")
 
 
 if __name__ == "__main__":

@@ -221,7 +221,7 @@ def test_the_paper_suite_is_the_union_of_its_parts():
         return {_references_key(t) if t.kind == "references" else t.trial_id for t in trials}
 
     parts = [expand(get_suite(name)) for name in ("paper-tabular", "paper-sepsis", "paper-minigrid",
-                                                 "ablations", "sweeps")]
+                                                 "paper-halfcheetah", "ablations", "sweeps")]
     paper = expand(get_suite("paper"))
     assert keys(paper) == set().union(*map(keys, parts)) and len(keys(paper)) == len(paper)
     assert len(paper) == sum(map(len, parts)) - 20  # ablations' 20 Star MDP references are paper-tabular's

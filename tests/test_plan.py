@@ -63,5 +63,5 @@ def test_dry_run_prints_the_plan_and_runs_nothing(capsys, tmp_path: Path):
     text = capsys.readouterr().out
     assert "suite smoke: 32 trials" in text and "| star-mdp | sim-oprl | 2 |" in text
     assert "estimated wall time with 2 workers" in text and "from committed figures" in text
-    assert "| star-mdp | sim-oprl/no-optimism | 2 | ? | 0 |" in text and "of unknown time" in text
+    assert "| gridworld | sim-oprl/no-optimism | 2 | ? | 0 |" in text and "of unknown time" in text
     assert not output.exists()

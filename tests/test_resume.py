@@ -62,3 +62,26 @@ def test_killed_run_resumes_without_redoing_finished_trials(tmp_path):
     assert again.returncode == 0
     assert "nothing to resume" in again.stdout
     assert _done(output) == after
+
+
+def test_a_resume_with_more_trials_runs_the_new_ones_and_replays_the_old(tmp_path):
+    """``--resume`` with more seeds than the folder's run: Ray Tune's saved state knows only the
+    first run's trials (restoring it ran none of the new ones and reported success), so the
+    experiment starts again and the finished trials replay from ``finished/``."""
+    from pbrl_bench.experiment.config import TrialConfig
+    from pbrl_bench.run.runner import run_trials
+
+    def trials(seeds: int) -> list[TrialConfig]:
+        return [TrialConfig(env="star-mdp", strategy="oprl-uniform", budget=4, batch_size=4, seed=s)
+                for s in range(seeds)]
+
+    first = run_trials(trials(1), tmp_path, workers=1, progress=False, sealed=False)
+    assert first.trials["status"].tolist() == ["finished"]
+    kept = (tmp_path / "finished" / trials(1)[0].trial_id / "DONE").stat().st_mtime
+    more = run_trials(trials(2), tmp_path, workers=1, progress=False, sealed=False, resume=True)
+    assert sorted(more.trials["trial_id"]) == sorted(t.trial_id for t in trials(2))
+    assert (more.trials["status"] == "finished").all() and more.curves["trial_id"].nunique() == 2
+    assert (tmp_path / "finished" / trials(1)[0].trial_id / "DONE").stat().st_mtime == kept  # not redone
+    first_curve = first.curves.drop(columns=["trial_id"]).reset_index(drop=True)
+    again = more.curves[more.curves["seed"] == 0].drop(columns=["trial_id"]).reset_index(drop=True)
+    pd.testing.assert_frame_equal(first_curve, again, check_dtype=False)

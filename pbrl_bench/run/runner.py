@@ -48,6 +48,9 @@ FAILED = "FAILED"
 instead of rerunning, so only trials whose worker died are run again. ``--resume`` clears it."""
 RETRIES = 2
 """Default times Ray Tune restarts a trial whose worker died (SIGKILL, out of memory, a lost node)."""
+PLAN = "plan.json"
+"""The ids of the trials a run was started with; ``--resume`` restores Tune's own state only
+for the same set (Tune would run its saved trials, not new ones)."""
 LOCK = "run.lock"
 """Held (``flock``) by the run writing a folder; it holds the run's pid. The kernel drops the lock
 when that process dies, however it dies, so a killed run's lock is taken over by the next."""
@@ -169,6 +172,9 @@ def run_trials(
     ``workers`` CPUs, default all). A trial that raises is recorded as failed; the
     others run to the end. ``resume`` restores the Tune experiment in ``output``
     (after a kill) and runs only the trials without finished outputs, failed ones included.
+    When the trials differ from those the folder's run started with (``plan.json``; e.g. more
+    seeds), Tune's state is not restored: the experiment starts again, and the trials kept in
+    ``finished/`` replay instead of rerunning.
     retries: how often Ray Tune restarts a trial whose worker died; the restarted trial runs
     from the start with the same seeds, so its curve is the one an uninterrupted run gives.
     sealed: run each strategy in a sealed worker (docs/architecture.md, "Sealed mode"), forked by
@@ -199,6 +205,9 @@ def run_trials(
     callbacks: list[tune.Callback] = [_ProgressCallback(len(by_id))] if progress else []
     trainable = tune.with_resources(_trainable, {"cpu": 1})
     experiment = output / EXPERIMENT
+    plan, planned = output / PLAN, sorted(by_id)
+    same_plan = plan.is_file() and json.loads(plan.read_text()) == planned
+    plan.write_text(json.dumps(planned) + "\n")
     if resume:
         for marker in experiment.glob(f"*/{FAILED}"):
             marker.unlink()
@@ -218,7 +227,7 @@ def run_trials(
 
     logging.getLogger("ray.tune").setLevel(logging.CRITICAL)  # failed trials: one line each, in trials.csv
     try:
-        if resume and tune.Tuner.can_restore(experiment):
+        if resume and same_plan and tune.Tuner.can_restore(experiment):
             try:
                 results = tune.Tuner.restore(
                     str(experiment), trainable=trainable, resume_unfinished=True, resume_errored=True

@@ -162,7 +162,10 @@ def test_committed_policy_returns_are_what_their_records_say(name):
     record = policy_record(POLICY_DIR / f"{name}.npz")
     assert record["name"] == name and record["episodes"] >= 10
     returns = episode_returns(behaviour_actor(name), record["episodes"], record["eval_seed"], stochastic=True)
-    assert returns.mean() == pytest.approx(record["return_mean"], rel=1e-3)
+    # Rounding differences between CPUs (OpenBLAS picks its kernels per CPU) grow chaotically in
+    # the physics, so the same episodes differ between machines: within 4 standard errors here.
+    stderr = record["return_std"] / np.sqrt(record["episodes"])
+    assert abs(returns.mean() - record["return_mean"]) < 4 * stderr
 
 
 def test_medium_is_a_clearly_lower_level_than_expert():

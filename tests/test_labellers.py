@@ -14,7 +14,7 @@ from pbrl_bench import SKIP, BudgetExceededError, Labeller, PbrlBenchError, Pref
 from pbrl_bench.experiment.config import TrialConfig, file_name
 from pbrl_bench.experiment.oracle import ASK_LIMIT, Oracle
 from pbrl_bench_plugins.strategies.oprl import OPRLUniform
-from pbrl_bench_plugins.strategies.pairing import content_key
+from pbrl_bench_plugins.strategies.pairing import content_key, drop_skipped, most_uncertain
 
 
 class EveryOther(Labeller):
@@ -144,13 +144,32 @@ class SkipsAfterFirst(Labeller):
         return np.full(len(returns), SKIP)
 
 
-def test_sim_oprl_does_not_ask_a_skipped_pair_again():
-    """On Gridworld's near-deterministic learned model the max-u_P pairs recur round after round;
-    without ``drop_skipped`` 20 later queries held 8 distinct pairs."""
+def test_the_most_uncertain_pairs_leave_out_skipped_ones():
+    """Four distinct trajectories; one reward member predicts returns 0, 1, 2, 3 and the other 0
+    everywhere, so u_P grows with the gap of the first member's returns. The skipped pairs, in
+    either order, are not chosen again while another candidate is left; when every candidate was
+    skipped, all of them are offered again."""
+    pool = pairs_of(4).first
+    pool.observations[:, 0] = np.arange(4)
+    candidates = np.array([(i, j) for i in range(4) for j in range(i + 1, 4)])
+    context = SimpleNamespace(skipped=[], predicted_returns=lambda trajectories: np.stack(
+        [trajectories.observations[:, 0], np.zeros(len(trajectories))]).astype(float))
+    chosen = most_uncertain(context, pool, candidates, 3)
+    assert [tuple(map(int, pair)) for pair in chosen] == [(0, 3), (0, 2), (1, 3)]
+    context.skipped = [PreferencePairs(pool.take(np.array([3, 1])), pool.take(np.array([0, 3])))]
+    chosen = most_uncertain(context, pool, candidates, 3)
+    assert [tuple(map(int, pair)) for pair in chosen] == [(0, 2), (0, 1), (1, 2)]
+    context.skipped.append(PreferencePairs(pool.take(np.array([0, 0, 1, 2])), pool.take(np.array([2, 1, 2, 3]))))
+    np.testing.assert_array_equal(drop_skipped(context, pool, candidates), candidates)
+
+
+def test_a_trial_whose_labeller_skips_spends_its_budget_on_skips():
+    """Sim-OPRL on Gridworld under a labeller that skips every batch after the first: the skips
+    count against the budget (B-Pref's default), so 20 of the 24 queries are skips."""
     labeller = SkipsAfterFirst()
-    pbrl_bench.run_trial(dict(env="gridworld", strategy="sim-oprl", budget=24, batch_size=4),
-                         plugins={"labeller": lambda: labeller})
-    assert len(labeller.later) == 20 and len(set(labeller.later)) == 20
+    curve = pbrl_bench.run_trial(dict(env="gridworld", strategy="sim-oprl", budget=24, batch_size=4),
+                                 plugins={"labeller": lambda: labeller})
+    assert len(labeller.later) == 20 and labeller.calls == 6 and curve["n_prefs"].max() == 24
 
 
 def test_oprl_uniform_redraws_a_skipped_pair():

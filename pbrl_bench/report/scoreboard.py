@@ -192,17 +192,15 @@ def scoreboard(curves: pd.DataFrame, claims: dict[str, Any], epsilon: float = 20
     paper, ours, verdict, reason, page. ``suite_trials(name)``: the trial ids of the suite a
     claim names (``suite``), whose curves alone it is judged on (a run folder of ``paper``
     holds several suites' trials of one environment)."""
-    items = claims["claims"]
     rows = []
-    for claim in items:
+    for claim in claims["claims"]:
         chosen = curves if suite_trials is None or "suite" not in claim else of_trials(
             curves, _trials_or_none(suite_trials, claim["suite"]))
         seeds = _seeds(chosen[chosen["env"] == claim["env"]], epsilon, [claim])
-        mine = seeds
-        labellers = sorted(mine["labeller"].unique()) if not mine.empty else ["–"]
+        labellers = sorted(seeds["labeller"].unique()) if not seeds.empty else ["–"]
         for labeller in labellers:
             rng = np.random.default_rng(0)
-            rows_of = mine[mine["labeller"] == labeller] if not mine.empty else mine
+            rows_of = seeds[seeds["labeller"] == labeller] if not seeds.empty else seeds
             if rows_of.empty:
                 ours, verdict, reason = "–", "not run", "no curves of this environment"
             else:

@@ -95,7 +95,7 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--seed", type=_seed, default=0)
 
     p = sub.add_parser("leaderboard", help="(re)print the N_p-to-ε table of run folders")
-    p.add_argument("dirs", nargs="+", type=Path)
+    p.add_argument("dirs", nargs="+", type=Path, help="run folders or their archives")
     p.add_argument("--epsilon", type=_epsilon, default=20.0)
     p.add_argument("--budgets", default="", help="comma-separated N_p for the score-at-budget columns")
     p.add_argument("--out", type=Path, help="write OUT.md, OUT.csv and OUT-*.png (e.g. leaderboards/NAME)")
@@ -104,7 +104,19 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--claims", type=Path,
                    help="a claims file (leaderboards/paper-claims.yaml): write the scoreboard of the paper's "
                         "claims, each with a verdict, instead of the leaderboard")
+    p = sub.add_parser("archive", help="copy a run folder's record and finished curves to a folder to commit")
+    p.add_argument("run", type=Path, help="a run folder (runs/NAME)")
+    p.add_argument("dest", type=Path, help="the archive (e.g. results/NAME; brought up to date if it exists)")
     return parser
+
+
+def _archive(args) -> int:
+    from pbrl_bench.run.archive import archive
+
+    result = archive(args.run, args.dest)
+    state = "complete" if result.complete else f"incomplete: {result.planned - result.trials} trials to go"
+    print(f"{args.dest}: {result.trials} of {result.planned} planned trials ({state})")
+    return 0
 
 
 def _list(args) -> int:
@@ -277,21 +289,28 @@ def _leaderboard(args) -> int:
     import pandas as pd
 
     from pbrl_bench.report import leaderboard, scoreboard
-    from pbrl_bench.run.runner import EXPERIMENT, FINISHED, finished_trials
+    from pbrl_bench.run.runner import EXPERIMENT, FINISHED, PLAN, finished_trials
 
     frames, records, notes = [], [], []
     for folder in args.dirs:
         path = folder / "curves.csv"
         if path.exists():
             frames.append(pd.read_csv(path))
-        elif (folder / EXPERIMENT).is_dir():  # a run still going or interrupted: its finished trials
+        elif (folder / EXPERIMENT).is_dir() or (folder / FINISHED).is_dir():
+            # a run still going or interrupted, or the archive of one: its finished trials
             done = sorted(finished_trials(folder))
-            total = sum(1 for p in (folder / EXPERIMENT).iterdir() if p.is_dir())
             if not done:
                 raise PbrlBenchError(f"{folder}: no finished trial yet")
-            frames += [pd.read_csv(folder / FINISHED / trial / "curve.csv") if (folder / FINISHED / trial).is_dir()
-                       else pd.read_csv(folder / EXPERIMENT / trial / "curve.csv") for trial in done]
-            notes.append(f"- `{folder}` is incomplete: {len(done)} of its {total} started trials had "
+            frames += [pd.read_csv(folder / (FINISHED if (folder / FINISHED / trial / "DONE").exists()
+                                             else EXPERIMENT) / trial / "curve.csv").assign(trial_id=trial)
+                       for trial in done]
+            if (folder / PLAN).is_file():
+                total, which = len(json.loads((folder / PLAN).read_text())), "planned"
+            elif (folder / EXPERIMENT).is_dir():
+                total, which = sum(1 for p in (folder / EXPERIMENT).iterdir() if p.is_dir()), "started"
+            else:
+                total, which = len(done), "archived"
+            notes.append(f"- `{folder}` is incomplete: {len(done)} of its {total} {which} trials had "
                          "finished when this was written.")
         else:
             raise PbrlBenchError(f"{folder}: no curves.csv (is it a pbrl-bench run folder?)")
@@ -393,7 +412,8 @@ def _scoreboard(args, curves, records: list[dict[str, Any]], notes: list[str]) -
 
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    handlers = {"list": _list, "run": _run, "elicit": _elicit, "datasets": _datasets, "leaderboard": _leaderboard}
+    handlers = {"list": _list, "run": _run, "elicit": _elicit, "datasets": _datasets, "leaderboard": _leaderboard,
+                "archive": _archive}
     try:
         try:
             args = _parser().parse_args(argv)

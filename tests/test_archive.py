@@ -1,0 +1,67 @@
+"""A run's archive is small, regenerates its board, and resumes on a machine without the run folder."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import pandas as pd
+import pytest
+
+from pbrl_bench.experiment.config import TrialConfig
+from pbrl_bench.run.cli import main
+from pbrl_bench.run.runner import run_trials
+
+pytestmark = pytest.mark.slow
+
+
+def _trials(seeds: int) -> list[TrialConfig]:
+    return [TrialConfig(env="star-mdp", strategy="oprl-uniform", budget=4, batch_size=4, seed=s)
+            for s in range(seeds)]
+
+
+def test_an_archive_gives_the_runs_board_and_resumes_without_rerunning(tmp_path, capsys):
+    run = tmp_path / "runs" / "demo"
+    first = run_trials(_trials(2), run, workers=1, progress=False, sealed=False)
+    assert (first.trials["status"] == "finished").all()
+
+    assert main(["archive", str(run), str(tmp_path / "results" / "demo")]) == 0
+    assert "2 of 2 planned trials (complete)" in capsys.readouterr().out
+    archived = tmp_path / "results" / "demo"
+    assert not (archived / "tune").exists() and not list(archived.rglob("queries.jsonl"))
+    pd.testing.assert_frame_equal(pd.read_csv(archived / "curves.csv"), pd.read_csv(run / "curves.csv"))
+    assert main(["leaderboard", str(run)]) == 0
+    from_run = capsys.readouterr().out
+    assert main(["leaderboard", str(archived)]) == 0
+    assert capsys.readouterr().out == from_run
+
+    # a fresh machine: the archive copied back under runs/, one seed more, --resume
+    again = tmp_path / "fresh" / "demo"
+    shutil.copytree(archived, again)
+    more = run_trials(_trials(3), again, workers=1, progress=False, sealed=False, resume=True)
+    assert (more.trials["status"] == "finished").all() and more.curves["trial_id"].nunique() == 3
+    for trial in _trials(2):  # replayed from the archive: a rerun would have written its query log
+        assert not (again / "finished" / trial.trial_id / "queries.jsonl").exists()
+    assert (again / "finished" / _trials(3)[2].trial_id / "queries.jsonl").exists()
+    old = more.curves[more.curves["seed"] < 2].reset_index(drop=True)
+    pd.testing.assert_frame_equal(old, first.curves.reset_index(drop=True), check_dtype=False)
+
+
+def test_an_incomplete_archive_says_so_on_its_board(tmp_path, capsys):
+    run = tmp_path / "run"
+    run_trials(_trials(1), run, workers=1, progress=False, sealed=False)
+    planned = [t.trial_id for t in _trials(2)]  # as if the driver had been killed before seed 1 ran
+    (run / "plan.json").write_text(json.dumps(sorted(planned)))
+    archived = tmp_path / "archive"
+    assert main(["archive", str(run), str(archived)]) == 0
+    assert "1 of 2 planned trials (incomplete: 1 trials to go)" in capsys.readouterr().out
+    assert not (archived / "curves.csv").exists()
+    out = tmp_path / "board"
+    assert main(["leaderboard", str(archived), "--out", str(out)]) == 0
+    assert "incomplete: 1 of its 2 planned trials" in out.with_suffix(".md").read_text()
+
+
+def test_archiving_a_folder_without_finished_trials_is_one_line(tmp_path, capsys):
+    assert main(["archive", str(tmp_path), str(tmp_path / "dest")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no finished trial" in err[0]

@@ -2,11 +2,12 @@
 same SAC scheme in the true dynamics (not a test; minutes of CPU per run).
 
     python benchmarks/halfcheetah_planning.py [--dataset random] [--steps 30000] [--rollout 5]
-        [--lambda-T 0.5] [--fit-steps 4000] [--true-dynamics]
+        [--lambda-T 0.5] [--fit-steps 4000] [--real-ratio 0] [--true-dynamics]
 
 Trains ``sb3-sac`` (100 branches of ``--rollout`` steps from the data's observations, one
 gradient step per transition) for the true reward − ``λ_T·u_T`` in the ``gaussian`` model fit on
-seed 0's dataset (``--fit-steps`` Adam steps per member), or, with ``--true-dynamics``, for the
+seed 0's dataset (``--fit-steps`` Adam steps per member; ``--real-ratio``: MOPO's share of each SAC
+batch drawn from the data's own transitions), or, with ``--true-dynamics``, for the
 true reward in MuJoCo itself: each branch is put back into the simulator from its observation
 (``set_state``; the x position, which the observation lacks, does not change the dynamics).
 Prints the policy's true return over 5 episodes (mean ± standard error, D4RL score) and, for the
@@ -63,12 +64,14 @@ def main() -> None:
     parser.add_argument("--rollout", type=int, default=5)
     parser.add_argument("--lambda-T", type=float, default=0.5)
     parser.add_argument("--fit-steps", type=int, default=4000)
+    parser.add_argument("--real-ratio", type=float, default=0.0)
     parser.add_argument("--true-dynamics", action="store_true")
     args = parser.parse_args()
     torch.set_num_threads(1)
     env = registry.environment("halfcheetah")
     data = load_offline(env, args.dataset, 0)
-    learner = pbrl_bench.learners()["sb3-sac"](steps=args.steps, rollout_length=args.rollout)
+    learner = pbrl_bench.learners()["sb3-sac"](steps=args.steps, rollout_length=args.rollout,
+                                               real_ratio=args.real_ratio)
     start = time.perf_counter()
     if args.true_dynamics:
         from stable_baselines3 import SAC
@@ -88,7 +91,7 @@ def main() -> None:
         rollouts = model.simulate(policy, EPISODES, np.random.default_rng(0), horizon=env.horizon)
         obs = rollouts.observations
         in_model = float(env.reward(obs[:, :-1], rollouts.actions, obs[:, 1:]).sum(axis=1).mean())
-        label = f"T_hat (fit {args.fit_steps} steps), lambda_T {args.lambda_T}"
+        label = f"T_hat (fit {args.fit_steps} steps), lambda_T {args.lambda_T}, real {args.real_ratio}"
     seconds = time.perf_counter() - start
     result = evaluate(env, policy, np.random.default_rng(0), episodes=EPISODES)
     references = env.reference_returns()

@@ -53,6 +53,37 @@ def test_a_warm_start_continues_the_previous_agent():
     assert actions.shape == (4, 6) and np.abs(actions).max() <= 1
 
 
+def test_real_ratio_mixes_the_datas_own_transitions_into_each_batch():
+    """MOPO's share: with ``real_ratio`` 0.25, a quarter of each SAC batch is data transitions paid by
+    the round's objective; a warm start pays them by its own round's objective."""
+    env = small_env()
+    model = fitted(env, hidden=(32, 32), steps=50)
+    learner = SAC(steps=300, warm_steps=100, n_envs=20, real_ratio=0.25, real_transitions=500,
+                  batch_size=64)
+    objective = model.objective(base=_true_reward(env), transition_coef=-1.0)
+    first = learner.optimize(model, objective, seed=0)
+    buffer = first.agent.replay_buffer
+    batch = buffer.sample(64)
+    assert len(batch.observations) == 64
+    real_obs, real_actions, real_next = (x.numpy() for x in batch[:3])
+    data = [x.astype(np.float32) for x in model.data_transitions(500, np.random.default_rng(0))]
+    tail = slice(48, 64)  # the last 16 = 0.25 · 64 rows are the data's
+    rows = [np.flatnonzero((data[0] == o).all(axis=1))[0] for o in real_obs[tail]]
+    np.testing.assert_array_equal(real_actions[tail], data[1][rows])
+    np.testing.assert_array_equal(real_next[tail], data[2][rows])
+    paid = objective.fn(data[0][rows], data[1][rows], data[2][rows], np.zeros(16, int))
+    np.testing.assert_allclose(batch.rewards.numpy()[tail, 0], paid, rtol=1e-5)
+    assert not any((data[2] == n).all(axis=1).any() for n in real_next[:48])  # stepped by T_hat
+    other = model.objective(base=_true_reward(env), transition_coef=-5.0)
+    learner.optimize(model, other, warm_start=first, seed=0)
+    again = buffer.sample(64)
+    obs, actions, nxt = (x.numpy()[tail] for x in again[:3])
+    np.testing.assert_allclose(again.rewards.numpy()[tail, 0],
+                               other.fn(obs, actions, nxt, np.zeros(16, int)), rtol=1e-5)
+    with pytest.raises(ValueError, match="real_ratio"):
+        SAC(real_ratio=1.0)
+
+
 @pytest.mark.heavy
 def test_sac_in_the_learned_model_improves_the_true_return():
     """Paid the true reward − u_T in a model of 20 random episodes, 3,000 SAC steps beat the random

@@ -137,6 +137,8 @@ class BoxModel(LearnedModel, Protocol):
 
     start_states(n, rng): (n, D) draws of the data's start observations.
     branch_states(n, rng): (n, D) draws of any observation the data acted in (MOPO's branch points).
+    data_transitions(n, rng): (obs (n, D), actions (n, A), next obs (n, D)), draws of the data's own
+        steps (MOPO's real share of each learner batch).
     step(obs, actions, rng): a draw of (next obs (N, D), ended (N,) bool) from ``T_hat``.
     """
 
@@ -145,6 +147,9 @@ class BoxModel(LearnedModel, Protocol):
     def start_states(self, n: int, rng: np.random.Generator) -> np.ndarray: ...
 
     def branch_states(self, n: int, rng: np.random.Generator) -> np.ndarray: ...
+
+    def data_transitions(self, n: int, rng: np.random.Generator
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
     def step(self, obs: np.ndarray, actions: np.ndarray, rng: np.random.Generator
              ) -> tuple[np.ndarray, np.ndarray]: ...

@@ -12,10 +12,12 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 import torch
 
 from pbrl_bench import BoxModel, LearnedModel, Objective, Policy, PolicyLearner
 from pbrl_bench_plugins.learners.box_vec_env import BoxModelVecEnv, SACPolicy
+from pbrl_bench_plugins.learners.mixed_replay import MixedReplayBuffer
 
 
 class SB3SAC(PolicyLearner):
@@ -26,6 +28,9 @@ class SB3SAC(PolicyLearner):
         100 transitions, are collected again first, since the buffer is emptied).
     rollout_length: MOPO's horizon ``k`` of the branched rollouts.
     n_envs: rollouts stepped side by side.
+    real_ratio: share of each SAC batch drawn from the data's own transitions, paid by the same
+        objective (MOPO uses 0.05); 0 trains on model rollouts alone.
+    real_transitions: data transitions drawn (and paid) per ``optimize`` for that share.
     sac_kwargs: passed to ``stable_baselines3.SAC``; defaults: a 50,000-transition buffer (a few
         rounds of rollouts), ``gradient_steps=-1`` and SB3's own (``gamma=0.99``, batch 256, [256, 256]).
     """
@@ -34,9 +39,15 @@ class SB3SAC(PolicyLearner):
     policy_modules = ("stable_baselines3", "torch", "gymnasium")  # what a SAC agent pickles
 
     def __init__(self, steps: int = 10_000, warm_steps: int = 1_000, rollout_length: int = 5, n_envs: int = 100,
-                 **sac_kwargs: Any):
+                 real_ratio: float = 0.0, real_transitions: int = 50_000, **sac_kwargs: Any):
+        if not 0 <= real_ratio < 1:
+            raise ValueError(f"real_ratio must be in [0, 1), got {real_ratio!r}")
         self.steps, self.warm_steps, self.rollout_length, self.n_envs = steps, warm_steps, rollout_length, n_envs
+        self.real_ratio, self.real_transitions = real_ratio, real_transitions
         self.sac_kwargs = {"buffer_size": 50_000, "gradient_steps": -1, **sac_kwargs}
+        if real_ratio > 0:
+            self.sac_kwargs.update(replay_buffer_class=MixedReplayBuffer,
+                                   replay_buffer_kwargs={"real_ratio": real_ratio})
 
     def optimize(self, model: LearnedModel, objective: Objective, warm_start: Policy | None = None,
                  seed: int = 0) -> Policy:
@@ -51,8 +62,15 @@ class SB3SAC(PolicyLearner):
             agent.set_env(env)
             agent.replay_buffer.reset()
             agent.set_random_seed(seed)
+            self._pay_real(agent, model, objective, seed)
             agent.learn(self.warm_steps, reset_num_timesteps=True)
             return SACPolicy(agent)
         agent = SAC("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **self.sac_kwargs)
+        self._pay_real(agent, model, objective, seed)
         agent.learn(self.steps)
         return SACPolicy(agent)
+
+    def _pay_real(self, agent: Any, model: BoxModel, objective: Objective, seed: int) -> None:
+        """Give a mixed replay buffer this round's data transitions, paid by this round's objective."""
+        if isinstance(agent.replay_buffer, MixedReplayBuffer):
+            agent.replay_buffer.use(model, objective, self.real_transitions, np.random.default_rng(seed))

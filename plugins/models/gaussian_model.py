@@ -27,6 +27,7 @@ class GaussianEnsembleModel(BoxModel):
         self.ensemble, self.horizon, self.r_max = ensemble, horizon, r_max
         self.featurize, self.action_space = featurize, action_space
         self.states = data.observations[:, :-1][data.mask]
+        self._data, self._steps = data, np.argwhere(data.mask)  # (episode, t) of every step
         self.starts = data.observations[:, 0]
         low, high = self.states.min(axis=0), self.states.max(axis=0)
         self.low, self.high = low - MARGIN * (high - low), high + MARGIN * (high - low)
@@ -55,6 +56,13 @@ class GaussianEnsembleModel(BoxModel):
     def branch_states(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """(n, D) draws from every observation the data acted in."""
         return self.states[rng.integers(len(self.states), size=n)]
+
+    def data_transitions(self, n: int, rng: np.random.Generator
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(obs (n, D), actions (n, A), next obs (n, D)): draws of the data's own steps."""
+        episode, t = self._steps[rng.integers(len(self._steps), size=n)].T
+        obs, actions = self._data.observations, self._data.actions
+        return obs[episode, t], actions[episode, t], obs[episode, t + 1]
 
     def step(self, obs: np.ndarray, actions: np.ndarray, rng: np.random.Generator
              ) -> tuple[np.ndarray, np.ndarray]:

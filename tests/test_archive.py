@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -20,11 +21,17 @@ def _trials(seeds: int) -> list[TrialConfig]:
             for s in range(seeds)]
 
 
-def test_an_archive_gives_the_runs_board_and_resumes_without_rerunning(tmp_path, capsys):
-    run = tmp_path / "runs" / "demo"
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory) -> tuple[Path, pd.DataFrame]:
+    """A run folder of two finished trials and their curves."""
+    run = tmp_path_factory.mktemp("runs") / "demo"
     first = run_trials(_trials(2), run, workers=1, progress=False, sealed=False)
     assert (first.trials["status"] == "finished").all()
+    return run, first.curves
 
+
+def test_an_archive_gives_the_runs_board_and_resumes_without_rerunning(finished_run, tmp_path, capsys):
+    run, curves = finished_run
     assert main(["archive", str(run), str(tmp_path / "results" / "demo")]) == 0
     assert "2 of 2 planned trials (complete)" in capsys.readouterr().out
     archived = tmp_path / "results" / "demo"
@@ -44,21 +51,21 @@ def test_an_archive_gives_the_runs_board_and_resumes_without_rerunning(tmp_path,
         assert not (again / "finished" / trial.trial_id / "queries.jsonl").exists()
     assert (again / "finished" / _trials(3)[2].trial_id / "queries.jsonl").exists()
     old = more.curves[more.curves["seed"] < 2].reset_index(drop=True)
-    pd.testing.assert_frame_equal(old, first.curves.reset_index(drop=True), check_dtype=False)
+    pd.testing.assert_frame_equal(old, curves.reset_index(drop=True), check_dtype=False)
 
 
-def test_an_incomplete_archive_says_so_on_its_board(tmp_path, capsys):
+def test_an_incomplete_archive_says_so_on_its_board(finished_run, tmp_path, capsys):
     run = tmp_path / "run"
-    run_trials(_trials(1), run, workers=1, progress=False, sealed=False)
-    planned = [t.trial_id for t in _trials(2)]  # as if the driver had been killed before seed 1 ran
+    shutil.copytree(finished_run[0], run)
+    planned = [t.trial_id for t in _trials(3)]  # as if the driver had been killed before seed 2 ran
     (run / "plan.json").write_text(json.dumps(sorted(planned)))
     archived = tmp_path / "archive"
     assert main(["archive", str(run), str(archived)]) == 0
-    assert "1 of 2 planned trials (incomplete: 1 trials to go)" in capsys.readouterr().out
+    assert "2 of 3 planned trials (incomplete: 1 trials to go)" in capsys.readouterr().out
     assert not (archived / "curves.csv").exists()
     out = tmp_path / "board"
     assert main(["leaderboard", str(archived), "--out", str(out)]) == 0
-    assert "incomplete: 1 of its 2 planned trials" in out.with_suffix(".md").read_text()
+    assert "incomplete: 2 of its 3 planned trials" in out.with_suffix(".md").read_text()
 
 
 def test_archiving_a_folder_without_finished_trials_is_one_line(tmp_path, capsys):

@@ -41,6 +41,9 @@ def test_smoke_suite_completes_with_every_curve(smoke_run):
             assert rows["n_prefs"].iloc[0] == 0 and rows["n_prefs"].max() == trial.budget
     refs = curves[curves["strategy"] == "pi-star"]
     assert (refs["score"] - 100).abs().max() < 1e-6
+    # stdout is a pipe here, not a terminal: one line per ended trial instead of the live bar
+    lines = [line for line in result.stdout.splitlines() if line.startswith("[") and " finished " in line]
+    assert len(lines) == len(trials) and lines[-1].startswith(f"[{len(trials)}/{len(trials)}] finished ")
 
 
 def test_leaderboard_names_every_strategy_and_is_reprinted(smoke_run, run_cli_module):

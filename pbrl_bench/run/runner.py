@@ -330,7 +330,9 @@ def collect(output: Path, results) -> tuple[pd.DataFrame, pd.DataFrame]:
 
 
 class _ProgressCallback(tune.Callback):
-    """A rich progress bar over trials, updated from Tune's driver-side callbacks."""
+    """A rich progress bar over trials, updated from Tune's driver-side callbacks. Where stdout is
+    not a terminal (a log file), each ended trial prints one line instead: ``[k/N] finished ID
+    (F failed, ETA S s)``."""
 
     def __init__(self, total: int):
         self.total, self.failed = total, 0
@@ -352,6 +354,7 @@ class _ProgressCallback(tune.Callback):
     def on_trial_complete(self, iteration, trials, trial, **info) -> None:
         assert self.progress is not None
         self.progress.update(self.task, advance=1, last=trial.config["trial"]["id"])
+        self._log("finished", trial.config["trial"]["id"])
 
     def on_trial_error(self, iteration, trials, trial, **info) -> None:
         self.failed += 1
@@ -359,6 +362,17 @@ class _ProgressCallback(tune.Callback):
         self.progress.update(
             self.task, advance=1, failed=self.failed, last=f"FAILED {trial.config['trial']['id']}"
         )
+        self._log("FAILED", trial.config["trial"]["id"])
+
+    def _log(self, status: str, trial_id: str) -> None:
+        """The line of an ended trial, where no live bar is drawn."""
+        assert self.progress is not None
+        if self.progress.console.is_terminal:
+            return
+        task = self.progress.tasks[0]
+        eta = "?" if task.time_remaining is None else f"{task.time_remaining:.0f} s"
+        self.progress.console.print(f"[{task.completed:.0f}/{self.total}] {status} {trial_id} "
+                                    f"({self.failed} failed, ETA {eta})", markup=False, highlight=False)
 
     def on_experiment_end(self, trials, **info) -> None:
         if self.progress is not None:

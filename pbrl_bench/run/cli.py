@@ -289,7 +289,7 @@ def _leaderboard(args) -> int:
     import pandas as pd
 
     from pbrl_bench.report import leaderboard, scoreboard
-    from pbrl_bench.run.runner import EXPERIMENT, FINISHED, PLAN, finished_trials
+    from pbrl_bench.run.runner import DONE, EXPERIMENT, FINISHED, PLAN, finished_trials
 
     frames, records, notes = [], [], []
     for folder in args.dirs:
@@ -301,7 +301,7 @@ def _leaderboard(args) -> int:
             done = sorted(finished_trials(folder))
             if not done:
                 raise PbrlBenchError(f"{folder}: no finished trial yet")
-            frames += [pd.read_csv(folder / (FINISHED if (folder / FINISHED / trial / "DONE").exists()
+            frames += [pd.read_csv(folder / (FINISHED if (folder / FINISHED / trial / DONE).exists()
                                              else EXPERIMENT) / trial / "curve.csv").assign(trial_id=trial)
                        for trial in done]
             if (folder / PLAN).is_file():

@@ -2,14 +2,15 @@
 same SAC scheme in the true dynamics (not a test; minutes of CPU per run).
 
     python benchmarks/halfcheetah_planning.py [--dataset random] [--steps 30000] [--rollout 5]
-        [--lambda-T 0.5] [--fit-steps 4000] [--real-ratio 0] [--true-dynamics]
+        [--lambda-T 0.5] [--fit-steps 4000] [--real-ratio 0] [--true-dynamics] [--seed 0]
 
 Trains ``sb3-sac`` (100 branches of ``--rollout`` steps from the data's observations, one
 gradient step per transition) for the true reward − ``λ_T·u_T`` in the ``gaussian`` model fit on
-seed 0's dataset (``--fit-steps`` Adam steps per member; ``--real-ratio``: MOPO's share of each SAC
-batch drawn from the data's own transitions), or, with ``--true-dynamics``, for the
-true reward in MuJoCo itself: each branch is put back into the simulator from its observation
-(``set_state``; the x position, which the observation lacks, does not change the dynamics).
+the dataset of ``--seed``, which also seeds the fit and SAC (``--fit-steps`` Adam steps per
+member; ``--real-ratio``: MOPO's share of each SAC batch drawn from the data's own transitions),
+or, with ``--true-dynamics``, for the true reward in MuJoCo itself: each branch is put back into
+the simulator from its observation (``set_state``; the x position, which the observation lacks,
+does not change the dynamics).
 Prints the policy's true return over 5 episodes (mean ± standard error, D4RL score) and, for the
 model, its return by the true reward over 5 rollouts of 1000 steps in ``T̂``. Needs the dataset
 built in ``PBRL_BENCH_DATA``.
@@ -66,10 +67,11 @@ def main() -> None:
     parser.add_argument("--fit-steps", type=int, default=4000)
     parser.add_argument("--real-ratio", type=float, default=0.0)
     parser.add_argument("--true-dynamics", action="store_true")
+    parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     torch.set_num_threads(1)
     env = registry.environment("halfcheetah")
-    data = load_offline(env, args.dataset, 0)
+    data = load_offline(env, args.dataset, args.seed)
     learner = pbrl_bench.learners()["sb3-sac"](steps=args.steps, rollout_length=args.rollout,
                                                real_ratio=args.real_ratio)
     start = time.perf_counter()
@@ -78,16 +80,17 @@ def main() -> None:
 
         dynamics = TrueDynamics(data.observations[:, :-1][data.mask], env.action_space, learner.n_envs)
         objective = Objective(fn=lambda obs, actions, nxt, t: env.reward(obs, actions, nxt))
-        vec_env = BoxModelVecEnv(dynamics, objective, learner.n_envs, args.rollout, 0)  # type: ignore[arg-type]
-        agent = SAC("MlpPolicy", vec_env, seed=0, device="cpu", verbose=0, **learner.sac_kwargs)
+        vec_env = BoxModelVecEnv(dynamics, objective, learner.n_envs, args.rollout, args.seed)  # type: ignore[arg-type]
+        agent = SAC("MlpPolicy", vec_env, seed=args.seed, device="cpu", verbose=0, **learner.sac_kwargs)
         agent.learn(args.steps)
         policy, in_model = SACPolicy(agent), float("nan")
         label = "true dynamics"
     else:
         family = pbrl_bench.model_families()["gaussian"](steps=args.fit_steps)
-        model = family.fit(data, model_spec(env), seed=0, cache_dir=data_dir() / "models")
+        model = family.fit(data, model_spec(env), seed=args.seed, cache_dir=data_dir() / "models")
         true_reward = pbrl_bench.TrueReward(step=lambda obs, actions, nxt, t: env.reward(obs, actions, nxt))
-        policy = learner.optimize(model, model.objective(base=true_reward, transition_coef=-args.lambda_T), seed=0)
+        objective = model.objective(base=true_reward, transition_coef=-args.lambda_T)
+        policy = learner.optimize(model, objective, seed=args.seed)
         rollouts = model.simulate(policy, EPISODES, np.random.default_rng(0), horizon=env.horizon)
         obs = rollouts.observations
         in_model = float(env.reward(obs[:, :-1], rollouts.actions, obs[:, 1:]).sum(axis=1).mean())
@@ -97,7 +100,7 @@ def main() -> None:
     references = env.reference_returns()
     assert references is not None
     score = references.score(result.value)
-    print(f"| {args.dataset} | {label} | k {args.rollout} | {args.steps} "
+    print(f"| {args.dataset} | seed {args.seed} | {label} | k {args.rollout} | {args.steps} "
           f"| {result.value:.1f} ± {result.stderr:.1f} | {score:.1f} | {in_model:.1f} | {seconds:.0f} |")
 
 

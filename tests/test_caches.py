@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import logging
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -73,6 +74,28 @@ def test_loading_a_dataset_leaves_it_verifiable():
     for _ in range(2):
         load_offline(env, "size-7", seed=3)
         assert verify_dataset(folder) is None
+
+
+def test_the_trajectories_of_a_dataset_are_converted_once_and_a_damaged_copy_again(caplog):
+    env = pbrl_bench.environments()["star-mdp"]
+    first = load_offline(env, "size-7", seed=4)
+    [cache] = (data_dir() / "trajectories").glob(f"{dataset_id('star-mdp', 'size-7', 4).rpartition('/')[2]}-*.pt")
+    with mock.patch("pbrl_bench.experiment.datasets.episodes_to_trajectories", side_effect=AssertionError):
+        second = load_offline(env, "size-7", seed=4)  # from the cache: the episodes are not read
+    flip_bit(cache)
+    with caplog.at_level(logging.WARNING):
+        third = load_offline(env, "size-7", seed=4)
+    assert str(cache) in one_warning(caplog)
+    for loaded in (second, third):
+        for name in ("observations", "actions", "lengths"):
+            assert np.array_equal(getattr(first, name), getattr(loaded, name))
+            assert getattr(first, name).dtype == getattr(loaded, name).dtype
+    assert load_cached(cache) is not None  # written again
+    record = data_dir() / dataset_id("star-mdp", "size-7", 4) / COMPLETE
+    record.write_text(json.dumps(json.loads(record.read_text())))  # another record (as a rebuild writes)
+    with mock.patch("pbrl_bench.experiment.datasets.episodes_to_trajectories", side_effect=AssertionError):
+        with pytest.raises(AssertionError):
+            load_offline(env, "size-7", seed=4)  # ... is keyed apart: its episodes are read again
 
 
 PARAMS = [torch.arange(6.0).reshape(2, 3), torch.ones(4)]

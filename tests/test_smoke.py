@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pandas as pd
 import pytest
 
@@ -44,6 +46,10 @@ def test_smoke_suite_completes_with_every_curve(smoke_run):
     # stdout is a pipe here, not a terminal: one line per ended trial instead of the live bar
     lines = [line for line in result.stdout.splitlines() if line.startswith("[") and " finished " in line]
     assert len(lines) == len(trials) and lines[-1].startswith(f"[{len(trials)}/{len(trials)}] finished ")
+    ids = {trial.trial_id for trial in trials}
+    for line in lines:  # one whole line each, however long the id (a log is not wrapped at 80 columns)
+        match = re.fullmatch(r"\[\d+/\d+\] finished (\S+) \(0 failed, ETA (\?|\d+ s)\)", line)
+        assert match is not None and match.group(1) in ids, line
 
 
 def test_leaderboard_names_every_strategy_and_is_reprinted(smoke_run, run_cli_module):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import hashlib
 import json
 import logging
 import os
@@ -12,12 +13,13 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.trajectories import Trajectories
 from pbrl_bench.experiment.config import file_name
-from pbrl_bench.models.cache import sha256_file, stamp
+from pbrl_bench.models.cache import load_cached, save_atomically, sha256_file, stamp
 
 log = logging.getLogger(__name__)
 COMPLETE = "pbrl-bench-complete"
@@ -156,10 +158,29 @@ def load_offline(env: Environment, variant: str, seed: int) -> Trajectories:
     """The reward-free offline trajectories of a dataset, padded to ``env.horizon``.
 
     This is the only place a dataset is read: rewards are dropped here and
-    never copied into what plugins receive.
+    never copied into what plugins receive. The padded arrays are cached under
+    ``<data dir>/trajectories``, keyed by the dataset's :data:`COMPLETE` record (the hash of
+    every file), the horizon and the observation key, so the trials of a dataset convert its
+    episodes once (Sepsis: 10,000 episodes, about 20 CPU s) and a rebuilt or edited dataset
+    is converted again. The cache is a fit cache (:func:`~pbrl_bench.models.cache.load_cached`):
+    one that fails a check is reported, deleted and written again.
     """
     dataset = ensure_dataset(env, variant, seed)
-    return episodes_to_trajectories(dataset.iterate_episodes(), env.horizon, env.observation_key)
+    ds_id = dataset_id(env.name, variant, seed)
+    record = (data_dir() / ds_id / COMPLETE).read_bytes()
+    key = hashlib.sha1(record + json.dumps([env.horizon, env.observation_key]).encode()).hexdigest()[:16]
+    path = data_dir() / "trajectories" / f"{ds_id.rpartition('/')[2]}-{key}.pt"
+    cached = load_cached(path)
+    if cached is not None:
+        observations, actions, lengths = (tensor.numpy() for tensor in cached)
+        return Trajectories(observations, actions, lengths, "offline")
+    offline = episodes_to_trajectories(dataset.iterate_episodes(), env.horizon, env.observation_key)
+    try:
+        arrays = [torch.from_numpy(a) for a in (offline.observations, offline.actions, offline.lengths)]
+    except TypeError:  # a dtype torch has no tensor for (a plugin's own observations): not cached
+        return offline
+    save_atomically(arrays, path)
+    return offline
 
 
 def episodes_to_trajectories(episodes, horizon: int, observation_key: str | None = None) -> Trajectories:

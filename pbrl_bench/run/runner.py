@@ -372,7 +372,8 @@ class _ProgressCallback(tune.Callback):
         task = self.progress.tasks[0]
         eta = "?" if task.time_remaining is None else f"{task.time_remaining:.0f} s"
         self.progress.console.print(f"[{task.completed:.0f}/{self.total}] {status} {trial_id} "
-                                    f"({self.failed} failed, ETA {eta})", markup=False, highlight=False)
+                                    f"({self.failed} failed, ETA {eta})", markup=False, highlight=False,
+                                    soft_wrap=True)
 
     def on_experiment_end(self, trials, **info) -> None:
         if self.progress is not None:

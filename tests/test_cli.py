@@ -227,6 +227,36 @@ def test_the_paper_suite_is_the_union_of_its_parts():
     assert len(paper) == sum(map(len, parts)) - 20  # ablations' 20 Star MDP references are paper-tabular's
 
 
+def test_each_trial_of_the_paper_suite_names_the_included_suite_it_comes_from():
+    from pbrl_bench.experiment.suite import expand, expand_with_origins, get_suite
+
+    paper = expand_with_origins(get_suite("paper"))
+    assert [trial for trial, _ in paper] == expand(get_suite("paper"))
+    origin = {trial.trial_id: name for trial, name in paper}
+    for name in ("sweeps", "paper-halfcheetah"):  # no trial of theirs is another suite's first
+        assert {t.trial_id for t in expand(get_suite(name))} == {i for i, o in origin.items() if o == name}
+    ablations = expand(get_suite("ablations"))
+    assert {origin[t.trial_id] for t in ablations if t.kind == "elicitation"} == {"ablations"}
+    # ablations' Star MDP references compute paper-tabular's: they run once, as paper-tabular's
+    assert not {t.trial_id for t in ablations if t.kind == "references"} & set(origin)
+    assert {"paper-tabular", "paper-sepsis", "paper-minigrid", "ablations"} <= set(origin.values())
+
+
+def test_the_run_record_breaks_the_trial_time_down_per_suite_and_strategy(tmp_path: Path):
+    from pbrl_bench.run.runner import time_breakdown, write_run_record
+
+    trials = pd.DataFrame({
+        "trial_id": ["a", "b", "c", "d"], "env": ["sepsis", "sepsis", "gridworld", "sepsis"],
+        "strategy": ["pbop", "pbop", "sim-oprl", "pbop"], "status": ["finished", "finished", "finished", "failed"],
+        "time_s": [10.0, None, 2.5, 99.0]})
+    breakdown = time_breakdown(trials, {"a": "paper-sepsis", "b": "paper-sepsis", "c": "paper-tabular"})
+    assert breakdown["by_suite"] == {"paper-sepsis": {"trials": 2, "untimed": 1, "trial_s": 10.0},
+                                     "paper-tabular": {"trials": 1, "untimed": 0, "trial_s": 2.5}}
+    assert breakdown["by_strategy"]["sepsis pbop"] == {"trials": 2, "untimed": 1, "trial_s": 10.0}
+    write_run_record(tmp_path, ["run"], 7.0, 4, {"commit": "aaa"}, breakdown=breakdown)
+    assert json.loads((tmp_path / "run.json").read_text())["by_suite"] == breakdown["by_suite"]
+
+
 @pytest.mark.parametrize("include, message", [
     ("[nowhere]", "unknown suite 'nowhere'"),
     ("[{budget: 3}]", "expected a suite name"),

@@ -63,13 +63,16 @@ MAX_DEPTH = 20
 
 @dataclass(frozen=True)
 class Suite:
-    """A parsed suite: ``experiments`` are dicts of TrialConfig fields plus ``strategies``."""
+    """A parsed suite: ``experiments`` are dicts of TrialConfig fields plus ``strategies``;
+    ``origins[i]`` names the suite experiment ``i`` comes from: this one's name, or that of the
+    suite its ``include`` entry named (however deep the experiment sits below it)."""
 
     name: str
     description: str
     seeds: int
     experiments: tuple[dict[str, Any], ...]
     path: Path
+    origins: tuple[str, ...]
 
 
 def _fail(path: Path, where: str, message: str) -> SuiteError:
@@ -129,9 +132,12 @@ def load_suite(path: Path, including: tuple[Path, ...] = ()) -> Suite:
         raise _fail(path, "experiments", "expected a non-empty list of experiments")
     experiments = [_experiment(path, f"experiments[{i}]", {**shared, **raw}, raw)
                    for i, raw in enumerate(own)]
+    origins = [data["name"]] * len(experiments)
     for i, entry in enumerate(_list_of(path, "include", data.get("include", []))):
-        experiments += _included(path, f"include[{i}]", entry, (*including, path.resolve()))
-    return Suite(data["name"], data.get("description", ""), seeds, tuple(experiments), path)
+        included, name = _included(path, f"include[{i}]", entry, (*including, path.resolve()))
+        experiments += included
+        origins += [name] * len(included)
+    return Suite(data["name"], data.get("description", ""), seeds, tuple(experiments), path, tuple(origins))
 
 
 def _seeds(path: Path, where: str, value: Any) -> int:
@@ -168,9 +174,11 @@ def _experiment(path: Path, where: str, experiment: dict[str, Any], raw: Any) ->
     return experiment
 
 
-def _included(path: Path, where: str, entry: Any, including: tuple[Path, ...]) -> list[dict[str, Any]]:
+def _included(path: Path, where: str, entry: Any,
+              including: tuple[Path, ...]) -> tuple[list[dict[str, Any]], str]:
     """The experiments of one ``include`` entry (a suite name, or ``{suite: name, **overrides}``),
-    each with the overrides and the included suite's seeds (unless overridden)."""
+    each with the overrides and the included suite's seeds (unless overridden), and the
+    included suite's name."""
     overrides = dict(entry) if isinstance(entry, dict) else {"suite": entry}
     name = overrides.pop("suite", None)
     if not isinstance(name, str):
@@ -193,7 +201,7 @@ def _included(path: Path, where: str, entry: Any, including: tuple[Path, ...]) -
             merged.pop("labeller", None)
         merged.update(overrides)
         experiments.append(_experiment(path, f"{where} ({name} experiment {i})", merged, overrides))
-    return experiments
+    return experiments, included.name
 
 
 def _suite_path(name: str) -> Path:
@@ -217,7 +225,22 @@ def expand(
     budget: int | None = None,
     labeller: str | None = None,
 ) -> list[TrialConfig]:
-    """The suite's trials, with the CLI's overrides.
+    """The suite's trials, with the CLI's overrides (:func:`expand_with_origins` without the
+    origins)."""
+    return [trial for trial, _ in expand_with_origins(suite, envs, strategies, seeds, budget, labeller)]
+
+
+def expand_with_origins(
+    suite: Suite,
+    envs: list[str] | None = None,
+    strategies: list[str] | None = None,
+    seeds: int | None = None,
+    budget: int | None = None,
+    labeller: str | None = None,
+) -> list[tuple[TrialConfig, str]]:
+    """The suite's trials, with the CLI's overrides, each with the name of the (included) suite
+    whose experiment gave it (``Suite.origins``; a trial two included suites share counts for
+    the first).
 
     envs: keep only these environments' experiments (each must be in the suite).
     strategies: run exactly these (installed) strategies instead of the suite's.
@@ -240,8 +263,8 @@ def expand(
             raise UnknownNameError(f"environment in suite {suite.name!r}", name, set(in_suite))
     for name in strategies or []:
         registry.get("strategy", name)
-    trials: list[TrialConfig] = []
-    for experiment in suite.experiments:
+    trials: list[tuple[TrialConfig, str]] = []
+    for experiment, origin in zip(suite.experiments, suite.origins, strict=True):
         if envs and experiment["env"] not in envs:
             continue
         fields = {k: v for k, v in experiment.items() if k not in _NOT_TRIAL}
@@ -261,17 +284,17 @@ def expand(
         n_seeds = seeds or experiment.get("seeds", suite.seeds)
         references = {**fields, "strategy_params": {}}  # a strategy's parameters do not change them
         trials.extend(
-            TrialConfig(strategy="references", kind="references", seed=seed, **references)
+            (TrialConfig(strategy="references", kind="references", seed=seed, **references), origin)
             for seed in range(n_seeds)
         )
-        trials.extend(TrialConfig(strategy=name, seed=seed, **{**fields, "labeller": teacher})
+        trials.extend((TrialConfig(strategy=name, seed=seed, **{**fields, "labeller": teacher}), origin)
                       for name in names for teacher in labellers for seed in range(n_seeds))
     kept, seen = [], set()
-    for trial in trials:  # the first of identical trials, and of references that compute the same
+    for trial, origin in trials:  # the first of identical trials, and of references that compute the same
         key = _references_key(trial) if trial.kind == "references" else trial.trial_id
         if key not in seen:
             seen.add(key)
-            kept.append(trial)
+            kept.append((trial, origin))
     return kept
 
 

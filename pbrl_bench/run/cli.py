@@ -162,8 +162,10 @@ def _run(args) -> int:
     budget = None if args.budget is None else check_positive_int("--budget", args.budget)
     workers = None if args.workers is None else check_positive_int("--workers", args.workers)
     retries = RETRIES if args.retries is None else check_positive_int("--retries", args.retries, 100, minimum=0)
-    trials = suite.expand(chosen, envs=args.env, strategies=args.strategy, seeds=seeds, budget=budget,
-                          labeller=args.labeller)
+    with_origins = suite.expand_with_origins(chosen, envs=args.env, strategies=args.strategy, seeds=seeds,
+                                             budget=budget, labeller=args.labeller)
+    trials = [trial for trial, _ in with_origins]
+    origins = {trial.trial_id: origin for trial, origin in with_origins}
     output = args.output or Path("runs") / file_name(chosen.name)
     if args.dry_run:
         from pbrl_bench.run.plan import describe, plan
@@ -177,7 +179,7 @@ def _run(args) -> int:
     prepare_datasets(trials)  # a dataset an environment cannot build is bad input: before any folder exists
     with lock_output(output):
         try:
-            return _run_locked(args, chosen.name, trials, output, workers, retries)
+            return _run_locked(args, chosen.name, trials, origins, output, workers, retries)
         except BrokenPipeError:
             raise
         except OSError as exc:  # disk full, a lost mount: finished trials are kept for --resume
@@ -187,10 +189,11 @@ def _run(args) -> int:
             ) from None
 
 
-def _run_locked(args, suite_name: str, trials, output: Path, workers: int | None, retries: int) -> int:
+def _run_locked(args, suite_name: str, trials, origins: dict[str, str], output: Path, workers: int | None,
+                retries: int) -> int:
     """``run`` once ``output`` is this process's alone."""
     from pbrl_bench.report import leaderboard
-    from pbrl_bench.run.runner import finished_trials, provenance, run_trials, write_run_record
+    from pbrl_bench.run.runner import finished_trials, provenance, run_trials, time_breakdown, write_run_record
 
     if args.resume:
         missing = {t.trial_id for t in trials} - finished_trials(output)
@@ -202,7 +205,8 @@ def _run_locked(args, suite_name: str, trials, output: Path, workers: int | None
     source = provenance()
     result = run_trials(trials, output, address=args.address, workers=workers, resume=args.resume,
                         retries=retries, sealed=not args.unsealed)
-    write_run_record(output, sys.argv[1:], result.wall_time_s, len(trials), source, resumed=args.resume)
+    write_run_record(output, sys.argv[1:], result.wall_time_s, len(trials), source, resumed=args.resume,
+                     breakdown=time_breakdown(result.trials, origins))
     if len(result.curves):  # no board when no trial finished (the failures are listed below)
         board = leaderboard.page(result.curves, args.epsilon)
         (Path(output) / "leaderboard.md").write_text(board)

@@ -271,11 +271,30 @@ def provenance() -> dict[str, str]:
     return {"commit": commit + ("-dirty" if dirty else "")}
 
 
+def time_breakdown(trials: pd.DataFrame, origins: dict[str, str]) -> dict[str, dict[str, dict[str, float]]]:
+    """Where a run's time went: per included suite (``origins``: trial id -> suite name) and per
+    ``"env strategy"``, the finished trials' count and summed seconds (``trial_s``, Tune's
+    ``time_total_s``: trials side by side add up to more than the wall time). Trials whose time
+    is unknown (replayed from an archive) are counted apart, under ``untimed``."""
+    done = trials[trials["status"] == "finished"]
+    timed = done["time_s"].notna()
+    groups = {"by_suite": done["trial_id"].map(origins).fillna("?"),
+              "by_strategy": done["env"].astype(str) + " " + done["strategy"].astype(str)}
+    return {
+        name: {str(key): {"trials": int(len(rows)), "untimed": int((~timed[rows.index]).sum()),
+                          "trial_s": round(float(rows["time_s"].sum()), 1)}
+               for key, rows in done.groupby(keys, sort=False)}
+        for name, keys in groups.items()
+    }
+
+
 def write_run_record(output: Path, command: list[str], wall_time_s: float, n_trials: int,
-                     source: dict[str, str] | None = None, resumed: bool = False) -> None:
+                     source: dict[str, str] | None = None, resumed: bool = False,
+                     breakdown: dict[str, Any] | None = None) -> None:
     """``run.json``: the command, commit (``source``: :func:`provenance` taken when the run
-    started; the checkout may have moved on by its end), wall time and trial count of a run folder.
-    A resumed run keeps the records of the runs before it under ``earlier`` (oldest first)."""
+    started; the checkout may have moved on by its end), wall time and trial count of a run folder,
+    and the :func:`time_breakdown` of its trials when given. A resumed run keeps the records of
+    the runs before it under ``earlier`` (oldest first)."""
     path = Path(output) / "run.json"
     earlier: list[dict[str, Any]] = []
     if resumed and path.exists():
@@ -290,6 +309,7 @@ def write_run_record(output: Path, command: list[str], wall_time_s: float, n_tri
         "wall_time_s": round(wall_time_s, 1),
         "trials": n_trials,
         "finished_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        **(breakdown or {}),
         **({"earlier": earlier} if earlier else {}),
     }
     path.write_text(json.dumps(record, indent=2) + "\n")

@@ -25,7 +25,9 @@ def main(folders: list[str]) -> None:
     frames = []
     for folder in map(Path, folders):
         record = json.loads((folder / "run.json").read_text())
-        print(f"- `{record['command']}`: {record['trials']} trials, wall time {record['wall_time_s']:.0f} s")
+        wall = record.get("wall_time_s")
+        ended = "interrupted" if wall is None else f"wall time {wall:.0f} s"
+        print(f"- `{record['command']}`: {record['trials']} trials, {ended}")
         frames.append(pd.read_csv(folder / "trials.csv").assign(run=folder.name))
     trials = pd.concat(frames, ignore_index=True)
     table = (

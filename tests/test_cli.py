@@ -300,3 +300,24 @@ def test_a_resumed_run_keeps_the_record_of_the_run_before_it(tmp_path: Path, cap
     assert commits == ["aaa", "bbb", "ccc"]
     write_run_record(tmp_path, ["run", "--suite", "smoke"], 2.0, 4, {"commit": "ddd"})  # a fresh run: no history
     assert "earlier" not in json.loads((tmp_path / "run.json").read_text())
+
+
+def test_a_killed_run_keeps_its_start_record_and_a_resume_lists_it(tmp_path: Path):
+    from pbrl_bench.run.runner import write_run_record
+
+    write_run_record(tmp_path, ["run", "--suite", "smoke"], None, 4, {"commit": "aaa"}, started_at="T1")
+    killed = json.loads((tmp_path / "run.json").read_text())  # what a run killed here leaves
+    assert killed["commit"] == "aaa" and killed["wall_time_s"] is None and killed["finished_at"] is None
+    write_run_record(tmp_path, ["run", "--resume"], None, 4, {"commit": "bbb"}, resumed=True, started_at="T2")
+    write_run_record(tmp_path, ["run", "--resume"], 9.0, 4, {"commit": "bbb"}, resumed=True, started_at="T2")
+    record = json.loads((tmp_path / "run.json").read_text())  # the resume's own start record is replaced
+    assert record["commit"] == "bbb" and record["wall_time_s"] == 9.0 and record["finished_at"]
+    assert [(r["commit"], r["wall_time_s"]) for r in record["earlier"]] == [("aaa", None)]
+    pd.DataFrame([{"env": "star-mdp", "dataset": "paper", "labeller": "l", "learner": "x", "lambda_T": 1.0,
+                   "lambda_R": 0.1, "reward_model": "mlp", "termination": "end", "seed": 0, "online": False,
+                   "value": 0.0, "stderr": 0.0, "strategy": "s", "n_prefs": 0, "score": 0.0, "trial_id": "s"}]
+                 ).to_csv(tmp_path / "curves.csv", index=False)
+    assert cli.main(["leaderboard", str(tmp_path), "--out", str(tmp_path / "board")]) == 0
+    header = (tmp_path / "board.md").read_text().split("## ")[0]
+    assert "at commit `aaa`, 4 trials, interrupted (started T1" in header
+    assert "at commit `bbb`, 4 trials, wall time 9 s" in header

@@ -7,6 +7,7 @@ import json
 import logging
 import os
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -202,11 +203,12 @@ def _run_locked(args, suite_name: str, trials, origins: dict[str, str], output: 
             return 0
         print(f"resuming {output}: {len(missing)} of {len(trials)} trials to run")
     log.info("suite %s: %d trials into %s", suite_name, len(trials), output)
-    source = provenance()
+    source, started = provenance(), time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+    write_run_record(output, sys.argv[1:], None, len(trials), source, resumed=args.resume, started_at=started)
     result = run_trials(trials, output, address=args.address, workers=workers, resume=args.resume,
                         retries=retries, sealed=not args.unsealed)
     write_run_record(output, sys.argv[1:], result.wall_time_s, len(trials), source, resumed=args.resume,
-                     breakdown=time_breakdown(result.trials, origins))
+                     breakdown=time_breakdown(result.trials, origins), started_at=started)
     if len(result.curves):  # no board when no trial finished (the failures are listed below)
         board = leaderboard.page(result.curves, args.epsilon)
         (Path(output) / "leaderboard.md").write_text(board)
@@ -357,8 +359,11 @@ def _produced_by(args, records: list[dict[str, Any]], notes: list[str]) -> list[
     """The header of a written board: the runs behind it and the command that wrote it."""
     header = [f"# {args.out.name}", "", "Produced by:", ""]
     for record in (r for last in records for r in [*last.get("earlier", []), last]):
-        header.append(f"- `{record['command']}` at commit `{record['commit']}`, "
-                      f"{record['trials']} trials, wall time {record['wall_time_s']:.0f} s")
+        wall = record.get("wall_time_s")
+        ended = (f"wall time {wall:.0f} s" if wall is not None
+                 else f"interrupted (started {record.get('started_at')}; its finished trials were kept)")
+        header.append(f"- `{record['command']}` at commit `{record['commit']}`, {record['trials']} trials, "
+                      f"{ended}")
     header.append(
         f"- `pbrl-bench leaderboard {' '.join(map(str, args.dirs))} --epsilon {args.epsilon:g}"
         + (f" --budgets {args.budgets}" if args.budgets else "")

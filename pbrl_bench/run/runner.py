@@ -288,27 +288,33 @@ def time_breakdown(trials: pd.DataFrame, origins: dict[str, str]) -> dict[str, d
     }
 
 
-def write_run_record(output: Path, command: list[str], wall_time_s: float, n_trials: int,
+def write_run_record(output: Path, command: list[str], wall_time_s: float | None, n_trials: int,
                      source: dict[str, str] | None = None, resumed: bool = False,
-                     breakdown: dict[str, Any] | None = None) -> None:
+                     breakdown: dict[str, Any] | None = None, started_at: str | None = None) -> None:
     """``run.json``: the command, commit (``source``: :func:`provenance` taken when the run
-    started; the checkout may have moved on by its end), wall time and trial count of a run folder,
-    and the :func:`time_breakdown` of its trials when given. A resumed run keeps the records of
-    the runs before it under ``earlier`` (oldest first)."""
+    started; the checkout may have moved on by its end), start, wall time and trial count of a run
+    folder, and the :func:`time_breakdown` of its trials when given. A run writes it when it
+    starts (``wall_time_s`` None: a run killed before its end keeps this record) and again when
+    it ends; a record with the same ``started_at`` is this run's own and is replaced. A resumed
+    run keeps the records of the runs before it, finished or interrupted, under ``earlier``
+    (oldest first)."""
     path = Path(output) / "run.json"
     earlier: list[dict[str, Any]] = []
-    if resumed and path.exists():
+    if path.exists():
         try:
             previous = json.loads(path.read_text())
-            earlier = [*previous.pop("earlier", []), previous]
-        except (OSError, ValueError):  # a damaged record: this run's own is still written
+            earlier = previous.pop("earlier", [])
+            if started_at is None or previous.get("started_at") != started_at:  # another run's
+                earlier = [*earlier, previous] if resumed else []
+        except (OSError, ValueError, AttributeError):  # a damaged record: this run's own is still written
             earlier = []
     record = {
         "command": " ".join(["pbrl-bench", *command]),
         **(source or provenance()),
-        "wall_time_s": round(wall_time_s, 1),
+        "started_at": started_at,
+        "wall_time_s": None if wall_time_s is None else round(wall_time_s, 1),
         "trials": n_trials,
-        "finished_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "finished_at": None if wall_time_s is None else time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         **(breakdown or {}),
         **({"earlier": earlier} if earlier else {}),
     }

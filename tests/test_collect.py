@@ -17,3 +17,16 @@ def test_a_trial_whose_worker_never_started_is_recorded_as_failed(tmp_path):
     curves, trials = collect(tmp_path, [lost])
     assert curves.empty and trials["status"].tolist() == ["failed"]
     assert trials["trial_id"].tolist() == [folder.name] and "worker startup" in trials["error"].iloc[0]
+
+
+def test_a_trial_the_run_stopped_before_it_ended_is_interrupted_not_failed(tmp_path):
+    """Ctrl-C stops Tune: the trials it never ended have no error and no DONE marker."""
+    from types import SimpleNamespace
+
+    from pbrl_bench.run.runner import collect
+
+    folder = tmp_path / "tune" / "sepsis_paper_pbop_deterministic_seed1_ea35cb1f"
+    folder.mkdir(parents=True)
+    stopped = SimpleNamespace(config=None, path=str(folder), metrics=None, error=None)
+    curves, trials = collect(tmp_path, [stopped])
+    assert curves.empty and trials["status"].tolist() == ["interrupted"] and trials["error"].iloc[0] == ""

@@ -214,9 +214,11 @@ def _run_locked(args, suite_name: str, trials, origins: dict[str, str], output: 
         (Path(output) / "leaderboard.md").write_text(board)
         print(board)
     failed = result.trials[result.trials["status"] == "failed"]
+    stopped = int((result.trials["status"] == "interrupted").sum())
     print(
-        f"{len(result.trials) - len(failed)}/{len(result.trials)} trials finished in "
+        f"{(result.trials['status'] == 'finished').sum()}/{len(result.trials)} trials finished in "
         f"{result.wall_time_s:.1f} s; outputs in {output}"
+        + (f"; {stopped} interrupted before they ended (run again with --resume)" if stopped else "")
     )
     for _, row in failed.iterrows():
         print(f"FAILED {row.trial_id}: {row.error}", file=sys.stderr)

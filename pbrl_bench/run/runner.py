@@ -327,7 +327,9 @@ def finished_trials(output: Path) -> set[str]:
 
 
 def collect(output: Path, results) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Gather the finished trials' curves and every trial's status into the output folder."""
+    """Gather the finished trials' curves and every trial's status into the output folder: ``finished``,
+    ``failed`` (with its error) or ``interrupted`` (the run stopped before it ended, e.g. on
+    Ctrl-C; ``--resume`` runs it)."""
     curves, statuses = [], []
     for result in results:
         path = Path(result.path)
@@ -340,7 +342,7 @@ def collect(output: Path, results) -> tuple[pd.DataFrame, pd.DataFrame]:
         statuses.append(
             {"trial_id": trial["id"], "env": config["env"], "dataset": config["dataset"],
              "strategy": config["strategy"], "seed": config["seed"], "sealed": trial.get("sealed"),
-             "status": "finished" if ok else "failed", "error": error or "",
+             "status": "finished" if ok else "failed" if error else "interrupted", "error": error or "",
              "time_s": (result.metrics or {}).get("time_total_s"), "path": str(path.relative_to(output))}
         )
         if ok:

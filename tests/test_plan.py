@@ -65,3 +65,20 @@ def test_dry_run_prints_the_plan_and_runs_nothing(capsys, tmp_path: Path):
     assert "estimated wall time with 2 workers" in text and "from committed figures" in text
     assert "| gridworld | sim-oprl/no-optimism | 2 | ? | 0 |" in text and "of unknown time" in text
     assert not output.exists()
+
+
+def test_a_dry_run_of_a_resume_plans_only_the_trials_left(capsys, tmp_path: Path):
+    from pbrl_bench.experiment.suite import expand, get_suite
+    from pbrl_bench.run.runner import DONE, FINISHED
+
+    output = tmp_path / "out"
+    for trial in expand(get_suite("smoke"))[:5]:  # five trials finished, as an archive keeps them
+        (output / FINISHED / trial.trial_id).mkdir(parents=True)
+        (output / FINISHED / trial.trial_id / DONE).write_text("")
+    args = ["run", "--suite", "smoke", "--dry-run", "--workers", "2", "--output", str(output),
+            "--history", str(tmp_path / "none")]
+    assert cli.main([*args, "--resume"]) == 0
+    text = capsys.readouterr().out
+    assert "32 trials into" in text and "5 of them finished there: the plan is of the other 27" in text
+    assert "\n27 trials (" in text
+    assert cli.main(args) == 0 and "\n32 trials (" in capsys.readouterr().out  # without --resume: all of them

@@ -170,10 +170,15 @@ def _run(args) -> int:
     output = args.output or Path("runs") / file_name(chosen.name)
     if args.dry_run:
         from pbrl_bench.run.plan import describe, plan
+        from pbrl_bench.run.runner import finished_trials
 
         folders = args.history or sorted({p.parent for p in Path("runs").glob("*/trials.csv")} | {output})
-        print(f"suite {chosen.name}: {len(trials)} trials into {output}")
-        print(describe(plan(trials, workers or os.cpu_count() or 1, folders)))
+        done = finished_trials(output) if args.resume else set()
+        todo = [trial for trial in trials if trial.trial_id not in done]
+        print(f"suite {chosen.name}: {len(trials)} trials into {output}"
+              + (f", {len(trials) - len(todo)} of them finished there: the plan is of the other {len(todo)}"
+                 if args.resume else ""))
+        print(describe(plan(todo, workers or os.cpu_count() or 1, folders)))
         return 0
     if not (args.force or args.address or os.environ.get("RAY_ADDRESS")):  # a cluster: its nodes' memory
         check_memory(trials, workers)

@@ -2,12 +2,15 @@
 
     python benchmarks/trial_times.py runs/paper-tabular [more run folders]
     python benchmarks/trial_times.py --figures runs/A runs/B > pbrl_bench/run/trial_times.csv
+    python benchmarks/trial_times.py --figures --onto pbrl_bench/run/trial_times.csv runs/C > new.csv
 
 Reads each folder's ``trials.csv`` (Tune's ``time_total_s`` of every trial)
 and ``run.json`` (the run's wall time) and prints a markdown table. With
 ``--figures`` it prints instead the committed figures ``run --dry-run`` falls
 back on: per (env, dataset, strategy), the median budget and mean time of the
-finished trials (the later folder wins where two hold the same key).
+finished trials (the later folder wins where two hold the same key). ``--onto FILE`` starts
+from the figures of an earlier ``--figures`` output, so folders that are gone keep their rows
+and the new folders win where they hold the same key; its command lines are kept.
 """
 
 from __future__ import annotations
@@ -41,12 +44,21 @@ def main(folders: list[str]) -> None:
     print_markdown(table)
 
 
-def figures(folders: list[str]) -> None:
+def figures(folders: list[str], onto: Path | None = None) -> None:
     keys = ["env", "dataset", "strategy"]
     frames = [recorded_times([Path(folder)]).assign(run=Path(folder).name) for folder in folders]
     table = (pd.concat(frames, ignore_index=True).groupby(keys + ["run"], sort=False)
              .agg(budget=("budget", "median"), time_s=("time_s", "mean"), trials=("time_s", "size"))
-             .reset_index().drop_duplicates(keys, keep="last").round(1))
+             .reset_index().round(1))
+    commands = []
+    if onto is not None:
+        lines = onto.read_text().splitlines()
+        commands = [line for line in lines if line.startswith("# python ")]
+        earlier = pd.read_csv(onto, comment="#", dtype={"dataset": str})
+        table = pd.concat([earlier, table], ignore_index=True)
+    table = table.drop_duplicates(keys, keep="last")
+    for command in commands:
+        print(command)
     print(f"# python benchmarks/trial_times.py --figures {' '.join(folders)}")
     print("# per-trial times on the 2-core machine, the runs' workers sharing its cores")
     print(table[keys + ["budget", "time_s", "trials", "run"]].to_csv(index=False), end="")
@@ -61,7 +73,9 @@ def print_markdown(table: pd.DataFrame) -> None:
 
 
 if __name__ == "__main__":
-    if sys.argv[1:2] == ["--figures"]:
+    if sys.argv[1:3] == ["--figures", "--onto"]:
+        figures(sys.argv[4:], Path(sys.argv[3]))
+    elif sys.argv[1:2] == ["--figures"]:
         figures(sys.argv[2:])
     else:
         main(sys.argv[1:])

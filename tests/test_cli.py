@@ -298,6 +298,8 @@ def test_a_resumed_run_keeps_the_record_of_the_run_before_it(tmp_path: Path, cap
     header = (tmp_path / "board.md").read_text().split("## ")[0]
     commits = [line.split("commit `")[1][:3] for line in header.splitlines() if "commit `" in line]
     assert commits == ["aaa", "bbb", "ccc"]
+    assert record["pieces"] == {"count": 3, "wall_time_s": 106.0, "untimed": 0}
+    assert "the 3 pieces above: wall time 106 s together" in header
     write_run_record(tmp_path, ["run", "--suite", "smoke"], 2.0, 4, {"commit": "ddd"})  # a fresh run: no history
     assert "earlier" not in json.loads((tmp_path / "run.json").read_text())
 
@@ -313,6 +315,7 @@ def test_a_killed_run_keeps_its_start_record_and_a_resume_lists_it(tmp_path: Pat
     record = json.loads((tmp_path / "run.json").read_text())  # the resume's own start record is replaced
     assert record["commit"] == "bbb" and record["wall_time_s"] == 9.0 and record["finished_at"]
     assert [(r["commit"], r["wall_time_s"]) for r in record["earlier"]] == [("aaa", None)]
+    assert record["pieces"] == {"count": 2, "wall_time_s": 9.0, "untimed": 1}
     pd.DataFrame([{"env": "star-mdp", "dataset": "paper", "labeller": "l", "learner": "x", "lambda_T": 1.0,
                    "lambda_R": 0.1, "reward_model": "mlp", "termination": "end", "seed": 0, "online": False,
                    "value": 0.0, "stderr": 0.0, "strategy": "s", "n_prefs": 0, "score": 0.0, "trial_id": "s"}]
@@ -321,3 +324,4 @@ def test_a_killed_run_keeps_its_start_record_and_a_resume_lists_it(tmp_path: Pat
     header = (tmp_path / "board.md").read_text().split("## ")[0]
     assert "at commit `aaa`, 4 trials, interrupted (started T1" in header
     assert "at commit `bbb`, 4 trials, wall time 9 s" in header
+    assert "the 2 pieces above: wall time 9 s together, 1 of them of unknown wall time" in header

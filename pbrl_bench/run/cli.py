@@ -364,13 +364,21 @@ def _leaderboard(args) -> int:
 
 def _produced_by(args, records: list[dict[str, Any]], notes: list[str]) -> list[str]:
     """The header of a written board: the runs behind it and the command that wrote it."""
+    from pbrl_bench.run.runner import pieces_wall_time
+
     header = [f"# {args.out.name}", "", "Produced by:", ""]
-    for record in (r for last in records for r in [*last.get("earlier", []), last]):
-        wall = record.get("wall_time_s")
-        ended = (f"wall time {wall:.0f} s" if wall is not None
-                 else f"interrupted (started {record.get('started_at')}; its finished trials were kept)")
-        header.append(f"- `{record['command']}` at commit `{record['commit']}`, {record['trials']} trials, "
-                      f"{ended}")
+    for last in records:
+        for record in [*last.get("earlier", []), last]:
+            wall = record.get("wall_time_s")
+            ended = (f"wall time {wall:.0f} s" if wall is not None
+                     else f"interrupted (started {record.get('started_at')}; its finished trials were kept)")
+            header.append(f"- `{record['command']}` at commit `{record['commit']}`, {record['trials']} trials, "
+                          f"{ended}")
+        if last.get("earlier"):
+            pieces = pieces_wall_time(last)
+            untimed = f", {pieces['untimed']} of them of unknown wall time" if pieces["untimed"] else ""
+            header.append(f"  - the {pieces['count']} pieces above: wall time {pieces['wall_time_s']:.0f} s "
+                          f"together{untimed}")
     header.append(
         f"- `pbrl-bench leaderboard {' '.join(map(str, args.dirs))} --epsilon {args.epsilon:g}"
         + (f" --budgets {args.budgets}" if args.budgets else "")

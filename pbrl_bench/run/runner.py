@@ -316,9 +316,20 @@ def write_run_record(output: Path, command: list[str], wall_time_s: float | None
         "trials": n_trials,
         "finished_at": None if wall_time_s is None else time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         **(breakdown or {}),
-        **({"earlier": earlier} if earlier else {}),
     }
+    if earlier:
+        record["earlier"] = earlier
+        record["pieces"] = pieces_wall_time(record)
     path.write_text(json.dumps(record, indent=2) + "\n")
+
+
+def pieces_wall_time(record: dict[str, Any]) -> dict[str, float | int]:
+    """A run folder's pieces (its ``earlier`` records and its own): how many, their wall times
+    summed (``wall_time_s``; a piece killed before its end has none) and how many lack one
+    (``untimed``)."""
+    walls = [r.get("wall_time_s") for r in [*record.get("earlier", []), record]]
+    known = [float(w) for w in walls if w is not None]
+    return {"count": len(walls), "wall_time_s": round(sum(known), 1), "untimed": len(walls) - len(known)}
 
 
 def finished_trials(output: Path) -> set[str]:

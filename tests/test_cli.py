@@ -325,3 +325,20 @@ def test_a_killed_run_keeps_its_start_record_and_a_resume_lists_it(tmp_path: Pat
     assert "at commit `aaa`, 4 trials, interrupted (started T1" in header
     assert "at commit `bbb`, 4 trials, wall time 9 s" in header
     assert "the 2 pieces above: wall time 9 s together, 1 of them of unknown wall time" in header
+
+
+def test_the_progress_eta_is_this_runs_time_per_ended_trial_times_the_trials_left(monkeypatch, capsys):
+    from types import SimpleNamespace
+
+    from pbrl_bench.run import runner
+
+    clock = iter([0.0, 100.0, 130.0, 160.0])  # created, set up, two trials end
+    monkeypatch.setattr(runner.time, "monotonic", lambda: next(clock))
+    bar = runner._ProgressCallback(total=10, done=4)  # a resume: 4 of 10 finished before it
+    bar.setup()  # the run starts at 100 s
+    ended = SimpleNamespace(config={"trial": {"id": "a"}})
+    bar.on_trial_complete(0, [], ended)  # at 130 s: 30 s per trial, 5 left
+    bar.on_trial_error(0, [], SimpleNamespace(config={"trial": {"id": "b"}}))  # at 160 s: 30 s each, 4 left
+    bar.on_experiment_end([])
+    lines = [line for line in capsys.readouterr().out.splitlines() if line.startswith("[")]
+    assert lines == ["[5/10] finished a (0 failed, ETA 150 s)", "[6/10] FAILED b (1 failed, ETA 120 s)"]

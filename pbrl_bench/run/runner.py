@@ -24,7 +24,6 @@ from rich.progress import (
     Progress,
     TextColumn,
     TimeElapsedColumn,
-    TimeRemainingColumn,
 )
 
 from pbrl_bench.api.errors import PbrlBenchError
@@ -202,7 +201,8 @@ def run_trials(
     store = str(output / FINISHED)
     space = {"trial": tune.grid_search([{"id": i, "config": t.to_dict(), "store": store, "sealed": sealed}
                                         for i, t in by_id.items()])}
-    callbacks: list[tune.Callback] = [_ProgressCallback(len(by_id))] if progress else []
+    done = len(set(by_id) & finished_trials(output))  # a resume's finished trials replay, uncounted by Tune
+    callbacks: list[tune.Callback] = [_ProgressCallback(len(by_id), done)] if progress else []
     trainable = tune.with_resources(_trainable, {"cpu": 1})
     experiment = output / EXPERIMENT
     plan, planned = output / PLAN, sorted(by_id)
@@ -369,48 +369,57 @@ def collect(output: Path, results) -> tuple[pd.DataFrame, pd.DataFrame]:
 
 
 class _ProgressCallback(tune.Callback):
-    """A rich progress bar over trials, updated from Tune's driver-side callbacks. Where stdout is
+    """A rich progress bar over a run folder's trials (``done`` of ``total`` finished before this
+    run), updated from Tune's driver-side callbacks. Its ETA is the trials still to end times the
+    wall time per trial ended so far in this run (workers side by side included). Where stdout is
     not a terminal (a log file), each ended trial prints one line instead: ``[k/N] finished ID
     (F failed, ETA S s)``."""
 
-    def __init__(self, total: int):
-        self.total, self.failed = total, 0
+    def __init__(self, total: int, done: int = 0):
+        self.total, self.done, self.failed, self.ended = total, done, 0, 0
+        self.started = time.monotonic()
         self.progress: Progress | None = None
 
     def __getstate__(self) -> dict:
-        return {"total": self.total, "failed": 0, "progress": None}
+        return {"total": self.total, "done": self.done, "failed": 0, "ended": 0, "started": time.monotonic(),
+                "progress": None}
 
     def setup(self, stop: Any = None, num_samples: Any = None, total_num_samples: Any = None,
               **info: Any) -> None:
+        self.started = time.monotonic()
         self.progress = Progress(
             TextColumn("[bold]trials"), BarColumn(), MofNCompleteColumn(),
-            TextColumn("{task.fields[failed]} failed"), TimeElapsedColumn(), TextColumn("ETA"),
-            TimeRemainingColumn(), TextColumn("{task.fields[last]}"),
+            TextColumn("{task.fields[failed]} failed"), TimeElapsedColumn(), TextColumn("ETA {task.fields[eta]}"),
+            TextColumn("{task.fields[last]}"),
         )
-        self.task = self.progress.add_task("trials", total=self.total, failed=0, last="")
+        self.task = self.progress.add_task("trials", total=self.total, completed=self.done, failed=0, last="",
+                                           eta="?")
         self.progress.start()
 
     def on_trial_complete(self, iteration, trials, trial, **info) -> None:
-        assert self.progress is not None
-        self.progress.update(self.task, advance=1, last=trial.config["trial"]["id"])
-        self._log("finished", trial.config["trial"]["id"])
+        self._ended("finished", trial.config["trial"]["id"])
 
     def on_trial_error(self, iteration, trials, trial, **info) -> None:
         self.failed += 1
-        assert self.progress is not None
-        self.progress.update(
-            self.task, advance=1, failed=self.failed, last=f"FAILED {trial.config['trial']['id']}"
-        )
-        self._log("FAILED", trial.config["trial"]["id"])
+        self._ended("FAILED", trial.config["trial"]["id"])
 
-    def _log(self, status: str, trial_id: str) -> None:
-        """The line of an ended trial, where no live bar is drawn."""
+    def eta(self) -> str:
+        """Seconds left, from this run's wall time per ended trial ("?" before the first)."""
+        if not self.ended:
+            return "?"
+        left = max(self.total - self.done - self.ended, 0)
+        return f"{left * (time.monotonic() - self.started) / self.ended:.0f} s"
+
+    def _ended(self, status: str, trial_id: str) -> None:
+        """Advance the bar; where no live bar is drawn, print the ended trial's line."""
         assert self.progress is not None
+        self.ended += 1
+        eta = self.eta()
+        last = trial_id if status == "finished" else f"{status} {trial_id}"
+        self.progress.update(self.task, advance=1, failed=self.failed, last=last, eta=eta)
         if self.progress.console.is_terminal:
             return
-        task = self.progress.tasks[0]
-        eta = "?" if task.time_remaining is None else f"{task.time_remaining:.0f} s"
-        self.progress.console.print(f"[{task.completed:.0f}/{self.total}] {status} {trial_id} "
+        self.progress.console.print(f"[{self.done + self.ended}/{self.total}] {status} {trial_id} "
                                     f"({self.failed} failed, ETA {eta})", markup=False, highlight=False,
                                     soft_wrap=True)
 

@@ -334,10 +334,10 @@ def test_the_progress_eta_is_this_runs_time_per_ended_trial_times_the_trials_lef
 
     clock = iter([0.0, 100.0, 130.0, 160.0])  # created, set up, two trials end
     monkeypatch.setattr(runner.time, "monotonic", lambda: next(clock))
-    bar = runner._ProgressCallback(total=10, done=4)  # a resume: 4 of 10 finished before it
+    bar = runner._ProgressCallback(total=10, finished={"w", "x", "y", "z"})  # a resume: 4 of 10 finished
     bar.setup()  # the run starts at 100 s
-    ended = SimpleNamespace(config={"trial": {"id": "a"}})
-    bar.on_trial_complete(0, [], ended)  # at 130 s: 30 s per trial, 5 left
+    bar.on_trial_complete(0, [], SimpleNamespace(config={"trial": {"id": "x"}}))  # a replay: not counted
+    bar.on_trial_complete(0, [], SimpleNamespace(config={"trial": {"id": "a"}}))  # at 130 s: 30 s each, 5 left
     bar.on_trial_error(0, [], SimpleNamespace(config={"trial": {"id": "b"}}))  # at 160 s: 30 s each, 4 left
     bar.on_experiment_end([])
     lines = [line for line in capsys.readouterr().out.splitlines() if line.startswith("[")]

@@ -11,6 +11,7 @@ import shutil
 import subprocess
 import time
 import traceback
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -201,8 +202,8 @@ def run_trials(
     store = str(output / FINISHED)
     space = {"trial": tune.grid_search([{"id": i, "config": t.to_dict(), "store": store, "sealed": sealed}
                                         for i, t in by_id.items()])}
-    done = len(set(by_id) & finished_trials(output))  # a resume's finished trials replay, uncounted by Tune
-    callbacks: list[tune.Callback] = [_ProgressCallback(len(by_id), done)] if progress else []
+    callbacks: list[tune.Callback] = (
+        [_ProgressCallback(len(by_id), set(by_id) & finished_trials(output))] if progress else [])
     trainable = tune.with_resources(_trainable, {"cpu": 1})
     experiment = output / EXPERIMENT
     plan, planned = output / PLAN, sorted(by_id)
@@ -369,20 +370,22 @@ def collect(output: Path, results) -> tuple[pd.DataFrame, pd.DataFrame]:
 
 
 class _ProgressCallback(tune.Callback):
-    """A rich progress bar over a run folder's trials (``done`` of ``total`` finished before this
-    run), updated from Tune's driver-side callbacks. Its ETA is the trials still to end times the
-    wall time per trial ended so far in this run (workers side by side included). Where stdout is
-    not a terminal (a log file), each ended trial prints one line instead: ``[k/N] finished ID
-    (F failed, ETA S s)``."""
+    """A rich progress bar over a run folder's trials (``finished``: the ids finished before this
+    run), updated from Tune's driver-side callbacks. A finished trial that Tune reports again (it
+    replays from its kept outputs after a killed run) is not counted twice. The ETA is the trials
+    still to end times this run's wall time per trial it ran (workers side by side included).
+    Where stdout is not a terminal (a log file), each ended trial prints one line instead: ``[k/N]
+    finished ID (F failed, ETA S s)``."""
 
-    def __init__(self, total: int, done: int = 0):
-        self.total, self.done, self.failed, self.ended = total, done, 0, 0
+    def __init__(self, total: int, finished: Iterable[str] = ()):
+        self.total, self.finished, self.failed, self.ended = total, set(finished), 0, 0
+        self.done = len(self.finished)
         self.started = time.monotonic()
         self.progress: Progress | None = None
 
     def __getstate__(self) -> dict:
-        return {"total": self.total, "done": self.done, "failed": 0, "ended": 0, "started": time.monotonic(),
-                "progress": None}
+        return {"total": self.total, "finished": self.finished, "done": self.done, "failed": 0, "ended": 0,
+                "started": time.monotonic(), "progress": None}
 
     def setup(self, stop: Any = None, num_samples: Any = None, total_num_samples: Any = None,
               **info: Any) -> None:
@@ -413,6 +416,8 @@ class _ProgressCallback(tune.Callback):
     def _ended(self, status: str, trial_id: str) -> None:
         """Advance the bar; where no live bar is drawn, print the ended trial's line."""
         assert self.progress is not None
+        if trial_id in self.finished:  # a replay of a trial counted already
+            return
         self.ended += 1
         eta = self.eta()
         last = trial_id if status == "finished" else f"{status} {trial_id}"

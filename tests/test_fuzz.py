@@ -14,6 +14,7 @@ from collections import Counter
 from pathlib import Path
 from unittest import mock
 
+import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -179,3 +180,8 @@ def test_print_case_counts():
     for (test, outcome), n in sorted(CASES.items()):
         print(f"{test:12s} {outcome:20s} {n}")
     assert sum(CASES.values()) > 0 or not CASES
+
+
+@pytest.mark.parametrize("argv", [["list", "\x0c"], ["run", "--suite", "a\nb"], ["list", "--kind", "\u2028"]])
+def test_an_error_naming_a_control_character_is_still_one_line(argv):
+    assert cli_outcome(argv) == "refused"  # a form feed, a newline or a line separator typed in an argument

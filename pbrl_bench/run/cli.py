@@ -23,7 +23,13 @@ class _Parser(argparse.ArgumentParser):
     """argparse whose usage errors are one line on stderr and exit status 2."""
 
     def error(self, message: str):
-        self.exit(2, f"pbrl-bench: error: {message}\n")
+        self.exit(2, f"pbrl-bench: error: {_one_line(message)}\n")
+
+
+def _one_line(text: object) -> str:
+    """``text`` with every character that is not printable (a line or form feed the user typed)
+    escaped, so an error stays one line."""
+    return "".join(c if c.isprintable() else ascii(c)[1:-1] for c in str(text))
 
 
 def _epsilon(text: str) -> float:
@@ -448,14 +454,14 @@ def main(argv: list[str] | None = None) -> int:
         sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's last flush
         return status
     except PbrlBenchError as exc:
-        print(f"pbrl-bench: error: {exc}", file=sys.stderr)
+        print(f"pbrl-bench: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except BrokenPipeError:
         _drop_stdout()
         return PIPE_CLOSED
     except OSError as exc:  # a folder that cannot be written (permissions, disk full): one line
         where = f": {exc.filename}" if exc.filename else ""
-        print(f"pbrl-bench: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        print(f"pbrl-bench: error: {_one_line(exc.strerror or exc)}{_one_line(where)}", file=sys.stderr)
         return 2
 
 

@@ -327,14 +327,21 @@ def test_a_killed_run_keeps_its_start_record_and_a_resume_lists_it(tmp_path: Pat
     assert "the 2 pieces above: wall time 9 s together, 1 of them of unknown wall time" in header
 
 
-def test_the_progress_eta_is_this_runs_time_per_ended_trial_times_the_trials_left(monkeypatch, capsys):
+def test_the_progress_eta_is_this_runs_time_per_ended_trial_times_the_trials_left(monkeypatch, capsys, tmp_path):
+    import pickle
     from types import SimpleNamespace
 
     from pbrl_bench.run import runner
 
-    clock = iter([0.0, 100.0, 130.0, 160.0])  # created, set up, two trials end
+    for trial in "wxyz":  # a resume: 4 of the 10 trials finished in the folder before this run
+        (tmp_path / runner.FINISHED / trial).mkdir(parents=True)
+        (tmp_path / runner.FINISHED / trial / runner.DONE).touch()
+    (tmp_path / runner.FINISHED / "elsewhere").mkdir()  # a finished trial of another plan: not this run's
+    (tmp_path / runner.FINISHED / "elsewhere" / runner.DONE).touch()
+    clock = iter([0.0, 1.0, 100.0, 130.0, 160.0])  # created, unpickled, set up, two trials end
     monkeypatch.setattr(runner.time, "monotonic", lambda: next(clock))
-    bar = runner._ProgressCallback(total=10, finished={"w", "x", "y", "z"})  # a resume: 4 of 10 finished
+    first = runner._ProgressCallback(set("abcdefwxyz"), tmp_path)
+    bar = pickle.loads(pickle.dumps(first))  # Tune's restore brings back the first run's callback
     bar.setup()  # the run starts at 100 s
     bar.on_trial_complete(0, [], SimpleNamespace(config={"trial": {"id": "x"}}))  # a replay: not counted
     bar.on_trial_complete(0, [], SimpleNamespace(config={"trial": {"id": "a"}}))  # at 130 s: 30 s each, 5 left

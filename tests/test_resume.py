@@ -46,6 +46,8 @@ def test_killed_run_resumes_without_redoing_finished_trials(tmp_path):
     )
     assert resumed.returncode == 0, resumed.stderr[-2000:]
     assert f"of {N_TRIALS} trials to run" in resumed.stdout
+    counts = [line.split("]")[0] for line in resumed.stdout.splitlines() if line.startswith("[")]
+    assert counts[0] == f"[{len(before) + 1}/{N_TRIALS}" and counts[-1] == f"[{N_TRIALS}/{N_TRIALS}"
     after = _done(output)
     assert len(after) == N_TRIALS
     for trial, mtime in before.items():

@@ -203,7 +203,7 @@ def run_trials(
     space = {"trial": tune.grid_search([{"id": i, "config": t.to_dict(), "store": store, "sealed": sealed}
                                         for i, t in by_id.items()])}
     callbacks: list[tune.Callback] = (
-        [_ProgressCallback(len(by_id), set(by_id) & finished_trials(output))] if progress else [])
+        [_ProgressCallback(set(by_id), output)] if progress else [])
     trainable = tune.with_resources(_trainable, {"cpu": 1})
     experiment = output / EXPERIMENT
     plan, planned = output / PLAN, sorted(by_id)
@@ -370,26 +370,32 @@ def collect(output: Path, results) -> tuple[pd.DataFrame, pd.DataFrame]:
 
 
 class _ProgressCallback(tune.Callback):
-    """A rich progress bar over a run folder's trials (``finished``: the ids finished before this
-    run), updated from Tune's driver-side callbacks. A finished trial that Tune reports again (it
-    replays from its kept outputs after a killed run) is not counted twice. The ETA is the trials
-    still to end times this run's wall time per trial it ran (workers side by side included).
-    Where stdout is not a terminal (a log file), each ended trial prints one line instead: ``[k/N]
-    finished ID (F failed, ETA S s)``."""
+    """A rich progress bar over a run folder's trials (``ids``: the trials of this run), updated from
+    Tune's driver-side callbacks. The trials already finished in ``output`` are read when the run
+    starts (``setup``, in this driver: a restored Tune run brings back the first run's pickled
+    callback), and a finished trial that Tune reports again (a replay from its kept outputs) is not
+    counted twice. The ETA is the trials still to end times this run's wall time per trial it ran
+    (workers side by side included). Where stdout is not a terminal (a log file), each ended trial
+    prints one line instead: ``[k/N] finished ID (F failed, ETA S s)``."""
 
-    def __init__(self, total: int, finished: Iterable[str] = ()):
-        self.total, self.finished, self.failed, self.ended = total, set(finished), 0, 0
-        self.done = len(self.finished)
+    def __init__(self, ids: Iterable[str], output: Path):
+        self.ids, self.output, self.total = frozenset(ids), Path(output), len(set(ids))
+        self.finished: set[str] = set()
+        self.done = self.failed = self.ended = 0
         self.started = time.monotonic()
         self.progress: Progress | None = None
 
     def __getstate__(self) -> dict:
-        return {"total": self.total, "finished": self.finished, "done": self.done, "failed": 0, "ended": 0,
-                "started": time.monotonic(), "progress": None}
+        return {"ids": self.ids, "output": self.output, "total": self.total}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(state["ids"], state["output"])  # type: ignore[misc]
 
     def setup(self, stop: Any = None, num_samples: Any = None, total_num_samples: Any = None,
               **info: Any) -> None:
         self.started = time.monotonic()
+        self.finished = set(self.ids) & finished_trials(self.output)
+        self.done, self.failed, self.ended = len(self.finished), 0, 0
         self.progress = Progress(
             TextColumn("[bold]trials"), BarColumn(), MofNCompleteColumn(),
             TextColumn("{task.fields[failed]} failed"), TimeElapsedColumn(), TextColumn("ETA {task.fields[eta]}"),

@@ -87,3 +87,6 @@ def test_a_resume_with_more_trials_runs_the_new_ones_and_replays_the_old(tmp_pat
     first_curve = first.curves.drop(columns=["trial_id"]).reset_index(drop=True)
     again = more.curves[more.curves["seed"] == 0].drop(columns=["trial_id"]).reset_index(drop=True)
     pd.testing.assert_frame_equal(first_curve, again, check_dtype=False)
+    ran = first.trials.set_index("trial_id")["time_s"]
+    replayed = more.trials.set_index("trial_id")["time_s"]
+    assert ran.notna().all() and replayed[ran.index].tolist() == ran.tolist()  # the replay keeps its time

@@ -122,6 +122,7 @@ def _trainable(param: dict) -> None:
     failed = trial_dir / FAILED
     if failed.exists():  # an earlier attempt raised: the trial is deterministic, raise it again
         raise TrialError(failed.read_text().strip().splitlines()[-1])
+    start = time.perf_counter()
     try:
         run_trial(trial["config"], trial_dir=trial_dir, report=report, sealed=trial.get("sealed", True),
                   run_folder=Path(trial["store"]).parent)
@@ -132,8 +133,18 @@ def _trainable(param: dict) -> None:
             trial_dir.mkdir(parents=True, exist_ok=True)
             failed.write_text(traceback.format_exc())
         raise
-    done.touch()
+    done.write_text(json.dumps({"time_s": round(time.perf_counter() - start, 1)}) + "\n")
     _keep(trial_dir, kept)
+
+
+def trial_time(done: Path) -> float | None:
+    """Seconds a finished trial took when it ran, as its ``DONE`` marker records them (None where
+    the marker records none: one written before markers held the time). A replayed trial keeps the
+    time of the run that computed it."""
+    try:
+        return float(json.loads(done.read_text())["time_s"])
+    except (OSError, ValueError, TypeError, KeyError):
+        return None
 
 
 def _keep(trial_dir: Path, kept: Path) -> None:
@@ -274,9 +285,9 @@ def provenance() -> dict[str, str]:
 
 def time_breakdown(trials: pd.DataFrame, origins: dict[str, str]) -> dict[str, dict[str, dict[str, float]]]:
     """Where a run's time went: per included suite (``origins``: trial id -> suite name) and per
-    ``"env strategy"``, the finished trials' count and summed seconds (``trial_s``, Tune's
-    ``time_total_s``: trials side by side add up to more than the wall time). Trials whose time
-    is unknown (replayed from an archive) are counted apart, under ``untimed``."""
+    ``"env strategy"``, the finished trials' count and summed seconds (``trial_s``, each trial's
+    own time: trials side by side add up to more than the wall time). Trials whose time
+    is unknown (their ``DONE`` marker predates recorded times) are counted apart, under ``untimed``."""
     done = trials[trials["status"] == "finished"]
     timed = done["time_s"].notna()
     groups = {"by_suite": done["trial_id"].map(origins).fillna("?"),
@@ -341,7 +352,9 @@ def finished_trials(output: Path) -> set[str]:
 def collect(output: Path, results) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Gather the finished trials' curves and every trial's status into the output folder: ``finished``,
     ``failed`` (with its error) or ``interrupted`` (the run stopped before it ended, e.g. on
-    Ctrl-C; ``--resume`` runs it)."""
+    Ctrl-C; ``--resume`` runs it). A finished trial's ``time_s`` is the one its ``DONE`` marker
+    records (:func:`trial_time`), so a trial replayed from its kept outputs keeps the seconds it took
+    when it ran instead of the moment its replay takes; the others' is Ray Tune's."""
     curves, statuses = [], []
     for result in results:
         path = Path(result.path)
@@ -355,7 +368,8 @@ def collect(output: Path, results) -> tuple[pd.DataFrame, pd.DataFrame]:
             {"trial_id": trial["id"], "env": config["env"], "dataset": config["dataset"],
              "strategy": config["strategy"], "seed": config["seed"], "sealed": trial.get("sealed"),
              "status": "finished" if ok else "failed" if error else "interrupted", "error": error or "",
-             "time_s": (result.metrics or {}).get("time_total_s"), "path": str(path.relative_to(output))}
+             "time_s": trial_time(path / DONE) if ok else (result.metrics or {}).get("time_total_s"),
+             "path": str(path.relative_to(output))}
         )
         if ok:
             curves.append(pd.read_csv(curve_file).assign(trial_id=trial["id"]))

@@ -393,7 +393,8 @@ class _ProgressCallback(tune.Callback):
     prints one line instead: ``[k/N] finished ID (F failed, ETA S s)``."""
 
     def __init__(self, ids: Iterable[str], output: Path):
-        self.ids, self.output, self.total = frozenset(ids), Path(output), len(set(ids))
+        self.ids, self.output = frozenset(ids), Path(output)
+        self.total = len(self.ids)
         self.finished: set[str] = set()
         self.done = self.failed = self.ended = 0
         self.started = time.monotonic()
@@ -408,7 +409,7 @@ class _ProgressCallback(tune.Callback):
     def setup(self, stop: Any = None, num_samples: Any = None, total_num_samples: Any = None,
               **info: Any) -> None:
         self.started = time.monotonic()
-        self.finished = set(self.ids) & finished_trials(self.output)
+        self.finished = set(self.ids & finished_trials(self.output))
         self.done, self.failed, self.ended = len(self.finished), 0, 0
         self.progress = Progress(
             TextColumn("[bold]trials"), BarColumn(), MofNCompleteColumn(),

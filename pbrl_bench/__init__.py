@@ -42,7 +42,7 @@ _EXPORTS = {
                                "optimal_policy_of", "policy_value"),
     "pbrl_bench.mdp.environment": ("Behaviour", "TabularEnvironment", "collect_episodes", "register_gym"),
     "pbrl_bench.mdp.sampling": ("inverse_cdf",),
-    "pbrl_bench.mdp.rollout": ("rollout", "rollout_gym"),
+    "pbrl_bench.mdp.rollout": ("BatchStep", "rollout", "rollout_gym"),
     "pbrl_bench.models.ensemble": ("EnsembleMLP", "bootstrap_weights", "train"),
     "pbrl_bench.models.uncertainty": ("max_pairwise", "preference_uncertainty", "reward_uncertainty"),
     "pbrl_bench.models.reward": ("RewardEnsemble",),
@@ -88,7 +88,7 @@ if TYPE_CHECKING:
     from pbrl_bench.api.strategy import ElicitationContext, ElicitationStrategy, OnlineContext
     from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
     from pbrl_bench.mdp.environment import Behaviour, TabularEnvironment, collect_episodes, register_gym
-    from pbrl_bench.mdp.rollout import rollout, rollout_gym
+    from pbrl_bench.mdp.rollout import BatchStep, rollout, rollout_gym
     from pbrl_bench.mdp.sampling import inverse_cdf
     from pbrl_bench.mdp.tabular import (
         TabularEnv,

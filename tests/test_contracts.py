@@ -258,9 +258,15 @@ class NoisyEpisodes(StarMDP):
         return super().generate_episodes(variant, int(np.random.default_rng().integers(1000)))
 
 
+class StandStill(StarMDP):
+    def vector_step(self):
+        return lambda obs, actions: (np.asarray(obs), np.zeros(len(obs), bool))
+
+
 @pytest.mark.parametrize(
     "env, message",
     [
+        (StandStill, "vector_step\\(\\) moved"),
         (LeakyP, "rows must be distributions"),
         (ZeroHorizon, "horizon must be a positive int"),
         (MemoryInGiB, "trial_memory_mb must be a positive int"),

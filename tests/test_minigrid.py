@@ -96,6 +96,23 @@ def test_reference_values_have_small_standard_errors():
     assert refs.score(result.value) == pytest.approx(100, abs=3)
 
 
+class NoisyShortestPath(ShortestPathPolicy):
+    """pi-star, with a uniform action a third of the time: episodes that hit walls and end at the goal."""
+
+    def act(self, obs: np.ndarray, t: int, rng: np.random.Generator) -> np.ndarray:
+        best = super().act(obs, t, rng)
+        return np.where(rng.random(len(best)) < 1 / 3, rng.integers(3, size=len(best)), best)
+
+
+@pytest.mark.parametrize("policy", [ShortestPathPolicy(), NoisyShortestPath(), pbrl_bench.UniformRandomPolicy(
+    ENV.action_space)], ids=["pi-star", "noisy", "uniform"])
+def test_evaluation_stepped_at_once_is_minigrids_own_exactly(policy, monkeypatch):
+    fast = evaluate(ENV, policy, np.random.default_rng(3), episodes=250)
+    monkeypatch.setattr(type(ENV), "vector_step", lambda self: None)
+    slow = evaluate(ENV, policy, np.random.default_rng(3), episodes=250)
+    assert fast == slow and fast.value != 0.0
+
+
 def test_expert_dataset(expert):
     dataset = ensure_dataset(ENV, "expert", 0)
     spaces = dataset.observation_space.spaces

@@ -14,6 +14,7 @@ from pbrl_bench.api.model import Featurizer
 from pbrl_bench.api.pictures import trajectory_table
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.references import ReferenceValues
+from pbrl_bench.mdp.rollout import BatchStep
 from pbrl_bench.mdp.tabular import TabularMDP
 
 
@@ -162,6 +163,15 @@ class Environment(ABC):
             return env
         key = self.observation_key
         return gym.wrappers.TransformObservation(env, lambda obs: obs[key], self.observation_space)
+
+    def vector_step(self) -> BatchStep | None:
+        """The true dynamics as a function of the observation, for batches: ``step(obs (N,
+        *obs_shape), actions (N, *act_shape)) -> (next obs, ended (N,) bool)``, equal to stepping
+        ``make_for_models()`` envs one by one (``pbrl_bench.testing`` checks it), where the
+        observation determines the next one (deterministic, fully observed). Monte-Carlo
+        evaluation then resets gymnasium envs and steps all episodes at once. ``None`` (the
+        default): it steps the gymnasium envs one at a time."""
+        return None
 
     def describe(self, obs: Any) -> str:
         """A human-readable rendering of one observation; the oracle logs it beside every

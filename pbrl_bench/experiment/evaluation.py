@@ -68,7 +68,7 @@ def evaluate(
     episodes = episodes or env.evaluation_episodes
     envs = [env.make_for_models() for _ in range(min(PARALLEL_EPISODES, episodes))]
     try:
-        returns = true_returns(env, rollout_gym(envs, policy, episodes, env.horizon, rng))
+        returns = true_returns(env, rollout_gym(envs, policy, episodes, env.horizon, rng, env.vector_step()))
     finally:
         for gym_env in envs:
             gym_env.close()

@@ -16,6 +16,9 @@ Step = Callable[[np.ndarray, np.ndarray, np.ndarray, np.random.Generator], tuple
 """(obs (n, *obs_shape), actions (n, *act_shape), alive (n,) bool, rng) -> (next obs, ended (n,) bool).
 
 Rows that are not ``alive`` may be stepped or skipped; their results are discarded."""
+BatchStep = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+"""(obs (n, *obs_shape), actions (n, *act_shape)) -> (next obs, ended (n,) bool): true dynamics
+that the observation determines (``Environment.vector_step``)."""
 
 
 def rollout(start: Start, step: Step, policy: Policy, n: int, horizon: int, rng: np.random.Generator,
@@ -52,9 +55,10 @@ def rollout(start: Start, step: Step, policy: Policy, n: int, horizon: int, rng:
 
 
 def rollout_gym(envs: Sequence[gym.Env], policy: Policy, n: int, horizon: int,
-                rng: np.random.Generator) -> Trajectories:
+                rng: np.random.Generator, vector_step: BatchStep | None = None) -> Trajectories:
     """``n`` episodes in true gymnasium environments, ``len(envs)`` at a time side by side
-    (source ``"rollout"``); each ``reset`` seed is drawn from ``rng``."""
+    (source ``"rollout"``); each ``reset`` seed is drawn from ``rng``. With ``vector_step``
+    the envs only reset, and it steps a batch's episodes at once (the same episodes)."""
     batches = []
     for begin in range(0, n, len(envs)):
         batch = list(envs[: min(len(envs), n - begin)])
@@ -64,6 +68,8 @@ def rollout_gym(envs: Sequence[gym.Env], policy: Policy, n: int, horizon: int,
 
         def step(obs: np.ndarray, actions: np.ndarray, alive: np.ndarray, rng: np.random.Generator,
                  batch: list[gym.Env] = batch) -> tuple[np.ndarray, np.ndarray]:
+            if vector_step is not None:
+                return vector_step(obs, actions)
             nxt, ended = obs.copy(), np.zeros(len(batch), bool)
             for i in np.flatnonzero(alive):
                 step_obs, _, terminated, truncated, _ = batch[i].step(actions[i])

@@ -132,7 +132,9 @@ def environment_checks(env: Environment) -> Iterator[Check]:
     text with no script.
     ``tabular-mdp`` (when ``tabular_mdp()`` is not ``None``): the exact MDP is a proper
     distribution consistent with the spaces, the horizon, ``r_max`` and the rewards
-    the true environment pays along the episodes.
+    the true environment pays along the episodes. ``vector-step`` (when ``vector_step()``
+    is not ``None``): it moves episodes of seeded random actions exactly as
+    ``make_for_models()`` does, and ends them where it does.
     """
     label = f"environment {getattr(env, 'name', '') or type(env).__name__!r}"
     name = getattr(env, "name", "") or type(env).__name__
@@ -146,6 +148,8 @@ def environment_checks(env: Environment) -> Iterator[Check]:
         mdp = env.tabular_mdp()
         assert mdp is not None
         yield Check(name, "tabular-mdp", lambda: _check_tabular_mdp(env, mdp, label, episodes()))
+    if env.vector_step() is not None:
+        yield Check(name, "vector-step", lambda: _check_vector_step(env, label))
 
 
 def check_environment(env: Environment) -> None:
@@ -232,6 +236,32 @@ def _check_env_make(env: Environment, label: str) -> None:
     finally:
         first.close()
         second.close()
+
+
+def _check_vector_step(env: Environment, label: str, seeds: range = range(8)) -> None:
+    step = env.vector_step()
+    assert step is not None
+    gym_env = env.make_for_models()
+    try:
+        for seed in seeds:
+            space = copy.deepcopy(env.action_space)
+            space.seed(seed)
+            obs, _ = gym_env.reset(seed=seed)
+            for t in range(env.horizon - 1):  # the rollout itself stops an episode at the horizon
+                action = space.sample()
+                true_next, _, terminated, truncated, _ = gym_env.step(action)
+                next_obs, ended = step(np.asarray(obs)[None], np.asarray(action)[None])
+                _require(np.array_equal(next_obs[0], true_next),
+                         f"{label}: vector_step() moved {obs!r} under action {action!r} to {next_obs[0]!r}; "
+                         f"make_for_models() to {true_next!r} (reset seed {seed}, step {t})")
+                _require(bool(ended[0]) == (terminated or truncated),
+                         f"{label}: vector_step() says ended={bool(ended[0])} where make_for_models() says "
+                         f"{terminated or truncated} (reset seed {seed}, step {t})")
+                if terminated or truncated:
+                    break
+                obs = true_next
+    finally:
+        gym_env.close()
 
 
 def _samples(space: gym.Space, shape: tuple[int, ...], seed: int) -> np.ndarray:

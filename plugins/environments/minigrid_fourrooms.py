@@ -26,7 +26,7 @@ from minigrid.core.grid import Grid
 from minigrid.core.world_object import Goal
 from minigrid.envs.fourrooms import FourRoomsEnv
 
-from pbrl_bench import Environment, Policy, grid_svg, register_gym, steps_table
+from pbrl_bench import BatchStep, Environment, Policy, grid_svg, register_gym, steps_table
 from pbrl_bench_plugins.environments.minigrid_features import CompactStateFeatures
 
 SIZE = 19
@@ -214,6 +214,17 @@ class MiniGridFourRooms(Environment):
         true_next = step_compact(obs[on_free], np.asarray(actions).reshape(-1)[on_free], free)
         ok[on_free] = (true_next == next_obs[on_free]).all(axis=1)
         return ok.reshape(np.shape(actions))
+
+    def vector_step(self) -> BatchStep:
+        """``step_compact`` (turns, walls) and the goal's end: the compact state determines the move,
+        so evaluation steps its 800 episodes at once instead of minigrid's ``step`` one by one."""
+        free = free_cells()
+
+        def step(obs: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            next_obs = step_compact(obs, actions, free)
+            return next_obs, self.terminal(obs, actions, next_obs)
+
+        return step
 
     def optimal_policy(self) -> Policy:
         return ShortestPathPolicy()

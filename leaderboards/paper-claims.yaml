@@ -2,6 +2,8 @@
 # them (mean ± 95% CI over 6 experiments, scores normalised to 0-100), and the direction of each
 # claim. `pbrl-bench leaderboard RUN... --claims leaderboards/paper-claims.yaml --out leaderboards/paper`
 # judges them on the run folders' curves (pbrl_bench/report/scoreboard.py says how).
+# HalfCheetah's N_p claims appear twice: to within ε of 100 on D4RL's scale (np_to_eps), and to
+# within ε of the seed's pi-star-offline (np_to_offline), the reading docs/environments.md discusses.
 epsilon: 20
 claims:
   # ---------------------------------------------------------------- Table 2: N_p to eps = 20
@@ -21,6 +23,10 @@ claims:
      suite: paper-halfcheetah, env: halfcheetah, dataset: random, measure: np_to_eps,
      pairs: [[sim-oprl, oprl-uniform], [sim-oprl, oprl-uncertainty]],
      paper: "OPRL-uniform 108 ± 9, OPRL-uncertainty 71 ± 8, Sim-OPRL 50 ± 10", page: paper-halfcheetah.md}
+  - {section: Table 2, claim: "HalfCheetah-Random: Sim-OPRL needs fewer N_p than both OPRL variants, to within ε of π*_offline", kind: ahead,
+     suite: paper-halfcheetah, env: halfcheetah, dataset: random, measure: np_to_offline,
+     pairs: [[sim-oprl, oprl-uniform], [sim-oprl, oprl-uncertainty]],
+     paper: "OPRL-uniform 108 ± 9, OPRL-uncertainty 71 ± 8, Sim-OPRL 50 ± 10", page: paper-halfcheetah.md}
   - {section: Table 2, claim: "Sepsis: Sim-OPRL needs fewer N_p than both OPRL variants", kind: ahead,
      suite: paper-sepsis, env: sepsis, measure: np_to_eps,
      pairs: [[sim-oprl, oprl-uniform], [sim-oprl, oprl-uncertainty]],
@@ -37,6 +43,9 @@ claims:
      paper: "PbOP 25 ± 3, Sim-OPRL 41 ± 5", page: paper-minigrid.md}
   - {section: Fig. 1, claim: "HalfCheetah-Random: PbOP (online) needs fewer N_p than Sim-OPRL", kind: ahead,
      suite: paper-halfcheetah, env: halfcheetah, dataset: random, measure: np_to_eps, pairs: [[pbop, sim-oprl]],
+     paper: "PbOP 36 ± 3, Sim-OPRL 50 ± 10", page: paper-halfcheetah.md}
+  - {section: Fig. 1, claim: "HalfCheetah-Random: PbOP (online) needs fewer N_p than Sim-OPRL, to within ε of π*_offline", kind: ahead,
+     suite: paper-halfcheetah, env: halfcheetah, dataset: random, measure: np_to_offline, pairs: [[pbop, sim-oprl]],
      paper: "PbOP 36 ± 3, Sim-OPRL 50 ± 10", page: paper-halfcheetah.md}
   - {section: Fig. 1, claim: "Sepsis: PbOP (online) needs fewer N_p than Sim-OPRL", kind: ahead,
      suite: paper-sepsis, env: sepsis, measure: np_to_eps, pairs: [[pbop, sim-oprl]],
@@ -58,8 +67,16 @@ claims:
      suite: paper-halfcheetah, env: halfcheetah, dataset: medium, measure: np_to_eps,
      pairs: [[sim-oprl, oprl-uniform], [sim-oprl, oprl-uncertainty]],
      paper: "OPRL-uniform 63 ± 8, OPRL-uncertainty 49 ± 6, Sim-OPRL 36 ± 8", page: paper-halfcheetah.md}
+  - {section: Table 3, claim: "HalfCheetah-Medium: Sim-OPRL needs fewer N_p than both OPRL variants, to within ε of π*_offline", kind: ahead,
+     suite: paper-halfcheetah, env: halfcheetah, dataset: medium, measure: np_to_offline,
+     pairs: [[sim-oprl, oprl-uniform], [sim-oprl, oprl-uncertainty]],
+     paper: "OPRL-uniform 63 ± 8, OPRL-uncertainty 49 ± 6, Sim-OPRL 36 ± 8", page: paper-halfcheetah.md}
   - {section: Table 3, claim: "HalfCheetah-Medium-Expert: Sim-OPRL needs fewer N_p than both OPRL variants",
      kind: ahead, suite: paper-halfcheetah, env: halfcheetah, dataset: medium-expert, measure: np_to_eps,
+     pairs: [[sim-oprl, oprl-uniform], [sim-oprl, oprl-uncertainty]],
+     paper: "OPRL-uniform 47 ± 8, OPRL-uncertainty 45 ± 6, Sim-OPRL 30 ± 8", page: paper-halfcheetah.md}
+  - {section: Table 3, claim: "HalfCheetah-Medium-Expert: Sim-OPRL needs fewer N_p than both OPRL variants, to within ε of π*_offline",
+     kind: ahead, suite: paper-halfcheetah, env: halfcheetah, dataset: medium-expert, measure: np_to_offline,
      pairs: [[sim-oprl, oprl-uniform], [sim-oprl, oprl-uncertainty]],
      paper: "OPRL-uniform 47 ± 8, OPRL-uncertainty 45 ± 6, Sim-OPRL 30 ± 8", page: paper-halfcheetah.md}
   - {section: Table 4, claim: "HalfCheetah-Random at N_p = 30: Sim-OPRL scores higher than both OPRL variants",

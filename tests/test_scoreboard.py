@@ -62,6 +62,21 @@ def test_a_score_at_a_budget_and_a_missing_environment():
     assert "good − slow +50.0" in board.loc[0, "reason"]  # at N_p = 4 good scores 100 on half the seeds, slow 0
 
 
+def test_n_p_to_within_epsilon_of_pi_star_offline():
+    frame = curves(reach={"half": [4, 8, 4, 8, 4, 8], "never": [None] * 6})
+    frame.loc[frame["strategy"] == "pi-star-offline", "score"] = 50.0  # target: within 20 of 50
+    frame.loc[(frame["strategy"] == "half") & (frame["score"] == 100.0), "score"] = 40.0  # never 80
+    claims = {"claims": [claim(pairs=[["half", "never"]], measure="np_to_offline"),
+                         claim(pairs=[["half", "never"]])]}
+    board = scoreboard(frame, claims)
+    assert board["verdict"].tolist() == ["reproduced", "not"]
+    assert "half: 6 ± 2 (6/6 reached); never: 20 ± 0 (0/6 reached)" == board.loc[0, "ours"]
+    assert "half − never -14 [-15, -13]" in board.loc[0, "reason"]
+    without = scoreboard(frame[frame["strategy"] != "pi-star-offline"], claims)
+    assert without["verdict"].tolist() == ["not run", "not"]
+    assert "half: – (no pi-star-offline)" in without.loc[0, "ours"]
+
+
 def test_trend_and_interior_claims():
     reach = {"a": {"d1": [16] * 6, "d2": [12, 16, 12, 16, 12, 16], "d3": [4, 8, 4, 8, 4, 8]}}
     data = curves(("d1", "d2", "d3"), reach)

@@ -55,7 +55,8 @@ def first_reaching(curve: pd.DataFrame, threshold: float) -> float:
 
 def per_seed(curves: pd.DataFrame, epsilon: float, budgets: tuple[int, ...] = ()) -> pd.DataFrame:
     """One row per (strategy trial, seed): N_p to ``100 − ε``, N_p to within ε of
-    ``pi-star-offline`` of the same (env, dataset, setting, seed), and the final score."""
+    ``pi-star-offline`` of the same (env, dataset, setting, seed) (NaN also when there is no
+    such reference: ``offline_score``, its score, is NaN then), and the final score."""
     curves = with_settings(curves)
     refs = curves[curves["strategy"].isin(REFERENCE_ROWS)]
     # one value per (env, dataset, setting, seed): runs under several labellers each carry the same references
@@ -73,6 +74,7 @@ def per_seed(curves: pd.DataFrame, epsilon: float, budgets: tuple[int, ...] = ()
             np_to_eps=first_reaching(curve, 100 - epsilon),
             np_to_stay=first_staying(curve, 100 - epsilon),
             np_to_offline=first_reaching(curve, off - epsilon) if np.isfinite(off) else np.nan,
+            offline_score=off,
             final_score=float(curve["score"].iloc[-1]),
             budget=int(curve["n_prefs"].max()),
             **{f"score@{b}": score_at(curve, b) for b in budgets},

@@ -3,9 +3,10 @@
 A claims file (YAML; ``leaderboards/paper-claims.yaml``) lists the paper's numbers and the
 direction of each claim; the verdicts come from the run folders' curves only:
 
-- ``ahead`` claims (``measure``: ``np_to_eps``, ``final_score`` or ``score@N``) name pairs
-  ``[A, B]``: A needs fewer preferences than B (``np_to_eps``, a seed that never reached the
-  target counting as its budget) or scores higher. Per pair, the per-seed difference A − B
+- ``ahead`` claims (``measure``: ``np_to_eps``, ``np_to_offline``, ``final_score`` or
+  ``score@N``) name pairs ``[A, B]``: A needs fewer preferences than B (``np_to_eps`` to come
+  within ε of 100, ``np_to_offline`` within ε of the seed's ``pi-star-offline``; a seed that
+  never reached the target counting as its budget) or scores higher. Per pair, the per-seed difference A − B
   (the seeds share datasets) and its 95% bootstrap CI.
 - ``trend`` claims name an ordered list of ``datasets`` and ``falls``: the censored ``N_p``
   of the first dataset minus that of the last, per strategy, with its CI.
@@ -34,7 +35,9 @@ from pbrl_bench.experiment.config import REFERENCE_ROWS
 from pbrl_bench.report.leaderboard import bootstrap_ci, mean_ci, per_seed
 
 KINDS = ("ahead", "trend", "interior")
-MEASURES = ("np_to_eps", "final_score")
+MEASURES = ("np_to_eps", "np_to_offline", "final_score")
+COUNTS = ("np_to_eps", "np_to_offline")
+"""Measures that count preferences (lower is better, censored at the budget)."""
 
 
 @dataclass(frozen=True)
@@ -74,19 +77,23 @@ def load_claims(path: Path) -> dict[str, Any]:
             raise PbrlBenchError(f"{where}: 'datasets' (two or more, in order) and 'strategies' are required")
         measure = claim.get("measure", "np_to_eps")
         if measure not in MEASURES and not (measure.startswith("score@") and measure[6:].isdigit()):
-            raise PbrlBenchError(f"{where}: measure must be np_to_eps, final_score or score@N, got {measure!r}")
+            raise PbrlBenchError(f"{where}: measure must be one of {', '.join(MEASURES)} or score@N, "
+                                 f"got {measure!r}")
     return data
 
 
 def _seeds(curves: pd.DataFrame, epsilon: float, claims: list[dict[str, Any]]) -> pd.DataFrame:
-    """Per-seed rows of ``curves`` (``np_to_eps`` censored at the budget), with the claims' scores at budgets."""
+    """Per-seed rows of ``curves`` (``np_to_eps`` and, where the seed has a ``pi-star-offline``,
+    ``np_to_offline`` censored at the budget), with the claims' scores at budgets."""
     if curves.empty:
         return pd.DataFrame()
     budgets = sorted({int(c["measure"][6:]) for c in claims if str(c.get("measure", "")).startswith("score@")})
     seeds = per_seed(curves, epsilon, tuple(budgets))
     if seeds.empty:
         return seeds
-    return seeds.assign(np_to_eps=seeds["np_to_eps"].fillna(seeds["budget"].astype(float)))
+    budget = seeds["budget"].astype(float)
+    offline = seeds["np_to_offline"].where(seeds["offline_score"].isna(), seeds["np_to_offline"].fillna(budget))
+    return seeds.assign(np_to_eps=seeds["np_to_eps"].fillna(budget), np_to_offline=offline)
 
 
 def _difference(seeds: pd.DataFrame, measure: str, a: tuple[str, str], b: tuple[str, str],
@@ -108,7 +115,10 @@ def _cell(seeds: pd.DataFrame, measure: str, strategy: str, dataset: str) -> str
     if values.empty:
         return f"{strategy}: –"
     mean, half = mean_ci(values)
-    if measure == "np_to_eps":
+    if measure in COUNTS:
+        values = values.dropna()
+        if values.empty:
+            return f"{strategy}: – (no pi-star-offline)"
         reached = int((values < seeds.loc[values.index, "budget"]).sum())
         return f"{strategy}: {mean:.0f} ± {half:.0f} ({reached}/{len(values)} reached)"
     return f"{strategy}: {mean:.1f} ± {half:.1f}"
@@ -133,7 +143,7 @@ def _interior(seeds: pd.DataFrame, measure: str, strategy: str, datasets: list[s
 def _judge(claim: dict[str, Any], seeds: pd.DataFrame, rng: np.random.Generator) -> tuple[str, str, str]:
     """(ours, verdict, reason) of one claim on one labeller's per-seed rows."""
     measure = claim.get("measure", "np_to_eps")
-    lower = measure == "np_to_eps"
+    lower = measure in COUNTS
     digits = 0 if lower else 1
     comparisons: list[Comparison | None] = []
     if claim["kind"] == "ahead":

@@ -68,6 +68,20 @@ def test_an_incomplete_archive_says_so_on_its_board(finished_run, tmp_path, caps
     assert "incomplete: 2 of its 3 planned trials" in out.with_suffix(".md").read_text()
 
 
+def test_an_incomplete_board_counts_only_the_latest_runs_planned_trials(finished_run, tmp_path):
+    run = tmp_path / "run"
+    shutil.copytree(finished_run[0], run)
+    planned = [t.trial_id for t in _trials(3)[1:]]  # a later piece: seeds 1 and 2; seed 0 ran before
+    (run / "plan.json").write_text(json.dumps(sorted(planned)))
+    archived = tmp_path / "archive"
+    assert main(["archive", str(run), str(archived)]) == 0
+    out = tmp_path / "board"
+    assert main(["leaderboard", str(archived), "--out", str(out)]) == 0
+    board = out.with_suffix(".md").read_text()
+    assert "incomplete: 1 of its 2 planned trials" in board
+    assert "It also holds 1 finished trials of its earlier runs" in board
+
+
 def test_archiving_a_folder_without_finished_trials_is_one_line(tmp_path, capsys):
     assert main(["archive", str(tmp_path), str(tmp_path / "dest")]) == 2
     err = capsys.readouterr().err.strip().splitlines()

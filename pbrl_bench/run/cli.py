@@ -323,14 +323,18 @@ def _leaderboard(args) -> int:
             frames += [pd.read_csv(folder / (FINISHED if (folder / FINISHED / trial / DONE).exists()
                                              else EXPERIMENT) / trial / "curve.csv").assign(trial_id=trial)
                        for trial in done]
-            if (folder / PLAN).is_file():
-                total, which = len(json.loads((folder / PLAN).read_text())), "planned"
+            counted, earlier = len(done), ""
+            if (folder / PLAN).is_file():  # the plan of the folder's latest run: count its trials only
+                planned = set(json.loads((folder / PLAN).read_text()))
+                counted, total, which = len(planned & set(done)), len(planned), "planned"
+                if len(done) > counted:
+                    earlier = f" It also holds {len(done) - counted} finished trials of its earlier runs."
             elif (folder / EXPERIMENT).is_dir():
                 total, which = sum(1 for p in (folder / EXPERIMENT).iterdir() if p.is_dir()), "started"
             else:
                 total, which = len(done), "archived"
-            notes.append(f"- `{folder}` is incomplete: {len(done)} of its {total} {which} trials had "
-                         "finished when this was written.")
+            notes.append(f"- `{folder}` is incomplete: {counted} of its {total} {which} trials had "
+                         f"finished when this was written.{earlier}")
         else:
             raise PbrlBenchError(f"{folder}: no curves.csv (is it a pbrl-bench run folder?)")
         if (folder / "run.json").exists():

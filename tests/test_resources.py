@@ -14,9 +14,9 @@ SHORT = ["run", "--suite", "smoke", "--env", "star-mdp", "--strategy", "oprl-uni
          "--budget", "4", "--workers", "1"]
 
 
-UNMEASURED = {"halfcheetah"}
-"""First-party environments without a figure: HalfCheetah's trials cannot run yet (no model family
-or learner for it), so the guard counts ``UNDECLARED_TRIAL_MB`` for them."""
+UNMEASURED: set[str] = set()
+"""First-party environments without a figure yet (the guard counts ``UNDECLARED_TRIAL_MB`` for
+them): none since HalfCheetah's was measured in the ``paper`` run."""
 
 
 def test_every_first_party_environment_that_runs_declares_its_figure():

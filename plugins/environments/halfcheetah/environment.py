@@ -59,6 +59,9 @@ class HalfCheetah(Environment):
     dataset_variants = tuple(BEHAVIOUR)
     evaluation_episodes = 10
     query_length = 50  # decisions per queried segment (OPRL, B-Pref)
+    # peak RSS (VmHWM) of a `medium-expert` trial's worker, 2545 MiB, plus its sealed worker's,
+    # 2056 MiB, in the `paper` run (docs/environments.md)
+    trial_memory_mb = 4650
     defaults = {"transition_model": "gaussian", "labeller": "bradley-terry", "learner": "sb3-sac"}
 
     def __init__(self, dataset_steps: int = DATASET_STEPS):

@@ -82,6 +82,16 @@ def test_an_incomplete_board_counts_only_the_latest_runs_planned_trials(finished
     assert "It also holds 1 finished trials of its earlier runs" in board
 
 
+def test_a_complete_later_piece_archives_the_curves_of_the_earlier_pieces_too(finished_run, tmp_path):
+    run = tmp_path / "run"
+    shutil.copytree(finished_run[0], run)
+    (run / "plan.json").write_text(json.dumps([_trials(2)[1].trial_id]))  # the last piece ran seed 1
+    archived = tmp_path / "archive"
+    assert main(["archive", str(run), str(archived)]) == 0
+    curves = pd.read_csv(archived / "curves.csv")
+    assert sorted(curves["trial_id"].unique()) == sorted(t.trial_id for t in _trials(2))
+
+
 def test_archiving_a_folder_without_finished_trials_is_one_line(tmp_path, capsys):
     assert main(["archive", str(tmp_path), str(tmp_path / "dest")]) == 2
     err = capsys.readouterr().err.strip().splitlines()

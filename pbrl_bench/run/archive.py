@@ -5,7 +5,8 @@
 - ``run.json`` (command, commit, wall time), ``plan.json`` (the ids the run started with) and
   ``trials.csv`` (status and time of each trial, read by ``--dry-run`` estimates);
 - for each finished trial, ``finished/ID/`` with its ``config.yaml``, ``curve.csv`` and ``DONE``;
-- ``curves.csv``, written from those curves, only when every planned trial finished.
+- ``curves.csv``, written from the curves of every finished trial the archive holds (earlier
+  pieces' too, when a run grew across sessions), only when every planned trial finished.
 
 Query logs (``queries.jsonl``, up to a megabyte per trial) and Ray Tune's own state stay in the
 run folder. ``pbrl-bench leaderboard DEST`` reads an archive as it reads a run folder (an archive
@@ -68,7 +69,8 @@ def archive(run: Path, dest: Path) -> Archived:
     result = Archived(trials=len(set(kept) & set(planned)), planned=len(planned))
     curves = dest / "curves.csv"
     if result.complete:
-        frames = [pd.read_csv(dest / FINISHED / t / "curve.csv").assign(trial_id=t) for t in planned]
+        # every finished trial, not only the plan's: a board reads curves.csv instead of finished/
+        frames = [pd.read_csv(dest / FINISHED / t / "curve.csv").assign(trial_id=t) for t in kept]
         frame = pd.concat(frames, ignore_index=True)
         frame.sort_values(["env", "dataset", "strategy", "seed", "n_prefs"], kind="stable").to_csv(
             curves, index=False)

@@ -284,7 +284,8 @@ def test_a_resumed_run_keeps_the_record_of_the_run_before_it(tmp_path: Path, cap
     from pbrl_bench.run.runner import write_run_record
 
     write_run_record(tmp_path, ["run", "--suite", "smoke"], 100.0, 4, {"commit": "aaa"})
-    write_run_record(tmp_path, ["run", "--suite", "smoke", "--resume"], 5.0, 4, {"commit": "bbb"}, resumed=True)
+    write_run_record(tmp_path, ["run", "--suite", "smoke", "--resume"], 5.0, 4, {"commit": "bbb"}, resumed=True,
+                     datasets_s=30.0)  # a fresh machine: the driver built the datasets first
     write_run_record(tmp_path, ["run", "--suite", "smoke", "--resume"], 1.0, 4, {"commit": "ccc"}, resumed=True)
     record = json.loads((tmp_path / "run.json").read_text())
     assert record["commit"] == "ccc" and [r["commit"] for r in record["earlier"]] == ["aaa", "bbb"]
@@ -298,10 +299,25 @@ def test_a_resumed_run_keeps_the_record_of_the_run_before_it(tmp_path: Path, cap
     header = (tmp_path / "board.md").read_text().split("## ")[0]
     commits = [line.split("commit `")[1][:3] for line in header.splitlines() if "commit `" in line]
     assert commits == ["aaa", "bbb", "ccc"]
-    assert record["pieces"] == {"count": 3, "wall_time_s": 106.0, "untimed": 0}
-    assert "the 3 pieces above: wall time 106 s together" in header
+    assert record["pieces"] == {"count": 3, "wall_time_s": 106.0, "untimed": 0, "datasets_s": 30.0}
+    assert "commit `bbb`, 4 trials, wall time 5 s, after 30 s building datasets" in header
+    assert "the 3 pieces above: wall time 106 s together, plus 30 s building datasets" in header
     write_run_record(tmp_path, ["run", "--suite", "smoke"], 2.0, 4, {"commit": "ddd"})  # a fresh run: no history
     assert "earlier" not in json.loads((tmp_path / "run.json").read_text())
+
+
+def test_datasets_are_built_only_for_the_trials_a_run_has_not_finished(tmp_path: Path, monkeypatch):
+    from pbrl_bench.experiment.config import TrialConfig
+    from pbrl_bench.run import runner
+
+    built = []
+    monkeypatch.setattr(runner, "ensure_dataset", lambda env, variant, seed: built.append(seed))
+    trials = [TrialConfig(env="star-mdp", strategy="oprl-uniform", budget=4, seed=s) for s in range(3)]
+    kept = tmp_path / runner.FINISHED / trials[1].trial_id  # seed 1 finished: it replays without data
+    kept.mkdir(parents=True)
+    (kept / runner.DONE).write_text("{}")
+    assert runner.prepare_datasets(trials, tmp_path) >= 0 and built == [0, 2]
+    assert runner.prepare_datasets(trials) >= 0 and built == [0, 2, 0, 1, 2]
 
 
 def test_a_killed_run_keeps_its_start_record_and_a_resume_lists_it(tmp_path: Path):
@@ -315,7 +331,7 @@ def test_a_killed_run_keeps_its_start_record_and_a_resume_lists_it(tmp_path: Pat
     record = json.loads((tmp_path / "run.json").read_text())  # the resume's own start record is replaced
     assert record["commit"] == "bbb" and record["wall_time_s"] == 9.0 and record["finished_at"]
     assert [(r["commit"], r["wall_time_s"]) for r in record["earlier"]] == [("aaa", None)]
-    assert record["pieces"] == {"count": 2, "wall_time_s": 9.0, "untimed": 1}
+    assert record["pieces"] == {"count": 2, "wall_time_s": 9.0, "untimed": 1, "datasets_s": 0.0}
     pd.DataFrame([{"env": "star-mdp", "dataset": "paper", "labeller": "l", "learner": "x", "lambda_T": 1.0,
                    "lambda_R": 0.1, "reward_model": "mlp", "termination": "end", "seed": 0, "online": False,
                    "value": 0.0, "stderr": 0.0, "strategy": "s", "n_prefs": 0, "score": 0.0, "trial_id": "s"}]

@@ -188,10 +188,11 @@ def _run(args) -> int:
         return 0
     if not (args.force or args.address or os.environ.get("RAY_ADDRESS")):  # a cluster: its nodes' memory
         check_memory(trials, workers)
-    prepare_datasets(trials)  # a dataset an environment cannot build is bad input: before any folder exists
+    # a dataset an environment cannot build is bad input: before any folder exists
+    datasets_s = prepare_datasets(trials, output)
     with lock_output(output):
         try:
-            return _run_locked(args, chosen.name, trials, origins, output, workers, retries)
+            return _run_locked(args, chosen.name, trials, origins, output, workers, retries, datasets_s)
         except BrokenPipeError:
             raise
         except OSError as exc:  # disk full, a lost mount: finished trials are kept for --resume
@@ -202,7 +203,7 @@ def _run(args) -> int:
 
 
 def _run_locked(args, suite_name: str, trials, origins: dict[str, str], output: Path, workers: int | None,
-                retries: int) -> int:
+                retries: int, datasets_s: float) -> int:
     """``run`` once ``output`` is this process's alone."""
     from pbrl_bench.report import leaderboard
     from pbrl_bench.run.runner import finished_trials, provenance, run_trials, time_breakdown, write_run_record
@@ -215,11 +216,12 @@ def _run_locked(args, suite_name: str, trials, origins: dict[str, str], output: 
         print(f"resuming {output}: {len(missing)} of {len(trials)} trials to run")
     log.info("suite %s: %d trials into %s", suite_name, len(trials), output)
     source, started = provenance(), time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
-    write_run_record(output, sys.argv[1:], None, len(trials), source, resumed=args.resume, started_at=started)
+    write_run_record(output, sys.argv[1:], None, len(trials), source, resumed=args.resume, started_at=started,
+                     datasets_s=datasets_s)
     result = run_trials(trials, output, address=args.address, workers=workers, resume=args.resume,
                         retries=retries, sealed=not args.unsealed)
     write_run_record(output, sys.argv[1:], result.wall_time_s, len(trials), source, resumed=args.resume,
-                     breakdown=time_breakdown(result.trials, origins), started_at=started)
+                     breakdown=time_breakdown(result.trials, origins), started_at=started, datasets_s=datasets_s)
     if len(result.curves):  # no board when no trial finished (the failures are listed below)
         board = leaderboard.page(result.curves, args.epsilon)
         (Path(output) / "leaderboard.md").write_text(board)
@@ -382,13 +384,16 @@ def _produced_by(args, records: list[dict[str, Any]], notes: list[str]) -> list[
             wall = record.get("wall_time_s")
             ended = (f"wall time {wall:.0f} s" if wall is not None
                      else f"interrupted (started {record.get('started_at')}; its finished trials were kept)")
+            if (record.get("datasets_s") or 0) >= 1:
+                ended += f", after {record['datasets_s']:.0f} s building datasets"
             header.append(f"- `{record['command']}` at commit `{record['commit']}`, {record['trials']} trials, "
                           f"{ended}")
         if last.get("earlier"):
             pieces = pieces_wall_time(last)
             untimed = f", {pieces['untimed']} of them of unknown wall time" if pieces["untimed"] else ""
+            built = f", plus {pieces['datasets_s']:.0f} s building datasets" if pieces["datasets_s"] >= 1 else ""
             header.append(f"  - the {pieces['count']} pieces above: wall time {pieces['wall_time_s']:.0f} s "
-                          f"together{untimed}")
+                          f"together{built}{untimed}")
     header.append(
         f"- `pbrl-bench leaderboard {' '.join(map(str, args.dirs))} --epsilon {args.epsilon:g}"
         + (f" --budgets {args.budgets}" if args.budgets else "")

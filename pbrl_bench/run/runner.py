@@ -161,10 +161,15 @@ def _trial_dirname(trial) -> str:
     return trial.config["trial"]["id"]
 
 
-def prepare_datasets(trials: list[TrialConfig]) -> None:
-    """Build every missing dataset in the driver, once, before trials start in parallel."""
-    for env_name, variant, seed in sorted({(t.env, t.dataset, t.seed) for t in trials}):
+def prepare_datasets(trials: list[TrialConfig], output: Path | None = None) -> float:
+    """Build every missing dataset in the driver, once, before trials start in parallel, and return
+    the seconds it took. Trials already finished in ``output`` replay from their kept outputs and
+    need no data, so their datasets are not built."""
+    start = time.perf_counter()
+    done = finished_trials(output) if output is not None else set()
+    for env_name, variant, seed in sorted({(t.env, t.dataset, t.seed) for t in trials if t.trial_id not in done}):
         ensure_dataset(registry.environment(env_name), variant, seed)
+    return time.perf_counter() - start
 
 
 def run_trials(
@@ -196,7 +201,7 @@ def run_trials(
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     output = Path(output).resolve()
     output.mkdir(parents=True, exist_ok=True)
-    prepare_datasets(trials)
+    prepare_datasets(trials, output)
     if sealed:
         os.environ[forkserver.SERVER_VARIABLE] = forkserver.address()
     address = address or os.environ.get("RAY_ADDRESS")
@@ -302,10 +307,12 @@ def time_breakdown(trials: pd.DataFrame, origins: dict[str, str]) -> dict[str, d
 
 def write_run_record(output: Path, command: list[str], wall_time_s: float | None, n_trials: int,
                      source: dict[str, str] | None = None, resumed: bool = False,
-                     breakdown: dict[str, Any] | None = None, started_at: str | None = None) -> None:
+                     breakdown: dict[str, Any] | None = None, started_at: str | None = None,
+                     datasets_s: float | None = None) -> None:
     """``run.json``: the command, commit (``source``: :func:`provenance` taken when the run
     started; the checkout may have moved on by its end), start, wall time and trial count of a run
-    folder, and the :func:`time_breakdown` of its trials when given. A run writes it when it
+    folder, the seconds spent building datasets before the run's clock started (``datasets_s``),
+    and the :func:`time_breakdown` of its trials when given. A run writes it when it
     starts (``wall_time_s`` None: a run killed before its end keeps this record) and again when
     it ends; a record with the same ``started_at`` is this run's own and is replaced. A resumed
     run keeps the records of the runs before it, finished or interrupted, under ``earlier``
@@ -325,6 +332,7 @@ def write_run_record(output: Path, command: list[str], wall_time_s: float | None
         **(source or provenance()),
         "started_at": started_at,
         "wall_time_s": None if wall_time_s is None else round(wall_time_s, 1),
+        **({} if datasets_s is None else {"datasets_s": round(datasets_s, 1)}),
         "trials": n_trials,
         "finished_at": None if wall_time_s is None else time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         **(breakdown or {}),
@@ -337,11 +345,13 @@ def write_run_record(output: Path, command: list[str], wall_time_s: float | None
 
 def pieces_wall_time(record: dict[str, Any]) -> dict[str, float | int]:
     """A run folder's pieces (its ``earlier`` records and its own): how many, their wall times
-    summed (``wall_time_s``; a piece killed before its end has none) and how many lack one
-    (``untimed``)."""
-    walls = [r.get("wall_time_s") for r in [*record.get("earlier", []), record]]
+    summed (``wall_time_s``; a piece killed before its end has none), how many lack one
+    (``untimed``) and their dataset builds summed (``datasets_s``; older records have none)."""
+    pieces = [*record.get("earlier", []), record]
+    walls = [r.get("wall_time_s") for r in pieces]
     known = [float(w) for w in walls if w is not None]
-    return {"count": len(walls), "wall_time_s": round(sum(known), 1), "untimed": len(walls) - len(known)}
+    return {"count": len(walls), "wall_time_s": round(sum(known), 1), "untimed": len(walls) - len(known),
+            "datasets_s": round(sum(float(r.get("datasets_s") or 0) for r in pieces), 1)}
 
 
 def finished_trials(output: Path) -> set[str]:

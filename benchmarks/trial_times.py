@@ -57,9 +57,9 @@ def figures(folders: list[str], onto: Path | None = None) -> None:
         earlier = pd.read_csv(onto, comment="#", dtype={"dataset": str})
         table = pd.concat([earlier, table], ignore_index=True)
     table = table.drop_duplicates(keys, keep="last")
-    for command in commands:
-        print(command)
-    print(f"# python benchmarks/trial_times.py --figures {' '.join(folders)}")
+    command = f"# python benchmarks/trial_times.py --figures {' '.join(folders)}"
+    for line in dict.fromkeys([*commands, command]):  # in order, once each
+        print(line)
     print("# per-trial times on the 2-core machine, the runs' workers sharing its cores")
     print(table[keys + ["budget", "time_s", "trials", "run"]].to_csv(index=False), end="")
 

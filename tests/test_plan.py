@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pandas as pd
@@ -47,6 +48,26 @@ def test_a_trial_is_estimated_from_earlier_runs_scaled_by_its_budget(tmp_path: P
     assert result.trials.loc[3, "source"] in ("committed figures", "unknown")
     known = result.trials["seconds"].dropna().tolist()
     assert result.wall_time_s == pytest.approx(makespan(known, 2)) and result.wall_time_s >= 30.0
+
+
+def test_an_archives_earlier_pieces_are_timed_by_their_done_markers(tmp_path: Path):
+    from pbrl_bench.run.plan import recorded_times
+
+    folder = fake_run(tmp_path, [("star-mdp", "sim-oprl", 40, 10.0)])  # the latest piece's trials.csv
+    earlier = {"hc_0": {"time_s": 300.0}, "hc_1": {"time_s": 500.0}, "old": {}}  # "old": a marker without time
+    for trial_id, marker in earlier.items():
+        (folder / "finished" / trial_id).mkdir()
+        (folder / "finished" / trial_id / "config.yaml").write_text(yaml.safe_dump(
+            {"env": "halfcheetah", "dataset": "medium", "strategy": "sim-oprl", "budget": 50}))
+        (folder / "finished" / trial_id / "DONE").write_text(json.dumps(marker) if marker else "")
+    times = recorded_times([folder])
+    assert sorted(times["time_s"]) == [10.0, 300.0, 500.0]
+    halfcheetah = times[times["env"] == "halfcheetah"]
+    assert set(halfcheetah["dataset"]) == {"medium"} and set(halfcheetah["budget"]) == {50.0}
+    estimate = plan([TrialConfig(env="halfcheetah", strategy="sim-oprl", dataset="medium", budget=100, seed=0)],
+                    1, [folder])
+    assert estimate.trials["seconds"].tolist() == [800.0]  # 400 s at budget 50, doubled
+    assert estimate.trials["source"].tolist() == ["earlier runs"]
 
 
 def test_the_committed_figures_cover_the_paper_suites_first_experiments():

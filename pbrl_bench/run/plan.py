@@ -1,8 +1,9 @@
 """The plan of a run (``run --dry-run``): its trials per environment and strategy, and an estimated
 wall time for a number of workers, from the per-trial times of earlier runs.
 
-A trial's time is estimated from the finished trials of earlier run folders (their ``trials.csv``
-and each trial's ``config.yaml``), else from the committed figures in ``trial_times.csv``
+A trial's time is estimated from the finished trials of earlier run folders (their ``trials.csv``,
+each trial's ``config.yaml``, and the ``DONE`` markers of kept trials ``trials.csv`` does not
+list, as in an archive of several pieces), else from the committed figures in ``trial_times.csv``
 (written by ``benchmarks/trial_times.py --figures``). The first match wins:
 (env, dataset, strategy), then (env, strategy). An elicitation trial's time is scaled by
 its budget over the median budget of the matched trials (rounds cost about the same), and a
@@ -29,18 +30,32 @@ KEYS = (("env", "dataset", "strategy"), ("env", "strategy"))
 
 
 def recorded_times(folders: list[Path]) -> pd.DataFrame:
-    """Finished trials of ``folders``: one row per trial (env, dataset, strategy, budget, time_s)."""
+    """Finished trials of ``folders``: one row per trial (env, dataset, strategy, budget, time_s),
+    from each folder's ``trials.csv`` and, for the kept trials it does not list (those of an
+    archive's earlier pieces), from their ``DONE`` markers where these record the seconds."""
+    from pbrl_bench.run.runner import DONE, FINISHED, trial_time
+
+    def budget(config: dict) -> float:
+        return float(config["budget"]) if config.get("budget") else np.nan
+
     rows = []
-    for folder in folders:
-        table = Path(folder) / "trials.csv"
-        if not table.is_file():
-            continue
-        trials = pd.read_csv(table)
+    for folder in map(Path, folders):
+        table = folder / "trials.csv"
+        trials = pd.read_csv(table) if table.is_file() else pd.DataFrame(columns=["trial_id", "status", "time_s"])
         for trial in trials[(trials["status"] == "finished") & trials["time_s"].notna()].itertuples():
-            config = Path(folder) / "finished" / str(trial.trial_id) / "config.yaml"
-            budget = yaml.safe_load(config.read_text()).get("budget") if config.is_file() else None
+            config = folder / FINISHED / str(trial.trial_id) / "config.yaml"
             rows.append({"env": trial.env, "dataset": str(trial.dataset), "strategy": trial.strategy,
-                         "budget": float(budget) if budget else np.nan, "time_s": float(trial.time_s)})
+                         "budget": budget(yaml.safe_load(config.read_text())) if config.is_file() else np.nan,
+                         "time_s": float(trial.time_s)})
+        listed = set(trials["trial_id"].astype(str))
+        for done in sorted((folder / FINISHED).glob(f"*/{DONE}")):
+            config_path = done.with_name("config.yaml")
+            seconds = trial_time(done)
+            if done.parent.name in listed or seconds is None or not config_path.is_file():
+                continue
+            config = yaml.safe_load(config_path.read_text())
+            rows.append({"env": config["env"], "dataset": str(config["dataset"]), "strategy": config["strategy"],
+                         "budget": budget(config), "time_s": seconds})
     return pd.DataFrame(rows, columns=["env", "dataset", "strategy", "budget", "time_s"])
 
 

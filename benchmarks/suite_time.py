@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from pbrl_bench.experiment import suite
-from pbrl_bench.run.runner import DONE, FINISHED, trial_time
+from pbrl_bench.run.runner import DONE, FINISHED, pieces_wall_time, trial_time
 
 
 def pieces(folder: Path) -> list[dict[str, Any]]:
@@ -69,10 +69,10 @@ def main(folder: Path, suite_name: str) -> None:
         wall = record.get("wall_time_s")
         print(f"| {number} | `{record['command']}` | `{record['commit'][:7]}` | "
               f"{'interrupted' if wall is None else f'{wall:.0f}'} | {record.get('datasets_s', '')} |")
-    walls = sum(float(r["wall_time_s"]) for r in records if r.get("wall_time_s") is not None)
-    built = sum(float(r.get("datasets_s") or 0) for r in records)
-    print(f"\n{len(records)} pieces: wall time {walls:.0f} s ({walls / 3600:.2f} h) together, "
-          f"plus {built:.0f} s building datasets where recorded\n")
+    total = pieces_wall_time(json.loads((folder / "run.json").read_text()))
+    wall = total["wall_time_s"]
+    print(f"\n{total['count']} pieces: wall time {wall:.0f} s ({wall / 3600:.2f} h) together, "
+          f"plus {total['datasets_s']:.0f} s building datasets where recorded\n")
     keys = groups(folder, suite_name)
     per_trial = trial_seconds(folder, keys, records)
     everything = sum(per_trial.values())

@@ -111,6 +111,8 @@ def test_a_consistent_paired_difference_is_significant():
     assert row["final_score_significant"] and row["final_score_low"] > 0
     assert row["np_censored_diff"] == pytest.approx(8 - 8)  # x reaches 80 at 8; y never: its budget, 8
     assert "Paired comparisons" in leaderboard.paired_markdown(many, epsilon=20)
+    few = leaderboard.paired(many[many["seed"] < 4], epsilon=20).iloc[0]  # as consistent, on 4 seeds
+    assert few["final_score_low"] > 0 and not few["final_score_significant"]
 
 
 def test_a_varied_setting_gets_rows_and_references_of_its_own():

@@ -54,6 +54,16 @@ def test_ahead_claims_are_judged_by_paired_differences():
     assert "| **reproduced** |" in text and "5 verdicts: 2 reproduced, 1 partly, 1 not, 1 not run." in text
 
 
+def test_a_comparison_of_fewer_than_five_seeds_never_holds():
+    few = curves()
+    few = few[few["seed"] < 4]  # four seeds, every one of them with good ahead of slow
+    board = scoreboard(few, {"claims": [claim(pairs=[["good", "slow"]])]})
+    assert board.loc[0, "verdict"] == "not"
+    assert "0/1 hold: good − slow (4 seeds, fewer than 5) -8 [-8, -8]" in board.loc[0, "reason"]
+    assert scoreboard(curves()[lambda c: c["seed"] < 5],
+                      {"claims": [claim(pairs=[["good", "slow"]])]}).loc[0, "verdict"] == "reproduced"
+
+
 def test_a_score_at_a_budget_and_a_missing_environment():
     claims = {"claims": [claim(pairs=[["good", "slow"]], measure="score@4"),
                          claim(env="elsewhere", pairs=[["a", "b"]])]}

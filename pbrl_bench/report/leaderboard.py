@@ -155,6 +155,12 @@ PAIRED_BOOTSTRAP = 2000
 """Bootstrap resamples of the seeds for a paired difference's CI."""
 
 
+MIN_SEEDS = 5
+"""Fewest paired seeds a difference needs to count as significant: a bootstrap of two per-seed
+differences excludes 0 whenever both have the same sign, which chance gives half the time (with 5
+seeds, 1 time in 16)."""
+
+
 def bootstrap_ci(differences: np.ndarray, rng: np.random.Generator) -> tuple[float, float, float]:
     """Mean of per-seed ``differences`` (n,) and its 95% percentile-bootstrap CI over seeds."""
     draws = rng.choice(differences, size=(PAIRED_BOOTSTRAP, len(differences)), replace=True).mean(axis=1)
@@ -166,7 +172,7 @@ def paired(curves: pd.DataFrame, epsilon: float = 20.0, seed: int = 0) -> pd.Dat
     """Per (env, dataset, labeller, learner) and pair of strategies (A, B): the per-seed differences
     A − B of ``N_p`` to ``100 − ε`` (a seed that never reached it counts as its budget, a lower
     bound) and of the final score, over the seeds both ran (they share datasets), with 95%
-    bootstrap CIs. A difference whose CI excludes 0 is ``significant``."""
+    bootstrap CIs. A difference whose CI excludes 0 over at least ``MIN_SEEDS`` seeds is ``significant``."""
     seeds = per_seed(curves, epsilon)
     rng = np.random.default_rng(seed)
     rows: list[dict[str, object]] = []
@@ -187,7 +193,7 @@ def paired(curves: pd.DataFrame, epsilon: float = 20.0, seed: int = 0) -> pd.Dat
                 for measure in ("np_censored", "final_score"):
                     mean, low, high = bootstrap_ci((both[f"{measure}_a"] - both[f"{measure}_b"]).to_numpy(), rng)
                     record.update({f"{measure}_diff": mean, f"{measure}_low": low, f"{measure}_high": high,
-                                   f"{measure}_significant": bool(low > 0 or high < 0)})
+                                   f"{measure}_significant": bool(low > 0 or high < 0) and len(both) >= MIN_SEEDS})
                 rows.append(record)
     return pd.DataFrame(rows)
 
@@ -201,8 +207,8 @@ def paired_markdown(curves: pd.DataFrame, epsilon: float = 20.0) -> str:
         "## Paired comparisons",
         "",
         f"Per seed A − B (the seeds share datasets), mean and 95% bootstrap CI over seeds; **bold** when "
-        f"the CI excludes 0. `N_p` to {100 - epsilon:g} counts a seed that never reached it as its budget "
-        "(a lower bound), so a negative Δ favours A.",
+        f"the CI excludes 0 over at least {MIN_SEEDS} seeds. `N_p` to {100 - epsilon:g} counts a seed "
+        "that never reached it as its budget (a lower bound), so a negative Δ favours A.",
         "",
         "| env | dataset | labeller | " + ("setting | " if table["setting"].any() else "")
         + "A | B | seeds | Δ N_p to ε (A − B) | Δ final score (A − B) |",

@@ -14,7 +14,8 @@ direction of each claim; the verdicts come from the run folders' curves only:
   at neither end; per strategy one comparison, which holds when the dataset of lowest mean is
   inside and both ends minus it have CIs above 0.
 
-A comparison **holds** when its CI excludes 0 in the paper's direction. The verdict of a claim
+A comparison **holds** when its CI excludes 0 in the paper's direction and it pairs at least
+``leaderboard.MIN_SEEDS`` (5) seeds. The verdict of a claim
 (one per labeller present) is *reproduced* when all its comparisons hold, *partly* when some
 do, *not* when none does, and *not run* when the curves lack a strategy or dataset it needs.
 """
@@ -32,7 +33,7 @@ import yaml
 
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.config import REFERENCE_ROWS
-from pbrl_bench.report.leaderboard import bootstrap_ci, mean_ci, per_seed
+from pbrl_bench.report.leaderboard import MIN_SEEDS, bootstrap_ci, mean_ci, per_seed
 
 KINDS = ("ahead", "trend", "interior")
 MEASURES = ("np_to_eps", "np_to_offline", "final_score")
@@ -107,6 +108,8 @@ def _difference(seeds: pd.DataFrame, measure: str, a: tuple[str, str], b: tuple[
     if len(both) < 2:
         return None
     mean, low, high = bootstrap_ci((both["a"] - both["b"]).to_numpy(), rng)
+    if len(both) < MIN_SEEDS:
+        return Comparison(f"{label} ({len(both)} seeds, fewer than {MIN_SEEDS})", mean, low, high, False)
     return Comparison(label, mean, low, high, bool(high < 0) if sign < 0 else bool(low > 0))
 
 

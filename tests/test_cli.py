@@ -298,7 +298,7 @@ def test_a_resumed_run_keeps_the_record_of_the_run_before_it(tmp_path: Path, cap
     assert cli.main(["leaderboard", str(tmp_path), "--out", str(tmp_path / "board")]) == 0
     header = (tmp_path / "board.md").read_text().split("## ")[0]
     commits = [line.split("commit `")[1][:3] for line in header.splitlines() if "commit `" in line]
-    assert commits == ["aaa", "bbb", "ccc"]
+    assert commits[:3] == ["aaa", "bbb", "ccc"] and len(commits) == 4  # the runs', then the board's own
     assert record["pieces"] == {"count": 3, "wall_time_s": 106.0, "untimed": 0, "datasets_s": 30.0}
     assert "commit `bbb`, 4 trials, wall time 5 s, after 30 s building datasets" in header
     assert "the 3 pieces above: wall time 106 s together, plus 30 s building datasets" in header
@@ -341,6 +341,29 @@ def test_a_killed_run_keeps_its_start_record_and_a_resume_lists_it(tmp_path: Pat
     assert "at commit `aaa`, 4 trials, interrupted (started T1" in header
     assert "at commit `bbb`, 4 trials, wall time 9 s" in header
     assert "the 2 pieces above: wall time 9 s together, 1 of them of unknown wall time" in header
+    from pbrl_bench.run.runner import provenance
+    assert f"--out {tmp_path / 'board'}` at commit `{provenance()['commit']}`" in header  # the board's own
+
+
+def test_provenance_ignores_changes_outside_the_code(tmp_path: Path, monkeypatch):
+    import subprocess
+
+    from pbrl_bench.run import runner
+
+    repo = tmp_path / "repo"
+    for path in ("pbrl_bench/run/runner.py", "leaderboards/board.md"):
+        (repo / path).parent.mkdir(parents=True, exist_ok=True)
+        (repo / path).write_text("first\n")
+    git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-C", str(repo)]
+    subprocess.run([*git, "init", "-q"], check=True)
+    subprocess.run([*git, "add", "-A"], check=True)
+    subprocess.run([*git, "commit", "-qm", "c"], check=True)
+    monkeypatch.setattr(runner, "__file__", str(repo / "pbrl_bench/run/runner.py"))
+    commit = runner.provenance()["commit"]
+    (repo / "leaderboards/board.md").write_text("a board being written\n")
+    assert runner.provenance()["commit"] == commit and not commit.endswith("-dirty")
+    (repo / "pbrl_bench/run/runner.py").write_text("changed code\n")
+    assert runner.provenance()["commit"] == commit + "-dirty"
 
 
 def test_the_progress_eta_is_this_runs_time_per_ended_trial_times_the_trials_left(monkeypatch, capsys, tmp_path):

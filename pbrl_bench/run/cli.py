@@ -375,8 +375,9 @@ def _leaderboard(args) -> int:
 
 
 def _produced_by(args, records: list[dict[str, Any]], notes: list[str]) -> list[str]:
-    """The header of a written board: the runs behind it and the command that wrote it."""
-    from pbrl_bench.run.runner import pieces_wall_time
+    """The header of a written board: the runs behind it and the command that wrote it, with the
+    commit it ran at."""
+    from pbrl_bench.run.runner import pieces_wall_time, provenance
 
     header = [f"# {args.out.name}", "", "Produced by:", ""]
     for last in records:
@@ -400,7 +401,7 @@ def _produced_by(args, records: list[dict[str, Any]], notes: list[str]) -> list[
         + (f" --reference-labeller {args.reference_labeller}" if args.reference_labeller else "")
         + (f" --suite {args.suite}" if args.suite else "")
         + (f" --claims {args.claims}" if args.claims else "")
-        + f" --out {args.out}`"
+        + f" --out {args.out}` at commit `{provenance()['commit']}`"
     )
     return header + notes
 
@@ -432,18 +433,20 @@ def _scoreboard(args, curves, records: list[dict[str, Any]], notes: list[str]) -
     """``leaderboard --claims``: the paper's claims beside ours, printed, and with ``--out``
     written to ``OUT.md`` and ``OUT.csv``."""
     from pbrl_bench.report import scoreboard
+    from pbrl_bench.report.leaderboard import MIN_SEEDS
 
     board = scoreboard.scoreboard(curves, scoreboard.load_claims(args.claims), args.epsilon, _suite_trials)
     table = scoreboard.to_markdown(board)
     print(table)
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        intro = ["", "Each claim of the paper beside ours. A comparison holds when the 95% bootstrap CI of its "
-                 "per-seed difference excludes 0 in the paper's direction (`N_p` to ε counts a seed that never "
-                 "reached the target as its budget); a claim is *reproduced* when all its comparisons hold, "
-                 "*partly* when some do, *not* when none does. Every number below comes from the run folders "
-                 "named above, the paper's from the claims file. Each CI is its own 2000-draw bootstrap, so "
-                 "its ends can differ from the detailed page's by a point.", ""]
+        intro = ["", "Each claim of the paper beside ours. A comparison holds when the 95% bootstrap CI of "
+                 "its per-seed difference excludes 0 in the paper's direction over at least "
+                 f"{MIN_SEEDS} seeds (`N_p` to ε counts a seed that never reached the target as its budget); "
+                 "a claim is *reproduced* when all its comparisons hold, *partly* when some do, *not* when "
+                 "none does. Every number below comes from the run folders named above, the paper's from the "
+                 "claims file. Each CI is its own 2000-draw bootstrap, so its ends can differ from the "
+                 "detailed page's by a point.", ""]
         args.out.with_suffix(".md").write_text("\n".join([*_produced_by(args, records, notes), *intro, table]))
         board.to_csv(args.out.with_suffix(".csv"), index=False)
     return 0

@@ -272,15 +272,20 @@ def _forwarded_env() -> dict[str, str]:
     return {k: os.environ[k] for k in keys if k in os.environ}
 
 
+CODE = ("pbrl_bench", "plugins", "pyproject.toml")
+"""The paths of a checkout whose local changes make :func:`provenance` ``-dirty``."""
+
+
 def provenance() -> dict[str, str]:
-    """The source commit of the installed harness (with ``-dirty`` for local changes)."""
-    src = Path(__file__).resolve().parent
+    """The source commit of the installed harness, with ``-dirty`` for local changes to its code
+    (``pbrl_bench/``, ``plugins/``, ``pyproject.toml``; results and boards being written do not count)."""
+    root = Path(__file__).resolve().parents[2]
     try:
         commit = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=src, capture_output=True, text=True, check=True
+            ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True
         ).stdout.strip()
         dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"], cwd=src,
+            ["git", "status", "--porcelain", "--untracked-files=no", "--", *CODE], cwd=root,
             capture_output=True, text=True, check=True,
         ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):

@@ -168,3 +168,20 @@ def test_the_page_takes_answers_by_token_on_loopback_only(tmp_path):
     finally:
         person.close()
         trial.join(timeout=1)
+
+
+def test_without_the_human_extra_the_page_names_it(monkeypatch):
+    import builtins
+
+    from pbrl_bench_plugins.labellers.web import HumanWeb
+
+    real_import = builtins.__import__
+
+    def no_server(name, *args, **kwargs):
+        if name.split(".")[0] in ("fastapi", "uvicorn"):
+            raise ImportError(name)
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_server)
+    with pytest.raises(PbrlBenchError, match=r"pip install 'pbrl-bench\[human\]'"):
+        HumanWeb()._serve()

@@ -133,7 +133,8 @@ class HumanWeb(Labeller):
             from fastapi import FastAPI, HTTPException, Request
             from fastapi.responses import HTMLResponse
         except ImportError:
-            raise PbrlBenchError("labeller human needs fastapi and uvicorn: pip install fastapi uvicorn") from None
+            raise PbrlBenchError("labeller human needs fastapi and uvicorn, the project's human extra: "
+                                 "pip install 'pbrl-bench[human]'") from None
         app = FastAPI(docs_url=None, redoc_url=None, openapi_url=None)
 
         @app.middleware("http")

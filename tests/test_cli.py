@@ -62,6 +62,28 @@ def test_bad_budget(capsys, value):
     assert value in line
 
 
+@pytest.mark.parametrize("value, says", [
+    ("oracle_cut", "--reading must be NAME=VALUE"),
+    ("oracle_cut=none", "reading 'oracle_cut' must be one of true-end, feasible, got 'none'"),
+    ("cut=feasible", "unknown reading 'cut' for environment 'star-mdp'; readings: oracle_cut, reward"),
+    ("reward=entered", "reading 'reward' of environment 'star-mdp' must be one of state-entered, decision-state"),
+])
+def test_bad_readings(capsys, tmp_path, value, says):
+    line = fails_with_one_line(capsys, ["run", "--suite", "smoke", "--env", "star-mdp", "--reading", value,
+                                        "--output", str(tmp_path / "run")])
+    assert says in line
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_reading_reaches_every_trial_of_the_plan():
+    from pbrl_bench.experiment import suite
+
+    trials = suite.expand(suite.get_suite("smoke"), envs=["star-mdp"], readings={"oracle_cut": "feasible"})
+    assert trials and all(t.readings == {"oracle_cut": "feasible"} for t in trials)
+    plain = suite.expand(suite.get_suite("smoke"), envs=["star-mdp"])
+    assert {t.trial_id for t in trials}.isdisjoint(t.trial_id for t in plain)  # a reading is another trial
+
+
 @pytest.mark.parametrize("flag", ["--seeds", "--workers"])
 def test_bad_seeds_and_workers(capsys, flag):
     line = fails_with_one_line(capsys, ["run", "--suite", "smoke", f"{flag}=0"])

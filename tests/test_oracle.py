@@ -28,9 +28,9 @@ class Spy(Labeller):
         return (returns[:, 0] > returns[:, 1]).astype(int)
 
 
-# returns: s2 pays 6, s4 pays 10, s3 pays -1 (each decision is taken in the state it pays)
-GOOD = [0, 1, 2, 2, 2]  # 0 + 0 + 6 + 6 = 12, actions 0 0 0 0
-BAD = [0, 1, 3, 3, 3]  # 0 + 0 - 1 - 1 = -2, actions 0 3 0 0 (a3 moves s1 to s3)
+# returns: s2 pays 6, s4 pays 10, s3 pays -1, on entering them (the default reward reading)
+GOOD = [0, 1, 2, 2, 2]  # 0 + 6 + 6 + 6 = 18, actions 0 0 0 0
+BAD = [0, 1, 3, 3, 3]  # 0 - 1 - 1 - 1 = -3, actions 0 3 0 0 (a3 moves s1 to s3)
 ACTIONS = {tuple(GOOD): [0, 0, 0, 0], tuple(BAD): [0, 3, 0, 0]}
 
 
@@ -56,13 +56,13 @@ def test_counts_labels_and_true_returns():
     labels = oracle.label(pairs_of(3))
     np.testing.assert_array_equal(labels, [1, 1, 1])
     assert oracle.n_queries == 3 and oracle.remaining == 2
-    np.testing.assert_allclose(spy.calls[0], [[12.0, -2.0]] * 3)
+    np.testing.assert_allclose(spy.calls[0], [[18.0, -3.0]] * 3)
     labels = oracle.label(PreferencePairs(star_batch([BAD]), star_batch([GOOD])), round_index=1)
     np.testing.assert_array_equal(labels, [0])
     assert oracle.n_queries == 4
     assert [q["query"] for q in oracle.log] == [1, 2, 3, 4]
     assert [q["round"] for q in oracle.log] == [0, 0, 0, 1]
-    assert oracle.log[0]["first_return"] == 12.0 and oracle.log[0]["second_return"] == -2.0
+    assert oracle.log[0]["first_return"] == 18.0 and oracle.log[0]["second_return"] == -3.0
     assert oracle.log[3]["label"] == 0
 
 
@@ -103,7 +103,7 @@ def test_short_trajectories_pay_only_their_decisions():
     oracle, spy = make_oracle(2)
     short = Trajectories(np.asarray([GOOD]), np.zeros((1, 4), np.int64), np.asarray([2]), "offline")
     oracle.label(PreferencePairs(short, star_batch([BAD])))
-    np.testing.assert_allclose(spy.calls[0], [[0.0, -2.0]])  # s0, s1 only
+    np.testing.assert_allclose(spy.calls[0], [[6.0, -3.0]])  # entering s1 and s2 only
     assert oracle.log[0]["first"]["observations"] == GOOD[:3]
 
 
@@ -160,25 +160,52 @@ def test_eval_every_and_eval_pairs_are_exclusive():
         TrialConfig(env="star-mdp", strategy="oprl-uniform", budget=4, termination="loop")
 
 
-def test_an_infeasible_step_is_never_scored():
-    """s1 --a0--> s3 is impossible in the Star MDP (a0 leads to s2 or stays): the trajectory is
-    scored up to that step only, and the log says why."""
+def test_a_trajectory_is_scored_as_generated_and_its_infeasible_step_logged():
+    """s1 --a0--> s3 is impossible in the Star MDP (a0 leads to s2 or stays): by default the
+    oracle scores the trajectory as generated (the -1s are paid) and logs the impossible step;
+    under ``oracle_cut: feasible`` it is scored up to that step only, and the log says why."""
     impossible = Trajectories(np.array([[0, 1, 3, 3, 3]]), np.zeros((1, 4), np.int64), np.array([4]), "simulated")
     oracle, spy = make_oracle(4)
     oracle.label(PreferencePairs(impossible, star_batch([GOOD])))
-    assert spy.calls[-1][0, 0] == 0.0  # s0, s1 pay nothing; the -1s after the jump are not paid
+    assert spy.calls[-1][0, 0] == -3.0
     entry = oracle.log[-1]
+    assert entry["first_scored_decisions"] == 4 and entry["first_cut"] is None
+    assert entry["first_infeasible"] == 2 and entry["second_infeasible"] is None
+    assert oracle.scored(PreferencePairs(impossible, impossible)).first.lengths.tolist() == [4]
+
+    spy = Spy()
+    cutting = Oracle(STAR, spy, 4, np.random.default_rng(0), cut="feasible")
+    cutting.label(PreferencePairs(impossible, star_batch([GOOD])))
+    assert spy.calls[-1][0, 0] == 0.0  # entering s1 pays nothing; the -1s after the jump are not paid
+    entry = cutting.log[-1]
     assert entry["first_scored_decisions"] == 1 and entry["first_cut"] == "infeasible decision 2"
     assert entry["second_cut"] is None and entry["second_scored_decisions"] == 4
-    assert oracle.scored(PreferencePairs(impossible, impossible)).first.lengths.tolist() == [1]
+    assert cutting.scored(PreferencePairs(impossible, impossible)).first.lengths.tolist() == [1]
+    with pytest.raises(PbrlBenchError, match="oracle_cut must be one of true-end, feasible"):
+        Oracle(STAR, spy, 4, np.random.default_rng(0), cut="none")
+
+
+def test_the_oracle_cut_is_a_reading_of_the_trial(tmp_path):
+    """``readings: {oracle_cut: feasible}`` reaches the oracle; the curve names the readings."""
+    base = dict(env="star-mdp", strategy="sim-oprl", budget=4, batch_size=4, seed=1)
+    cut = pbrl_bench.run_trial({**base, "readings": {"oracle_cut": "feasible"}}, trial_dir=tmp_path / "cut")
+    whole = pbrl_bench.run_trial(base, trial_dir=tmp_path / "whole")
+    assert set(cut["readings"]) == {"oracle_cut=feasible, reward=state-entered"}
+    assert set(whole["readings"]) == {"oracle_cut=true-end, reward=state-entered"}
+    logged = [json.loads(line) for line in (tmp_path / "whole" / "queries.jsonl").read_text().splitlines()]
+    assert all(q["first_cut"] is None or q["first_cut"].startswith("true end") for q in logged)
+    with pytest.raises(PbrlBenchError, match="unknown reading 'cut' for environment 'star-mdp'; readings: "
+                                             "oracle_cut, reward"):
+        pbrl_bench.run_trial({**base, "readings": {"cut": "feasible"}})
 
 
 MINIGRID = pbrl_bench.environments()["minigrid-fourrooms"]
 
 
 def test_a_simulated_trajectory_through_the_goal_pays_at_most_one_real_return():
-    """A model rollout that reaches the MiniGrid goal and stays on it is cut at the goal: the
-    oracle pays at most what one real trajectory can earn (< 1), never the goal reward per step."""
+    """A model rollout that reaches the MiniGrid goal and stays on it is cut at the goal, its
+    first true end: the oracle pays at most what one real trajectory can earn (< 1), never the
+    goal reward per step, under either ``oracle_cut`` reading."""
     goal = (3, 1)
     path = [(1, 1, 0), (2, 1, 0), (3, 1, 0)] + [(3, 1, 0)] * 8  # east, east onto the goal, then sit
     obs = np.array([[x, y, d, *goal] for x, y, d in path])[None]
@@ -194,8 +221,13 @@ def test_a_simulated_trajectory_through_the_goal_pays_at_most_one_real_return():
     absorbed = oracle.scored(PreferencePairs(sitting, sitting), absorbing=True).first
     assert absorbed.lengths.tolist() == [sitting.horizon]
     assert (absorbed.observations[0, 3:] == absorbed.observations[0, 2]).all()
+    for cut in ("true-end", "feasible"):
+        paying = Oracle(MINIGRID, Spy(), 2, np.random.default_rng(0), cut=cut)
+        paying.label(PreferencePairs(sitting, sitting))
+        assert paying.log[-1]["first_return"] < 1.0
     impossible = Trajectories(np.array([[0, 1, 3, 3, 3]]), np.zeros((1, 4), np.int64), np.array([4]), "simulated")
-    kept = Oracle(STAR, Spy(), 2, np.random.default_rng(0)).scored(PreferencePairs(impossible, impossible), True)
+    kept = Oracle(STAR, Spy(), 2, np.random.default_rng(0), cut="feasible").scored(
+        PreferencePairs(impossible, impossible), True)
     assert kept.first.lengths.tolist() == [1]
 
 

@@ -31,15 +31,17 @@ def star_next(s: int, a: int) -> dict[int, float]:
     return {s: 1.0}
 
 
-def star_expectimax(s: int, t: int, mean: bool = False) -> float:
-    """Brute-force expectimax over whole histories (no memo: (4 actions · 2 branches)^4)."""
+def star_expectimax(s: int, t: int, mean: bool = False, entered: bool = True) -> float:
+    """Brute-force expectimax over whole histories (no memo: (4 actions · 2 branches)^4); a
+    decision pays the reward of the state it enters (``entered``) or of the state it is taken in."""
     if t == STAR_H:
         return 0.0
     values = [
-        sum(p * star_expectimax(nxt, t + 1, mean) for nxt, p in star_next(s, a).items())
+        sum(p * ((STAR_REWARD[nxt] if entered else 0.0) + star_expectimax(nxt, t + 1, mean, entered))
+            for nxt, p in star_next(s, a).items())
         for a in range(4)
     ]
-    return STAR_REWARD[s] + (np.mean(values) if mean else max(values))
+    return (0.0 if entered else STAR_REWARD[s]) + (np.mean(values) if mean else max(values))
 
 
 GRID_REWARD = {(3, 3): 10.0, (0, 2): -1.0, (0, 3): -1.0, (1, 2): -1.0, (1, 3): -1.0, (2, 1): 20.0}
@@ -95,8 +97,9 @@ HAND_VALUES = {
 
 
 def test_hand_values_are_plausible():
-    # Star: s0 -> s1 -> s4 twice pays at most 20; Gridworld can reach (3,3) by t=6.
-    assert 15 < HAND_VALUES["star-mdp"][0] < 20
+    # Star: s0 -> s1 -> s4, then staying on s4, pays at most 30 (each entry of s4 pays 10);
+    # Gridworld can reach (3,3) by t=6.
+    assert 25 < HAND_VALUES["star-mdp"][0] < 30
     assert 20 < HAND_VALUES["gridworld"][0] < 40
 
 
@@ -141,8 +144,20 @@ def test_star_mdp_matrix_matches_the_arrows():
             for nxt, p in star_next(s, a).items():
                 expected[nxt] += p
             np.testing.assert_allclose(mdp.P[s, a], expected, err_msg=f"(s{s}, a{a})")
-            assert mdp.R[s, a] == STAR_REWARD[s]
+            np.testing.assert_array_equal(mdp.R[s, a], [STAR_REWARD[n] for n in range(5)])  # paid on entry
     np.testing.assert_array_equal(mdp.init, [1, 0, 0, 0, 0])
+
+
+def test_star_mdp_decision_state_reading_pays_the_state_decided_in():
+    env = pbrl_bench.environments()["star-mdp"]
+    env.use_readings({"reward": "decision-state"})
+    mdp = env.tabular_mdp()
+    assert mdp.R.shape == (5, 4) and all(mdp.R[s, a] == STAR_REWARD[s] for s in range(5) for a in range(4))
+    assert env.feature_of == "state-action"
+    assert reference_values(env).optimal == pytest.approx(star_expectimax(0, 0, entered=False), abs=1e-9)
+    assert star_expectimax(0, 0, entered=False) < HAND_VALUES["star-mdp"][0]  # s4 is paid once, not twice
+    with pytest.raises(PbrlBenchError, match="reading 'reward' of environment 'star-mdp' must be one of"):
+        env.use_readings({"reward": "entered"})
 
 
 def test_gridworld_hand_computed_rows():

@@ -49,6 +49,11 @@ class Environment(ABC):
             segments of this length, and simulated and true-environment rollouts for queries
             (``ElicitationContext.simulate``, ``OnlineContext.rollout``) run this many decisions
             from the start states (docs/algorithms.md, "Segment queries").
+        readings: where the source leaves the environment open, the named readings it offers:
+            ``{name: (default, other, ...)}``, the default first (chosen by the rule of
+            docs/algorithms.md, "Readings"). A trial picks one value of each
+            (``TrialConfig.readings``); the harness applies them with :meth:`use_readings` before
+            the instance is used, and the environment reads its choice with :meth:`reading`.
         trial_memory_mb: peak resident memory of one trial's worker process, in MiB
             (``benchmarks/trial_memory.py`` measures it); ``run``'s resource guard counts it once
             per concurrent trial. ``None``: the guard counts
@@ -59,7 +64,7 @@ class Environment(ABC):
     horizon: ClassVar[int]
     r_max: ClassVar[float]
     feature_dim: ClassVar[int]
-    feature_of: ClassVar[Literal["state-action", "next-state"]] = "state-action"
+    feature_of: Literal["state-action", "next-state"] = "state-action"  # an instance may set it by a reading
     dataset_variants: ClassVar[tuple[str, ...]] = ("paper",)
     defaults: ClassVar[dict[str, Any]] = {}
     observation_key: ClassVar[str | None] = None
@@ -67,6 +72,32 @@ class Environment(ABC):
     evaluation_episodes: ClassVar[int] = 1000
     query_length: ClassVar[int | None] = None
     trial_memory_mb: ClassVar[int | None] = None
+    readings: ClassVar[dict[str, tuple[str, ...]]] = {}
+
+    def use_readings(self, chosen: dict[str, str]) -> None:
+        """Take ``chosen`` (a value for some of :attr:`readings`; the others keep their default)
+        before anything else is asked of this instance; one-line error on an unknown name or value."""
+        for name, value in chosen.items():
+            if name not in self.readings:
+                raise PbrlBenchError(f"environment {self.name!r} has no reading {name!r}; "
+                                     f"its readings: {', '.join(self.readings) or 'none'}")
+            if value not in self.readings[name]:
+                raise PbrlBenchError(f"reading {name!r} of environment {self.name!r} must be one of "
+                                     f"{', '.join(self.readings[name])}, got {value!r}")
+        self._chosen = {name: chosen.get(name, values[0]) for name, values in self.readings.items()}
+        self._readings_changed()
+
+    def reading(self, name: str) -> str:
+        """The value of reading ``name`` this instance uses (its default until :meth:`use_readings`)."""
+        return getattr(self, "_chosen", {}).get(name, self.readings[name][0])
+
+    def dataset_tag(self, variant: str) -> str:
+        """The readings that change the episodes of dataset ``variant``, as a short name the
+        dataset's id carries (so datasets of two readings are cached apart); default ``""``."""
+        return ""
+
+    def _readings_changed(self) -> None:  # noqa: B027 (a hook; most environments need none)
+        """Hook: drop whatever was computed under the previous readings (default: nothing)."""
 
     @property
     @abstractmethod

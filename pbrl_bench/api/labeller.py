@@ -31,8 +31,8 @@ def answer_names(labels: np.ndarray) -> list[str]:
 class Queries:
     """``N`` queries as the oracle puts them to a labeller.
 
-    pairs: the trajectories as far as the oracle scores them (cut at an infeasible step or a
-        true end), with the strategy's ``reasons`` for asking them.
+    pairs: the trajectories as far as the oracle scores them (cut at a true end, and under the
+        ``oracle_cut: feasible`` reading at an infeasible step), with the strategy's ``reasons``.
     step_rewards: (N, 2, H) true reward of each decision of ``first[i]`` (``[:, 0]``) and
         ``second[i]`` (``[:, 1]``); 0 past a trajectory's scored length.
     random_return, optimal_return: the true values of the uniform-random and the optimal

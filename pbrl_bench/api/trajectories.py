@@ -136,6 +136,15 @@ class PreferencePairs:
     def __len__(self) -> int:
         return len(self.first)
 
+    @staticmethod
+    def concatenate(batches: list[PreferencePairs]) -> PreferencePairs:
+        """Stack batches of pairs in order; a reason is kept when every batch gives it."""
+        names = sorted(set.intersection(*(set(b.reasons) for b in batches)))
+        return PreferencePairs(Trajectories.concatenate([b.first for b in batches]),
+                               Trajectories.concatenate([b.second for b in batches]),
+                               {name: np.concatenate([np.asarray(b.reasons[name]) for b in batches])
+                                for name in names})
+
     def take(self, index: np.ndarray) -> PreferencePairs:
         """The sub-batch ``index`` (any integer index array), with its reasons."""
         return PreferencePairs(self.first.take(index), self.second.take(index),

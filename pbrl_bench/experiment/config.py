@@ -68,6 +68,8 @@ class TrialConfig:
     harness default (:mod:`pbrl_bench.experiment.defaults`).
     ``count_skips``: whether a query the labeller skips counts against ``budget`` (harness
     default true, as B-Pref; when false ``N_p`` counts answered queries only).
+    ``readings``: a value for some of the named readings (:mod:`pbrl_bench.experiment.readings`;
+    the others keep their defaults), e.g. ``{"oracle_cut": "feasible"}``.
     ``kind="references"`` computes the ``pi-star``, ``pi-star-offline``, ``random`` and
     ``pessimism-only`` rows of (env, dataset, seed) instead of running a strategy.
     """
@@ -92,6 +94,7 @@ class TrialConfig:
     strategy_params: dict[str, Any] = field(default_factory=dict)
     labeller_params: dict[str, Any] = field(default_factory=dict)
     learner_params: dict[str, Any] = field(default_factory=dict)
+    readings: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for name in ("env", "strategy", "dataset"):
@@ -122,6 +125,11 @@ class TrialConfig:
             bad = [k for k in value if not isinstance(k, str) or not k.isidentifier()]
             if bad:
                 raise PbrlBenchError(f"{name}: keys must be argument names, got {_short(bad[0])}")
+        _check_type("readings", self.readings, (dict,), "a mapping of reading names to values")
+        for key, value in self.readings.items():
+            if not isinstance(key, str) or not key.isidentifier() or not isinstance(value, str):
+                raise PbrlBenchError(f"readings: each must be name: value (strings), got {_short(key)}: "
+                                     f"{_short(value)}")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -34,13 +34,16 @@ def data_dir() -> Path:
     return Path(root or Path.home() / ".cache" / "pbrl-bench" / "datasets").expanduser()
 
 
-def dataset_id(env_name: str, variant: str, seed: int) -> str:
+def dataset_id(env_name: str, variant: str, seed: int, tag: str = "") -> str:
     """Minari id of one generated dataset, e.g. ``pbrl-bench/star-mdp-paper-seed0-v0``.
 
     Names pass through :func:`~pbrl_bench.experiment.config.file_name` (Minari ids allow only
     letters, digits, ``-`` and ``_``), so ``mix-0.25`` is stored as ``mix-0-25-7f651068``.
+    ``tag``: the environment's :meth:`~pbrl_bench.Environment.dataset_tag` (the readings that
+    change the episodes), placed after the variant when not empty.
     """
-    return f"pbrl-bench/{file_name(env_name)}-{file_name(variant)}-seed{seed}-v0"
+    tagged = f"{file_name(variant)}-{file_name(tag)}" if tag else file_name(variant)
+    return f"pbrl-bench/{file_name(env_name)}-{tagged}-seed{seed}-v0"
 
 
 def check_variant(env: Environment, variant: str) -> None:
@@ -73,7 +76,7 @@ def ensure_dataset(env: Environment, variant: str, seed: int):
                              f"other environments'; get it with pbrl_bench.environments()[name]")
     check_variant(env, variant)
     minari = _minari()
-    ds_id = dataset_id(env.name, variant, seed)
+    ds_id = dataset_id(env.name, variant, seed, env.dataset_tag(variant))
     folder = data_dir() / ds_id
     if verify_dataset(folder) is None:
         return minari.load_dataset(ds_id)
@@ -166,7 +169,7 @@ def load_offline(env: Environment, variant: str, seed: int) -> Trajectories:
     one that fails a check is reported, deleted and written again.
     """
     dataset = ensure_dataset(env, variant, seed)
-    ds_id = dataset_id(env.name, variant, seed)
+    ds_id = dataset_id(env.name, variant, seed, env.dataset_tag(variant))
     record = (data_dir() / ds_id / COMPLETE).read_bytes()
     key = hashlib.sha1(record + json.dumps([env.horizon, env.observation_key]).encode()).hexdigest()[:16]
     path = data_dir() / "trajectories" / f"{ds_id.rpartition('/')[2]}-{key}.pt"

@@ -34,6 +34,7 @@ from pbrl_bench.experiment.evaluation import (
     reference_values,
 )
 from pbrl_bench.experiment.oracle import Oracle
+from pbrl_bench.experiment.readings import describe, resolve_readings
 from pbrl_bench.experiment.strategy_side import StrategySide
 from pbrl_bench.mdp.rollout import rollout_gym
 from pbrl_bench.models.enumerable import TableModel
@@ -44,7 +45,7 @@ log = logging.getLogger(__name__)
 
 CURVE_COLUMNS = [
     "env", "dataset", "strategy", "labeller", "learner", "lambda_T", "lambda_R", "reward_model",
-    "termination", "seed", "online", "sealed", "n_prefs", "score", "value", "stderr",
+    "termination", "readings", "seed", "online", "sealed", "n_prefs", "score", "value", "stderr",
 ]
 Reporter = Callable[[dict[str, Any]], None]
 TransitionFit = Callable[[Trajectories, "LearnedModel | None"], LearnedModel]
@@ -58,6 +59,7 @@ class Plugins:
     env: Environment
     settings: Settings
     factories: Mapping[str, Any]
+    readings: Mapping[str, str]
 
     @staticmethod
     def of(config: TrialConfig, supplied: Mapping[str, Any] | None = None) -> Plugins:
@@ -71,6 +73,7 @@ class Plugins:
             env.name = config.env
         else:
             env = registry.environment(config.env)
+        readings = resolve_readings(config.readings, env)
         settings = resolve(config, env)
         names = {"strategy": config.strategy, "labeller": settings.labeller, "learner": settings.learner,
                  "model": settings.transition_model}
@@ -80,7 +83,7 @@ class Plugins:
                 factories[kind] = supplied[kind]
             elif not (kind == "strategy" and config.kind == "references"):
                 factories[kind] = registry.get(kind, name).factory
-        return Plugins(env, settings, factories)
+        return Plugins(env, settings, factories, readings)
 
 
 def _seeds(seed: int) -> dict[str, np.random.Generator]:
@@ -149,13 +152,14 @@ def _true_reward(env: Environment) -> TrueReward:
     return TrueReward(step=step, table=None if mdp is None else mdp.R)
 
 
-def _row(config: TrialConfig, settings: Settings, strategy: str, online: bool, sealed: bool, n_prefs: int,
+def _row(config: TrialConfig, plugins: Plugins, strategy: str, online: bool, sealed: bool, n_prefs: int,
          value: float, stderr: float, refs: ReferenceValues) -> dict[str, Any]:
+    settings = plugins.settings
     return {
         "env": config.env, "dataset": config.dataset, "strategy": strategy,
         "labeller": settings.labeller, "learner": settings.learner, "lambda_T": settings.lambda_T,
         "lambda_R": settings.lambda_R, "reward_model": settings.reward_model,
-        "termination": settings.termination, "seed": config.seed,
+        "termination": settings.termination, "readings": describe(plugins.readings), "seed": config.seed,
         "online": online, "sealed": sealed, "n_prefs": n_prefs, "score": refs.score(value),
         "value": value, "stderr": stderr,
     }
@@ -250,7 +254,7 @@ def _references(config: TrialConfig, plugins: Plugins, emit: Reporter, sealed: b
             result = Evaluation(refs.optimal if name == "pi-star" else refs.random)
         else:
             result = evaluate(env, policy, rngs["evaluation"])
-        emit(_row(config, settings, name, False, sealed, 0, result.value, result.stderr, refs))
+        emit(_row(config, plugins, name, False, sealed, 0, result.value, result.stderr, refs))
 
 
 def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter, sealed: bool,
@@ -271,7 +275,7 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter, sealed: bool,
         seed=int(rngs["rewards"].integers(2**31)),
     )
     oracle = Oracle(env, labeller, config.budget, rngs["oracle"], count_skips=settings.count_skips,
-                    references=(refs.random, refs.optimal))
+                    references=(refs.random, refs.optimal), cut=plugins.readings["oracle_cut"])
     queryable = offline if env.query_length is None else offline.segments(env.query_length)
     args = (queryable, model, rewards, learner)
     kwargs: dict[str, Any] = dict(featurize=featurize, lambda_T=settings.lambda_T, lambda_R=settings.lambda_R,
@@ -333,7 +337,7 @@ def _rounds(config: TrialConfig, plugins: Plugins, side: Any, oracle: Oracle, re
 
     def checkpoint(preview: bool = False) -> None:
         result = evaluate(env, side.policy(preview), evaluation)
-        emit(_row(config, settings, config.strategy, side.online, sealed, oracle.n_queries, result.value,
+        emit(_row(config, plugins, config.strategy, side.online, sealed, oracle.n_queries, result.value,
                   result.stderr, refs))
 
     labels: list[np.ndarray] = []

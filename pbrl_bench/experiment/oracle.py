@@ -33,20 +33,36 @@ def true_returns(env: Environment, trajectories: Trajectories) -> np.ndarray:
     return true_step_rewards(env, trajectories).sum(axis=1)
 
 
-def admissible(env: Environment, trajectories: Trajectories) -> tuple[Trajectories, list[str | None]]:
-    """The part of each trajectory the true dynamics could produce, and why each was cut.
+CUTS = ("true-end", "feasible")
+"""The ``oracle_cut`` reading: score a trajectory as generated up to its first true end
+(``true-end``), or also cut it before its first step the true dynamics could not take
+(``feasible``)."""
 
-    A trajectory is cut before its first step that ``env.feasible`` rejects, and
-    after its first step that ``env.terminal`` ends (nothing is scored past a true
-    end). Returns the cut batch and per trajectory ``None`` or the reason, e.g.
+
+def first_infeasible(env: Environment, trajectories: Trajectories) -> np.ndarray:
+    """(N,) int: the 0-based index of each trajectory's first step ``env.feasible`` rejects, or
+    ``-1`` when the true dynamics could take every step."""
+    obs, mask = trajectories.observations, trajectories.mask
+    bad = ~np.asarray(env.feasible(obs[:, :-1], trajectories.actions, obs[:, 1:]), bool) & mask
+    return np.where(bad.any(axis=1), bad.argmax(axis=1), -1)
+
+
+def admissible(env: Environment, trajectories: Trajectories, cut: str = "true-end"
+               ) -> tuple[Trajectories, list[str | None]]:
+    """The part of each trajectory the oracle scores, and why each was cut.
+
+    A trajectory is cut after its first step that ``env.terminal`` ends (nothing is scored past
+    a true end), and with ``cut="feasible"`` also before its first step that ``env.feasible``
+    rejects. Returns the cut batch and per trajectory ``None`` or the reason, e.g.
     ``"infeasible decision 3"`` or ``"true end after decision 5"`` (1-based).
     """
+    if cut not in CUTS:
+        raise PbrlBenchError(f"oracle_cut must be one of {', '.join(CUTS)}, got {cut!r}")
     obs, mask = trajectories.observations, trajectories.mask
-    steps = (obs[:, :-1], trajectories.actions, obs[:, 1:])
-    bad = ~np.asarray(env.feasible(*steps), bool) & mask
-    end = np.asarray(env.terminal(*steps), bool) & mask
+    end = np.asarray(env.terminal(obs[:, :-1], trajectories.actions, obs[:, 1:]), bool) & mask
     horizon = trajectories.horizon
-    first_bad = np.where(bad.any(axis=1), bad.argmax(axis=1), horizon)
+    bad = first_infeasible(env, trajectories) if cut == "feasible" else np.full(len(trajectories), -1)
+    first_bad = np.where(bad >= 0, bad, horizon)
     first_end = np.where(end.any(axis=1), end.argmax(axis=1) + 1, horizon)
     lengths = np.minimum(trajectories.lengths, np.minimum(first_bad, first_end))
     reasons: list[str | None] = []
@@ -67,18 +83,22 @@ class Oracle:
     ``count_skips`` (the default, as B-Pref), else only the answered ones (labels other than
     :data:`~pbrl_bench.api.labeller.SKIP`); then at most ``ASK_LIMIT · budget`` queries are
     asked in all. Asking for more than :attr:`remaining` raises :class:`BudgetExceededError`
-    and labels nothing. Each trajectory is scored (and shown to the labeller) only as far as
-    the true dynamics could have produced it (:func:`admissible`); :meth:`scored` gives the
-    pairs as they were judged, for the reward fit. Labels are 1 (first preferred), 0 (second),
-    0.5 (equal) or NaN (skipped).
+    and labels nothing. Each trajectory is scored (and shown to the labeller) as generated, up
+    to its first true end, and with ``cut="feasible"`` only as far as the true dynamics could
+    have produced it (:func:`admissible`); :meth:`scored` gives the pairs as they were judged,
+    for the reward fit; the log records each trajectory's first infeasible step either way.
+    Labels are 1 (first preferred), 0 (second), 0.5 (equal) or NaN (skipped).
 
     references: ``(random, optimal)`` true policy values, the labellers' return scale
         (:class:`~pbrl_bench.api.labeller.Queries`); computed from ``env`` when not given.
     """
 
     def __init__(self, env: Environment, labeller: Labeller, budget: int, rng: np.random.Generator,
-                 count_skips: bool = True, references: tuple[float, float] | None = None):
-        self._env, self._labeller, self._rng = env, labeller, rng
+                 count_skips: bool = True, references: tuple[float, float] | None = None,
+                 cut: str = "true-end"):
+        if cut not in CUTS:
+            raise PbrlBenchError(f"oracle_cut must be one of {', '.join(CUTS)}, got {cut!r}")
+        self._env, self._labeller, self._rng, self.cut = env, labeller, rng, cut
         self.budget, self.count_skips = budget, count_skips
         self.ask_limit = budget if count_skips else ASK_LIMIT * budget
         self._references = references
@@ -115,7 +135,9 @@ class Oracle:
                 f"query {self.n_asked + n} exceeds the limit of {self.ask_limit} queries asked when skips "
                 f"are not counted ({self.remaining} left, {n} asked)"
             )
-        (first, first_cut), (second, second_cut) = (admissible(self._env, t) for t in (pairs.first, pairs.second))
+        (first, first_cut), (second, second_cut) = (admissible(self._env, t, self.cut)
+                                                    for t in (pairs.first, pairs.second))
+        infeasible = [first_infeasible(self._env, t) for t in (pairs.first, pairs.second)]
         steps = np.stack([true_step_rewards(self._env, first), true_step_rewards(self._env, second)], 1)
         queries = Queries(PreferencePairs(first, second, pairs.reasons), steps, *self.references)
         returns = queries.returns
@@ -142,6 +164,8 @@ class Oracle:
                     "second_scored_decisions": int(second.lengths[i]),
                     "first_cut": first_cut[i],
                     "second_cut": second_cut[i],
+                    "first_infeasible": _decision(infeasible[0][i]),
+                    "second_infeasible": _decision(infeasible[1][i]),
                     "first_return": float(returns[i, 0]),
                     "second_return": float(returns[i, 1]),
                     "label": None if names[i] == "skip" else float(labels[i]),
@@ -154,8 +178,8 @@ class Oracle:
         return labels
 
     def scored(self, pairs: PreferencePairs, absorbing: bool = False) -> PreferencePairs:
-        """``pairs`` as the oracle judges them: each trajectory cut where the true dynamics could
-        not have continued it (pure; no query is counted).
+        """``pairs`` as the oracle judges them: each trajectory cut as :func:`admissible` cuts it
+        (pure; no query is counted).
 
         absorbing: a trajectory that ended (in the data, the model, or at the true end the oracle
         cut it at) continues in its end state to the horizon (:meth:`Trajectories.absorbed`); one
@@ -163,11 +187,16 @@ class Oracle:
         """
         judged = []
         for trajectories in (pairs.first, pairs.second):
-            cut, reasons = admissible(self._env, trajectories)
+            cut, reasons = admissible(self._env, trajectories, self.cut)
             if absorbing:
                 cut = cut.absorbed(np.array([r is None or r.startswith("true end") for r in reasons]))
             judged.append(cut)
         return PreferencePairs(judged[0], judged[1])
+
+
+def _decision(index: int) -> int | None:
+    """A 0-based step index (``-1``: none) as the logged 1-based decision, or ``None``."""
+    return None if index < 0 else int(index) + 1
 
 
 def _describe(env: Environment, trajectories: Trajectories, i: int) -> dict[str, Any]:

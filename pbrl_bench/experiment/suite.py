@@ -47,6 +47,7 @@ from pbrl_bench.api.errors import PbrlBenchError, SuiteError, UnknownNameError
 from pbrl_bench.experiment.config import TrialConfig, check_positive_int
 from pbrl_bench.experiment.datasets import check_variant
 from pbrl_bench.experiment.defaults import setting
+from pbrl_bench.experiment.readings import resolve_readings
 from pbrl_bench.run import registry
 
 _TRIAL_FIELDS = {f.name for f in dataclasses.fields(TrialConfig)} - {"seed", "strategy", "kind"}
@@ -224,10 +225,11 @@ def expand(
     seeds: int | None = None,
     budget: int | None = None,
     labeller: str | None = None,
+    readings: dict[str, str] | None = None,
 ) -> list[TrialConfig]:
     """The suite's trials, with the CLI's overrides (:func:`expand_with_origins` without the
     origins)."""
-    return [trial for trial, _ in expand_with_origins(suite, envs, strategies, seeds, budget, labeller)]
+    return [trial for trial, _ in expand_with_origins(suite, envs, strategies, seeds, budget, labeller, readings)]
 
 
 def expand_with_origins(
@@ -237,6 +239,7 @@ def expand_with_origins(
     seeds: int | None = None,
     budget: int | None = None,
     labeller: str | None = None,
+    readings: dict[str, str] | None = None,
 ) -> list[tuple[TrialConfig, str]]:
     """The suite's trials, with the CLI's overrides, each with the name of the (included) suite
     whose experiment gave it (``Suite.origins``; a trial two included suites share counts for
@@ -247,7 +250,8 @@ def expand_with_origins(
     seeds, budget: override the suite's seed count and every experiment's budget.
     labeller: every trial's labeller (with its default parameters) instead of the suite's
         ``labeller`` or ``labellers``.
-    Every plugin name is checked against the registry before anything runs.
+    readings: readings every trial takes, over the suite's (``--reading NAME=VALUE``).
+    Every plugin name, and every reading, is checked against the registry before anything runs.
     Trials are ordered strategy-major (all seeds' references first), so the
     trials running side by side are mostly different seeds and the later ones
     of a seed reuse its cached transition fit.
@@ -270,6 +274,8 @@ def expand_with_origins(
         fields = {k: v for k, v in experiment.items() if k not in _NOT_TRIAL}
         if budget is not None:
             fields["budget"] = budget
+        if readings:
+            fields["readings"] = {**(fields.get("readings") or {}), **readings}
         labellers: list[str | None] = [fields.get("labeller")]
         if labeller is not None:
             fields["labeller"], fields["labeller_params"] = labeller, {}
@@ -315,6 +321,10 @@ def _check_names(fields: dict[str, Any]) -> None:
 
     env = registry.environment(fields["env"])
     check_variant(env, fields.get("dataset", "paper"))
+    readings = fields.get("readings") or {}
+    if not isinstance(readings, dict):
+        raise PbrlBenchError(f"readings must be a mapping of reading names to values, got {readings!r}"[:200])
+    resolve_readings(readings, env)
     for kind in ("labeller", "learner"):
         name = setting(kind, fields.get(kind), env)
         _check_params(kind, name, fields.get(f"{kind}_params") or {})

@@ -42,6 +42,9 @@ class TabularEnvironment(Environment):
     def tabular_mdp(self) -> TabularMDP:
         return self._mdp
 
+    def _readings_changed(self) -> None:
+        self.__dict__.pop("_mdp", None)  # rebuilt under the new readings
+
     @property
     def observation_space(self) -> gym.Space:
         return gym.spaces.Discrete(self._mdp.n_states)

@@ -10,6 +10,7 @@ from pbrl_bench.experiment.config import REFERENCE_ROWS
 GROUP = ["env", "dataset", "strategy", "labeller", "learner", "setting"]
 SETTING_COLUMNS = {
     "lambda_T": "λ_T", "lambda_R": "λ_R", "reward_model": "reward model", "termination": "termination",
+    "readings": "readings",
 }
 """Curve columns of trial settings a suite may vary (``sensitivity``), and their names in a table."""
 Z_95 = 1.96

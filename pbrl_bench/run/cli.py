@@ -65,6 +65,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", help="run seeds 0..N-1 (overrides the suite)")
     p.add_argument("--budget", help="preference budget of every trial (overrides the suite)")
     p.add_argument("--labeller", help="labeller of every trial (overrides the suite)")
+    p.add_argument("--reading", action="append", default=[], metavar="NAME=VALUE",
+                   help="a reading every trial takes, e.g. oracle_cut=feasible (repeatable; overrides the suite)")
     p.add_argument("--output", type=Path, help="run folder (default runs/SUITE, the name made file-safe)")
     p.add_argument("--address", help="an existing Ray cluster (default: RAY_ADDRESS, else local)")
     p.add_argument("--workers", help="CPUs of the local Ray (default: all)")
@@ -158,6 +160,14 @@ def _list(args) -> int:
     return 0
 
 
+def _reading(text: str) -> tuple[str, str]:
+    """``--reading NAME=VALUE`` -> (name, value), or a one-line error."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip() or not value.strip():
+        raise PbrlBenchError(f"--reading must be NAME=VALUE (e.g. oracle_cut=feasible), got {text!r}")
+    return name.strip(), value.strip()
+
+
 def _run(args) -> int:
     from pbrl_bench.experiment import suite
     from pbrl_bench.experiment.config import check_positive_int, file_name
@@ -169,8 +179,9 @@ def _run(args) -> int:
     budget = None if args.budget is None else check_positive_int("--budget", args.budget)
     workers = None if args.workers is None else check_positive_int("--workers", args.workers)
     retries = RETRIES if args.retries is None else check_positive_int("--retries", args.retries, 100, minimum=0)
+    readings = dict(_reading(text) for text in args.reading)
     with_origins = suite.expand_with_origins(chosen, envs=args.env, strategies=args.strategy, seeds=seeds,
-                                             budget=budget, labeller=args.labeller)
+                                             budget=budget, labeller=args.labeller, readings=readings)
     trials = [trial for trial, _ in with_origins]
     origins = {trial.trial_id: origin for trial, origin in with_origins}
     output = args.output or Path("runs") / file_name(chosen.name)
@@ -301,7 +312,8 @@ def _datasets(args) -> int:
 
     env = registry.environment(args.env)
     dataset = ensure_dataset(env, args.variant, args.seed)
-    print(f"{dataset_id(env.name, args.variant, args.seed)}: {dataset.total_episodes} episodes, "
+    ds_id = dataset_id(env.name, args.variant, args.seed, env.dataset_tag(args.variant))
+    print(f"{ds_id}: {dataset.total_episodes} episodes, "
           f"{dataset.total_steps} steps in {data_dir()}")
     return 0
 

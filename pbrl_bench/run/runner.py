@@ -31,6 +31,7 @@ from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.config import TrialConfig
 from pbrl_bench.experiment.datasets import ensure_dataset
 from pbrl_bench.experiment.loop import CURVE_COLUMNS
+from pbrl_bench.experiment.readings import resolve_readings
 from pbrl_bench.run import registry
 from pbrl_bench.sealed import forkserver
 from pbrl_bench.sealed.session import SealedWorkerDied
@@ -167,8 +168,12 @@ def prepare_datasets(trials: list[TrialConfig], output: Path | None = None) -> f
     need no data, so their datasets are not built."""
     start = time.perf_counter()
     done = finished_trials(output) if output is not None else set()
-    for env_name, variant, seed in sorted({(t.env, t.dataset, t.seed) for t in trials if t.trial_id not in done}):
-        ensure_dataset(registry.environment(env_name), variant, seed)
+    needed = {(t.env, t.dataset, t.seed, json.dumps(t.readings, sort_keys=True)) for t in trials
+              if t.trial_id not in done}
+    for env_name, variant, seed, readings in sorted(needed):
+        env = registry.environment(env_name)
+        resolve_readings(json.loads(readings), env)
+        ensure_dataset(env, variant, seed)
     return time.perf_counter() - start
 
 

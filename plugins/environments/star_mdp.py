@@ -1,8 +1,11 @@
 """Star MDP (paper Appendix D, Fig. 7): 5 states, 4 actions, 4 decisions.
 
 Arrows succeed w.p. 0.9 (else the state stays); every other (state, action)
-keeps the state. ``R(s, a) = R(s)`` with ``R(s4)=10, R(s2)=6, R(s3)=-1``.
-Reading: the paper's ``H=3`` with ``τ = (s0, a0, …, s3, a3)`` is 4 decisions.
+keeps the state. State rewards ``R(s4)=10, R(s2)=6, R(s3)=-1``, else 0.
+Readings: the paper's ``H=3`` with ``τ = (s0, a0, …, s3, a3)`` is 4 decisions; ``reward``:
+``state-entered`` (the default: a decision is paid ``R(s')`` of the state it enters) or
+``decision-state`` (paid ``R(s)`` of the state it is taken in, so the last state of an
+episode is never paid: no offline return contains ``R(s2)``; docs/algorithms.md, "Readings").
 
 Datasets:
     ``paper``: 40 episodes of the behaviour that covers only (s0, s1, s3) and
@@ -18,6 +21,7 @@ Datasets:
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 
 from pbrl_bench import (
@@ -36,7 +40,9 @@ SUCCESS = 0.9
 GYM_ID = "pbrl_bench/StarMDP-v0"
 
 
-def star_mdp() -> TabularMDP:
+def star_mdp(reward: str = "state-entered") -> TabularMDP:
+    """The exact MDP; ``reward``: ``state-entered`` ``R (S, A, S) = R(s')`` or ``decision-state``
+    ``R (S, A) = R(s)``."""
     P = np.zeros((N_STATES, N_ACTIONS, N_STATES))
     for s in range(N_STATES):
         for a in range(N_ACTIONS):
@@ -45,7 +51,10 @@ def star_mdp() -> TabularMDP:
                 P[s, a, s] = 1 - SUCCESS
             else:
                 P[s, a, s] = 1.0
-    R = np.repeat(STATE_REWARD[:, None], N_ACTIONS, axis=1)
+    if reward == "state-entered":
+        R = np.broadcast_to(STATE_REWARD, (N_STATES, N_ACTIONS, N_STATES)).copy()
+    else:
+        R = np.repeat(STATE_REWARD[:, None], N_ACTIONS, axis=1)
     init = np.eye(N_STATES)[0]
     return TabularMDP(P, R, init, StarMDP.horizon)
 
@@ -95,10 +104,10 @@ def policy_occupancy(mdp: TabularMDP, actions: np.ndarray) -> np.ndarray:
     return visits
 
 
-def make_gym_env():
+def make_gym_env(reward: str = "state-entered"):
     from pbrl_bench import TabularEnv
 
-    return TabularEnv(star_mdp())
+    return TabularEnv(star_mdp(reward))
 
 
 class StarMDP(TabularEnvironment):
@@ -112,9 +121,27 @@ class StarMDP(TabularEnvironment):
         "transition_model": "linear", "reward_model": "linear", "labeller": "bradley-terry",
         "learner": "tabular-dp",
     }
+    readings = {"reward": ("state-entered", "decision-state")}
+    feature_of = "next-state"  # of the default reading; decision-state rewards: "state-action"
 
     def build_mdp(self) -> TabularMDP:
-        return star_mdp()
+        return star_mdp(self.reading("reward"))
+
+    def _readings_changed(self) -> None:
+        super()._readings_changed()
+        self.feature_of = "next-state" if self.reading("reward") == "state-entered" else "state-action"
+
+    def dataset_tag(self, variant: str) -> str:
+        """``mix-Q`` datasets follow the optimal policy, which depends on the reward reading."""
+        return self.reading("reward") if variant.startswith("mix-") else ""
+
+    def make(self):
+        return gym.make(self.gym_id, reward=self.reading("reward"))
+
+    def features(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
+        """(..., S) one-hot of the state the reward is paid on (entered, or decided in)."""
+        paid = next_obs if self.feature_of == "next-state" else obs
+        return np.eye(N_STATES, dtype=np.float32)[np.asarray(paid, dtype=int)]
 
     def render_trajectory(self, observations: np.ndarray, actions: np.ndarray) -> str:
         """The states visited, in order, each coloured by its reward (the legend says which)."""

@@ -2,8 +2,9 @@
 
 As Sim-OPRL, but the candidate policies are optimistic in transitions
 (``R_i + λ_T·u_T``) and rolled out in the **true** environment; all of the
-round's rollouts then join the transition data and the transition model is
-refit on the offline data plus every rollout so far.
+round's rollouts (every query's, under ``selection: per-query``) then join the
+transition data and the transition model is refit on the offline data plus every
+rollout so far.
 
 ``bonus``: the coefficient of the ``u_T`` bonus; by default (``None``) the trial's
 ``λ_T``, the paper's reading. A separate value leaves the final policy's pessimism alone.
@@ -18,8 +19,8 @@ from pbrl_bench_plugins.strategies.sim_oprl import SimOPRL
 class PbOP(SimOPRL):
     online = True
 
-    def __init__(self, n_rollouts: int = 10, bonus: float | None = None):
-        super().__init__(n_rollouts)
+    def __init__(self, n_rollouts: int = 10, bonus: float | None = None, selection: str = "per-query"):
+        super().__init__(n_rollouts, selection)
         if bonus is not None and (isinstance(bonus, bool) or not isinstance(bonus, (int, float))
                                   or not 0 <= bonus < float("inf")):
             raise PbrlBenchError(f"bonus must be a finite number >= 0 or left out, got {bonus!r}")
@@ -29,10 +30,12 @@ class PbOP(SimOPRL):
         return context.lambda_T if self.bonus is None else float(self.bonus)
 
     def rollouts(self, context: OnlineContext, policies) -> list[Trajectories]:
-        self._round_rollouts = [context.rollout(policy, self.n_rollouts) for policy in policies]
-        return self._round_rollouts
+        rollouts = [context.rollout(policy, self.n_rollouts) for policy in policies]
+        self._round_rollouts.extend(rollouts)
+        return rollouts
 
     def select(self, context: OnlineContext, n_pairs: int) -> PreferencePairs:
+        self._round_rollouts: list[Trajectories] = []
         pairs = super().select(context, n_pairs)
         context.add_experience(Trajectories.concatenate(self._round_rollouts))
         return pairs

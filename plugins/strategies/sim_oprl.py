@@ -2,17 +2,22 @@
 
 For every reward member ``R_i`` a policy optimal in ``T_hat`` for
 ``R_i − λ_T·u_T`` (the near-optimal set ``Π_offline``); ``n_rollouts`` rollouts
-of each in the learned model; the batch is the ``n_pairs`` cross-policy pairs
-of largest preference uncertainty ``u_P`` (one simulation per batch), which is its reason
-for each pair.
+of each in the learned model; each query is the cross-policy pair of largest preference
+uncertainty ``u_P`` (its reason for the pair).
+
+``selection``: ``per-query`` (the default; the paper's algorithm, whose batches only save
+model refits): every query of a batch gets fresh rollouts, the models fixed within the batch,
+and a pair whose contents were already chosen in the batch is not chosen again;
+``per-batch``: one simulation per batch, the batch its ``n_pairs`` pairs of largest ``u_P``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from pbrl_bench import ElicitationContext, ElicitationStrategy, Objective, PreferencePairs
+from pbrl_bench import ElicitationContext, ElicitationStrategy, Objective, PbrlBenchError, PreferencePairs
 from pbrl_bench_plugins.strategies.pairing import (
+    content_key,
     cross_group_pairs,
     distinct_content_pairs,
     most_uncertain,
@@ -20,6 +25,8 @@ from pbrl_bench_plugins.strategies.pairing import (
     policy_rollout_pool,
     with_uncertainty,
 )
+
+SELECTIONS = ("per-query", "per-batch")
 
 
 class SimOPRL(ElicitationStrategy):
@@ -30,8 +37,10 @@ class SimOPRL(ElicitationStrategy):
     optimism = True
     output_pessimism = True
 
-    def __init__(self, n_rollouts: int = 10):
-        self.n_rollouts = n_rollouts
+    def __init__(self, n_rollouts: int = 10, selection: str = "per-query"):
+        if selection not in SELECTIONS:
+            raise PbrlBenchError(f"selection must be one of {', '.join(SELECTIONS)}, got {selection!r}")
+        self.n_rollouts, self.selection = n_rollouts, selection
 
     def transition_coef(self, context: ElicitationContext) -> float:
         return -context.lambda_T if self.rollout_pessimism else 0.0
@@ -41,8 +50,21 @@ class SimOPRL(ElicitationStrategy):
 
     def select(self, context: ElicitationContext, n_pairs: int) -> PreferencePairs:
         policies = context.candidate_policies(self.transition_coef(context))
+        if self.selection == "per-batch":
+            return self._choose(context, policies, n_pairs, set())
+        asked: set[frozenset[bytes]] = set()
+        return PreferencePairs.concatenate([self._choose(context, policies, 1, asked) for _ in range(n_pairs)])
+
+    def _choose(self, context: ElicitationContext, policies, n_pairs: int,
+                asked: set[frozenset[bytes]]) -> PreferencePairs:
+        """``n_pairs`` pairs from fresh rollouts of ``policies``, none of whose contents is in
+        ``asked`` (unless every candidate's is); the chosen contents are added to ``asked``."""
         pool, groups = policy_rollout_pool(self.rollouts(context, policies))
         candidates = distinct_content_pairs(pool, cross_group_pairs(groups))
+        if asked:
+            fresh = np.array([frozenset((content_key(pool, i), content_key(pool, j))) not in asked
+                              for i, j in candidates], bool)
+            candidates = candidates[fresh] if fresh.any() else candidates
         if len(candidates) == 0:
             candidates = cross_group_pairs(groups)
         if self.optimism:
@@ -53,6 +75,7 @@ class SimOPRL(ElicitationStrategy):
         if len(chosen) < n_pairs:
             extra = candidates[context.rng.choice(len(candidates), size=n_pairs - len(chosen))]
             chosen = np.concatenate([chosen, extra])
+        asked.update(frozenset((content_key(pool, i), content_key(pool, j))) for i, j in chosen)
         pairs = pair_up(pool, chosen)
         return with_uncertainty(context, pairs) if self.optimism else pairs
 

@@ -89,7 +89,8 @@ class Environment(ABC):
 
     def reading(self, name: str) -> str:
         """The value of reading ``name`` this instance uses (its default until :meth:`use_readings`)."""
-        return getattr(self, "_chosen", {}).get(name, self.readings[name][0])
+        chosen: dict[str, str] = getattr(self, "_chosen", {})
+        return chosen.get(name, self.readings[name][0])
 
     def dataset_tag(self, variant: str) -> str:
         """The readings that change the episodes of dataset ``variant``, as a short name the

@@ -436,9 +436,11 @@ def _current_ids(folders: list[Path]) -> dict[str, str]:
 
 
 def _suite_trials(name: str) -> set[str]:
+    """The ids of suite ``name``'s trials, and the ids older archives gave them."""
     from pbrl_bench.experiment.suite import expand, get_suite
 
-    return {t.trial_id for t in expand(get_suite(name))}
+    trials = expand(get_suite(name))
+    return {t.trial_id for t in trials} | {t.earlier_trial_id for t in trials if t.earlier_trial_id}
 
 
 def _scoreboard(args, curves, records: list[dict[str, Any]], notes: list[str]) -> int:

@@ -56,7 +56,8 @@ def first_reaching(curve: pd.DataFrame, threshold: float) -> float:
 def per_seed(curves: pd.DataFrame, epsilon: float, budgets: tuple[int, ...] = ()) -> pd.DataFrame:
     """One row per (strategy trial, seed): N_p to ``100 − ε``, N_p to within ε of
     ``pi-star-offline`` of the same (env, dataset, setting, seed) (NaN also when there is no
-    such reference: ``offline_score``, its score, is NaN then), and the final score."""
+    such reference: ``offline_score``, its score, is NaN then), the final score and ``auc``
+    (:func:`score_auc`)."""
     curves = with_settings(curves)
     refs = curves[curves["strategy"].isin(REFERENCE_ROWS)]
     # one value per (env, dataset, setting, seed): runs under several labellers each carry the same references
@@ -76,6 +77,7 @@ def per_seed(curves: pd.DataFrame, epsilon: float, budgets: tuple[int, ...] = ()
             np_to_offline=first_reaching(curve, off - epsilon) if np.isfinite(off) else np.nan,
             offline_score=off,
             final_score=float(curve["score"].iloc[-1]),
+            auc=score_auc(curve),
             budget=int(curve["n_prefs"].max()),
             **{f"score@{b}": score_at(curve, b) for b in budgets},
         )
@@ -101,6 +103,17 @@ def score_at(curve: pd.DataFrame, budget: int) -> float:
     if curve["n_prefs"].max() < budget:
         return float("nan")
     return float(curve.loc[curve["n_prefs"] <= budget].sort_values("n_prefs")["score"].iloc[-1])
+
+
+def score_auc(curve: pd.DataFrame) -> float:
+    """Mean score (0–100) over ``N_p`` from the first checkpoint to the last (the budget), each
+    checkpoint's score held until the next one: the area under the step-wise curve divided by its
+    width. A curve of one checkpoint gives that checkpoint's score."""
+    curve = curve.sort_values("n_prefs")
+    widths = np.diff(curve["n_prefs"].to_numpy(dtype=float))
+    if widths.sum() <= 0:
+        return float(curve["score"].iloc[-1])
+    return float((curve["score"].to_numpy(dtype=float)[:-1] * widths).sum() / widths.sum())
 
 
 def _np_cell(values: pd.Series) -> str:

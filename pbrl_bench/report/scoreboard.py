@@ -1,23 +1,41 @@
 """The paper's claims beside ours, each with a verdict (``pbrl-bench leaderboard --claims``).
 
-A claims file (YAML; ``leaderboards/paper-claims.yaml``) lists the paper's numbers and the
-direction of each claim; the verdicts come from the run folders' curves only:
+A claims file (YAML; ``leaderboards/paper-claims.yaml``) lists the paper's numbers, where the
+paper makes each claim (``section``: a table, figure or section) and its direction; the verdicts
+come from the run folders' curves only. A claim is judged on every measure it lists
+(``measure``: one name or a list; one row each), per labeller:
 
-- ``ahead`` claims (``measure``: ``np_to_eps``, ``np_to_offline``, ``final_score`` or
-  ``score@N``) name pairs ``[A, B]``: A needs fewer preferences than B (``np_to_eps`` to come
-  within ε of 100, ``np_to_offline`` within ε of the seed's ``pi-star-offline``; a seed that
-  never reached the target counting as its budget) or scores higher. Per pair, the per-seed difference A − B
-  (the seeds share datasets) and its 95% bootstrap CI.
-- ``trend`` claims name an ordered list of ``datasets`` and ``falls``: the censored ``N_p``
-  of the first dataset minus that of the last, per strategy, with its CI.
+- measures: ``np_to_eps`` (preferences to come within ε of 100), ``np_to_offline`` (within ε of
+  the seed's ``pi-star-offline``), both counting a seed that never reached the target as its
+  budget; ``final_score``; ``score@N`` (the score at ``N_p = N``); ``auc`` (the mean score over
+  ``N_p`` from 0 to the budget, step-wise between checkpoints). ``UNRECORDED`` names measures the
+  paper reports that the curves do not record: a claim on one is *not run*, saying which.
+- ``ahead`` claims name pairs ``[A, B]``: A needs fewer preferences than B or scores higher. Per
+  pair, the per-seed difference A − B (the seeds share datasets) and its 95% bootstrap CI.
+- ``no_worse`` claims name pairs and a ``tolerance`` in the measure's unit: A is at most that much
+  worse than B (the CI of A − B lies below ``+tolerance`` for a count, above ``−tolerance`` for
+  a score). For the paper's ties, e.g. "4 ± 2" for both.
+- ``trend`` claims name an ordered list of ``datasets`` and ``falls`` (default true): the
+  measure on the first dataset minus that on the last, per strategy, with its CI.
 - ``interior`` claims name an ordered list of ``datasets``: the censored ``N_p`` is lowest
   at neither end; per strategy one comparison, which holds when the dataset of lowest mean is
   inside and both ends minus it have CIs above 0.
 
-A comparison **holds** when its CI excludes 0 in the paper's direction and it pairs at least
-``leaderboard.MIN_SEEDS`` (5) seeds. The verdict of a claim
-(one per labeller present) is *reproduced* when all its comparisons hold, *partly* when some
-do, *not* when none does, and *not run* when the curves lack a strategy or dataset it needs.
+A comparison **holds** when its CI lies on the paper's side of the bound (0, or the tolerance).
+It is **inconclusive**, whatever its CI, when it pairs fewer than ``leaderboard.MIN_SEEDS`` (5)
+seeds, or when it is measured by ``np_to_eps`` on a dataset whose ``pi-star-offline`` (the
+optimum of the learned model under the true reward) does not reach the target: its mean score
+over the seeds is below 100 − ε, so an offline strategy's ``N_p`` measures the data, not the
+strategy. Otherwise it **fails**. The verdict of a claim, on one measure and labeller:
+
+- *not run* when the curves lack a strategy, dataset or measure it needs;
+- else, when a comparison fails: *partly* when another holds, *not* when none does
+  (inconclusive ones do not rescue it);
+- else *inconclusive* when any comparison is;
+- else *reproduced*: every comparison holds.
+
+``verdict_table`` renders the verdicts alone; the CLI writes it between the markers of
+``markers(NAME)`` in the README beside the board, so that README and board cannot disagree.
 """
 
 from __future__ import annotations
@@ -35,61 +53,130 @@ from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.config import REFERENCE_ROWS
 from pbrl_bench.report.leaderboard import MIN_SEEDS, bootstrap_ci, mean_ci, per_seed
 
-KINDS = ("ahead", "trend", "interior")
-MEASURES = ("np_to_eps", "np_to_offline", "final_score")
+KINDS = ("ahead", "no_worse", "trend", "interior")
 COUNTS = ("np_to_eps", "np_to_offline")
 """Measures that count preferences (lower is better, censored at the budget)."""
+MEASURES = (*COUNTS, "final_score", "auc")
+UNRECORDED = {
+    "transition_accuracy": "the transition model's accuracy over every state transition",
+    "preference_accuracy": "the preference model's accuracy over random trajectory pairs",
+}
+"""Measures the paper reports (Fig. 6) that the curves do not record, and what each is."""
+VERDICTS = ("reproduced", "partly", "not", "inconclusive", "not run")
+FIELDS = ("claim", "section", "kind", "env", "paper", "page", "suite", "dataset", "measure", "pairs",
+          "datasets", "strategies", "falls", "tolerance")
+REQUIRED = ("section", "env", "paper", "page")
+"""Fields every claim needs besides ``claim`` and ``kind`` (non-empty text)."""
 
 
 @dataclass(frozen=True)
 class Comparison:
-    """One per-seed difference: ``label`` (what minus what), its mean and CI, ``holds``."""
+    """One per-seed difference: ``label`` (what minus what), its mean and CI, whether its CI
+    ``holds`` the paper's side, and ``doubt``: why it is inconclusive (empty when it is not)."""
 
     label: str
     mean: float
     low: float
     high: float
     holds: bool
+    doubt: tuple[str, ...] = ()
+
+    def core(self, digits: int) -> str:
+        """The label, with the mean and CI where there is one."""
+        if np.isnan(self.mean):
+            return self.label
+        return f"{self.label} {self.mean:+.{digits}f} [{self.low:+.{digits}f}, {self.high:+.{digits}f}]"
 
     def text(self, digits: int) -> str:
-        return f"{self.label} {self.mean:+.{digits}f} [{self.low:+.{digits}f}, {self.high:+.{digits}f}]"
+        return self.core(digits) + (f" (inconclusive: {'; '.join(self.doubt)})" if self.doubt else "")
+
+
+def measures(claim: dict[str, Any]) -> list[str]:
+    """The measures a claim is judged on, in its order (``np_to_eps`` when it names none)."""
+    measure = claim.get("measure", "np_to_eps")
+    return [measure] if isinstance(measure, str) else list(measure)
 
 
 def load_claims(path: Path) -> dict[str, Any]:
-    """The claims file, checked; one-line errors naming the file and the claim."""
+    """The claims file, checked: a bad one raises a one-line error naming the file, the claim
+    (its index and text) and the field."""
     try:
         data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
     except (OSError, yaml.YAMLError, UnicodeDecodeError) as exc:
         raise PbrlBenchError(f"{path}: cannot read the claims ({' '.join(str(exc).split())[:200]})") from None
     if not isinstance(data, dict) or not isinstance(data.get("claims"), list) or not data["claims"]:
         raise PbrlBenchError(f"{path}: expected a mapping with a non-empty list 'claims'")
+    seen: dict[str, int] = {}
     for i, claim in enumerate(data["claims"]):
-        where = f"{path}: claims[{i}]"
-        if not isinstance(claim, dict) or claim.get("kind") not in KINDS:
-            raise PbrlBenchError(f"{where}: kind must be one of {', '.join(KINDS)}")
-        for key in ("claim", "env", "paper", "page"):
-            if key not in claim:
-                raise PbrlBenchError(f"{where}: missing {key!r}")
-        if claim["kind"] == "ahead" and not (claim.get("pairs") and all(
-                isinstance(p, list) and len(p) == 2 for p in claim["pairs"])):
-            raise PbrlBenchError(f"{where}: 'pairs' must be a list of [A, B] strategy pairs")
-        if claim["kind"] != "ahead" and not (isinstance(claim.get("datasets"), list)
-                                             and len(claim["datasets"]) >= 2 and claim.get("strategies")):
-            raise PbrlBenchError(f"{where}: 'datasets' (two or more, in order) and 'strategies' are required")
-        measure = claim.get("measure", "np_to_eps")
-        if measure not in MEASURES and not (measure.startswith("score@") and measure[6:].isdigit()):
-            raise PbrlBenchError(f"{where}: measure must be one of {', '.join(MEASURES)} or score@N, "
-                                 f"got {measure!r}")
+        _check(claim, f"{path}: claims[{i}]")
+        if claim["claim"] in seen:
+            raise PbrlBenchError(f"{path}: claims[{i}] ({claim['claim'][:80]!r}): field 'claim' repeats "
+                                 f"claims[{seen[claim['claim']]}]")
+        seen[claim["claim"]] = i
     return data
 
 
-def _seeds(curves: pd.DataFrame, epsilon: float, claims: list[dict[str, Any]]) -> pd.DataFrame:
+def _text(value: Any) -> bool:
+    return isinstance(value, str) and bool(value.strip())
+
+
+def _names(value: Any, least: int) -> bool:
+    """Whether ``value`` is a list of at least ``least`` non-empty strings."""
+    return isinstance(value, list) and len(value) >= least and all(_text(v) for v in value)
+
+
+def _measure_ok(measure: Any) -> bool:
+    return isinstance(measure, str) and (measure in MEASURES or measure in UNRECORDED
+                                         or (measure.startswith("score@") and measure[6:].isdigit()))
+
+
+def _check(claim: Any, where: str) -> None:
+    """Raise a one-line error at the first bad field of one claim (``where``: file and index)."""
+    if not isinstance(claim, dict):
+        raise PbrlBenchError(f"{where}: expected a mapping of fields, got {type(claim).__name__}")
+    if not _text(claim.get("claim")):
+        raise PbrlBenchError(f"{where}: field 'claim' (the claim's text) is missing or empty")
+    name = f"{where} ({claim['claim'][:80]!r})"
+
+    def bad(field: str, why: str) -> PbrlBenchError:
+        return PbrlBenchError(f"{name}: field {field!r} {why}")
+
+    unknown = [key for key in claim if key not in FIELDS]
+    if unknown:
+        raise bad(str(unknown[0]), f"is not a claim field ({', '.join(FIELDS)})")
+    if claim.get("kind") not in KINDS:
+        raise bad("kind", f"must be one of {', '.join(KINDS)}, got {claim.get('kind')!r}")
+    for key in (*REQUIRED, *(k for k in ("suite", "dataset") if k in claim)):
+        if not _text(claim.get(key)):
+            raise bad(key, "must be non-empty text" if key in claim else "is missing")
+    if claim["kind"] in ("ahead", "no_worse"):
+        if not (isinstance(claim.get("pairs"), list) and claim["pairs"]
+                and all(_names(p, 2) and len(p) == 2 for p in claim["pairs"])):
+            raise bad("pairs", "must be a list of [A, B] strategy pairs")
+    elif not _names(claim.get("datasets"), 2):
+        raise bad("datasets", "must list two or more datasets, in order")
+    elif not _names(claim.get("strategies"), 1):
+        raise bad("strategies", "must list one or more strategies")
+    tolerance = claim.get("tolerance")
+    if claim["kind"] == "no_worse" and (isinstance(tolerance, bool) or not isinstance(tolerance, (int, float))
+                                        or tolerance < 0):
+        raise bad("tolerance", f"must be a number ≥ 0 for a no_worse claim, got {tolerance!r}")
+    if claim["kind"] != "no_worse" and "tolerance" in claim:
+        raise bad("tolerance", "is for no_worse claims only")
+    if "falls" in claim and (claim["kind"] != "trend" or not isinstance(claim["falls"], bool)):
+        raise bad("falls", "must be true or false, on a trend claim only")
+    listed = claim.get("measure", "np_to_eps")
+    if not (_measure_ok(listed) or (isinstance(listed, list) and listed and all(map(_measure_ok, listed)))):
+        raise bad("measure", f"must be one of {', '.join((*MEASURES, *UNRECORDED))} or score@N, or a list "
+                             f"of them, got {listed!r}")
+
+
+def _seeds(curves: pd.DataFrame, epsilon: float, budgets: tuple[int, ...]) -> pd.DataFrame:
     """Per-seed rows of ``curves`` (``np_to_eps`` and, where the seed has a ``pi-star-offline``,
-    ``np_to_offline`` censored at the budget), with the claims' scores at budgets."""
+    ``np_to_offline`` censored at the budget), with the scores at ``budgets``."""
     if curves.empty:
         return pd.DataFrame()
-    budgets = sorted({int(c["measure"][6:]) for c in claims if str(c.get("measure", "")).startswith("score@")})
-    seeds = per_seed(curves, epsilon, tuple(budgets))
+    seeds = per_seed(curves, epsilon, budgets)
     if seeds.empty:
         return seeds
     budget = seeds["budget"].astype(float)
@@ -97,20 +184,40 @@ def _seeds(curves: pd.DataFrame, epsilon: float, claims: list[dict[str, Any]]) -
     return seeds.assign(np_to_eps=seeds["np_to_eps"].fillna(budget), np_to_offline=offline)
 
 
-def _difference(seeds: pd.DataFrame, measure: str, a: tuple[str, str], b: tuple[str, str],
-                sign: int, label: str, rng: np.random.Generator) -> Comparison | None:
-    """(strategy, dataset) ``a`` minus ``b`` per seed; holds when its CI has the sign ``sign``."""
+def _unreachable(seeds: pd.DataFrame, dataset: str, seed_ids: pd.Index, epsilon: float) -> str:
+    """Why ``N_p`` to 100 − ε cannot be judged on ``dataset``: the mean ``pi-star-offline``
+    score (0–100) over ``seed_ids`` is below 100 − ε ("" when it is not, or there is none)."""
+    rows = seeds[(seeds["dataset"] == dataset) & seeds["seed"].isin(seed_ids)].drop_duplicates("seed")
+    offline = rows["offline_score"].mean()
+    if np.isnan(offline) or offline >= 100 - epsilon:
+        return ""
+    return f"pi-star-offline of {dataset} reaches {offline:.1f} < 100 − ε = {100 - epsilon:g}"
+
+
+def _doubt(seeds: pd.DataFrame, measure: str, datasets: list[str], seed_ids: pd.Index,
+           epsilon: float) -> tuple[str, ...]:
+    """Why a comparison over ``seed_ids`` on ``datasets`` is inconclusive, empty when it is not:
+    fewer than ``MIN_SEEDS`` seeds, or (``np_to_eps``) a dataset whose target is out of reach."""
+    doubts = [f"{len(seed_ids)} seeds, fewer than {MIN_SEEDS}"] if len(seed_ids) < MIN_SEEDS else []
+    if measure == "np_to_eps":
+        doubts += [_unreachable(seeds, d, seed_ids, epsilon) for d in dict.fromkeys(datasets)]
+    return tuple(d for d in doubts if d)
+
+
+def _difference(seeds: pd.DataFrame, measure: str, a: tuple[str, str], b: tuple[str, str], bound: float,
+                below: bool, label: str, rng: np.random.Generator, epsilon: float) -> Comparison | None:
+    """(strategy, dataset) ``a`` minus ``b`` per seed; it holds when its CI lies below ``bound``
+    (``below``) or above it. None when no seed has both."""
     def values(key: tuple[str, str]) -> pd.Series:
         rows = seeds[(seeds["strategy"] == key[0]) & (seeds["dataset"] == key[1])]
         return rows.set_index("seed")[measure]
 
     both = pd.concat([values(a), values(b)], axis=1, keys=["a", "b"]).dropna()
-    if len(both) < 2:
+    if both.empty:
         return None
     mean, low, high = bootstrap_ci((both["a"] - both["b"]).to_numpy(), rng)
-    if len(both) < MIN_SEEDS:
-        return Comparison(f"{label} ({len(both)} seeds, fewer than {MIN_SEEDS})", mean, low, high, False)
-    return Comparison(label, mean, low, high, bool(high < 0) if sign < 0 else bool(low > 0))
+    return Comparison(label, mean, low, high, bool(high < bound) if below else bool(low > bound),
+                      _doubt(seeds, measure, [a[1], b[1]], both.index, epsilon))
 
 
 def _cell(seeds: pd.DataFrame, measure: str, strategy: str, dataset: str) -> str:
@@ -127,58 +234,84 @@ def _cell(seeds: pd.DataFrame, measure: str, strategy: str, dataset: str) -> str
     return f"{strategy}: {mean:.1f} ± {half:.1f}"
 
 
+def _pairs(claim: dict[str, Any], measure: str, seeds: pd.DataFrame, epsilon: float,
+           rng: np.random.Generator) -> tuple[str, list[Comparison | None]]:
+    """(ours, comparisons) of an ``ahead`` or ``no_worse`` claim: one comparison per pair."""
+    dataset = claim.get("dataset", "paper")
+    lower = measure in COUNTS
+    tolerance = float(claim.get("tolerance", 0))
+    bound = tolerance if lower else -tolerance
+    suffix = f" (tolerance {tolerance:g})" if claim["kind"] == "no_worse" else ""
+    names = list(dict.fromkeys(s for pair in claim["pairs"] for s in pair))
+    ours = "; ".join(_cell(seeds, measure, s, dataset) for s in names)
+    return ours, [_difference(seeds, measure, (a, dataset), (b, dataset), bound, lower, f"{a} − {b}{suffix}", rng,
+                              epsilon) for a, b in claim["pairs"]]
+
+
 def _interior(seeds: pd.DataFrame, measure: str, strategy: str, datasets: list[str], means: list[float],
-              digits: int, rng: np.random.Generator) -> Comparison | None:
+              digits: int, rng: np.random.Generator, epsilon: float) -> Comparison | None:
     """One comparison for an ``interior`` claim on one strategy: it holds when the dataset of lowest
     mean is at neither end and both ends are higher, each with a CI above 0."""
     best = datasets[int(np.nanargmin(means))]
     if best in (datasets[0], datasets[-1]):
-        return Comparison(f"{strategy} lowest at the end {best}", np.nan, np.nan, np.nan, False)
-    ends = [_difference(seeds, measure, (strategy, end), (strategy, best), 1, f"{end} − {best}", rng)
-            for end in (datasets[0], datasets[-1])]
-    if any(end is None for end in ends):
-        return None
+        seed_ids = pd.Index(seeds.loc[(seeds["strategy"] == strategy) & (seeds["dataset"] == best), "seed"])
+        return Comparison(f"{strategy} lowest at the end {best}", np.nan, np.nan, np.nan, False,
+                          _doubt(seeds, measure, datasets, seed_ids, epsilon))
+    ends = [_difference(seeds, measure, (strategy, end), (strategy, best), 0, False, f"{end} − {best}", rng,
+                        epsilon) for end in (datasets[0], datasets[-1])]
     both = [end for end in ends if end is not None]
-    return Comparison(f"{strategy} " + " and ".join(end.text(digits) for end in both), np.nan, np.nan, np.nan,
-                      all(end.holds for end in both))
+    if len(both) < len(ends):
+        return None
+    return Comparison(f"{strategy} " + " and ".join(end.core(digits) for end in both), np.nan, np.nan, np.nan,
+                      all(end.holds for end in both), tuple(dict.fromkeys(d for end in both for d in end.doubt)))
 
 
-def _judge(claim: dict[str, Any], seeds: pd.DataFrame, rng: np.random.Generator) -> tuple[str, str, str]:
-    """(ours, verdict, reason) of one claim on one labeller's per-seed rows."""
-    measure = claim.get("measure", "np_to_eps")
-    lower = measure in COUNTS
-    digits = 0 if lower else 1
+def _sweep(claim: dict[str, Any], measure: str, seeds: pd.DataFrame, digits: int, epsilon: float,
+           rng: np.random.Generator) -> tuple[str, list[Comparison | None]]:
+    """(ours, comparisons) of a ``trend`` or ``interior`` claim: one comparison per strategy."""
+    datasets = claim["datasets"]
+    cells: list[str] = []
     comparisons: list[Comparison | None] = []
-    if claim["kind"] == "ahead":
-        dataset = claim.get("dataset", "paper")
-        names = list(dict.fromkeys(s for pair in claim["pairs"] for s in pair))
-        ours = "; ".join(_cell(seeds, measure, s, dataset) for s in names)
-        for a, b in claim["pairs"]:
-            comparisons.append(_difference(seeds, measure, (a, dataset), (b, dataset), -1 if lower else 1,
-                                           f"{a} − {b}", rng))
-    else:
-        first, last = claim["datasets"][0], claim["datasets"][-1]
-        cells = []
-        for strategy in claim["strategies"]:
-            means = [seeds.loc[(seeds["strategy"] == strategy) & (seeds["dataset"] == d), measure].mean()
-                     for d in claim["datasets"]]
-            cells.append(f"{strategy}: " + " → ".join("–" if np.isnan(m) else f"{m:.0f}" for m in means))
-            if claim["kind"] == "trend":
-                sign = 1 if claim.get("falls", True) else -1
-                comparisons.append(_difference(seeds, measure, (strategy, first), (strategy, last), sign,
-                                               f"{strategy} {first} − {last}", rng))
-            elif np.isnan(means).all():
-                comparisons.append(None)
-            else:
-                comparisons.append(_interior(seeds, measure, strategy, claim["datasets"], means, digits, rng))
-        ours = "; ".join(cells)
+    for strategy in claim["strategies"]:
+        means = [seeds.loc[(seeds["strategy"] == strategy) & (seeds["dataset"] == d), measure].mean()
+                 for d in datasets]
+        cells.append(f"{strategy}: " + " → ".join("–" if np.isnan(m) else f"{m:.{digits}f}" for m in means))
+        if claim["kind"] == "trend":
+            comparisons.append(_difference(seeds, measure, (strategy, datasets[0]), (strategy, datasets[-1]), 0,
+                                           not claim.get("falls", True),
+                                           f"{strategy} {datasets[0]} − {datasets[-1]}", rng, epsilon))
+        elif np.isnan(means).all():
+            comparisons.append(None)
+        else:
+            comparisons.append(_interior(seeds, measure, strategy, datasets, means, digits, rng, epsilon))
+    return "; ".join(cells), comparisons
+
+
+def _verdict(comparisons: list[Comparison | None], digits: int) -> tuple[str, str]:
+    """(verdict, reason) from a claim's comparisons, by the precedence of the module docstring."""
     if any(c is None for c in comparisons):
-        return ours, "not run", "no curves for every strategy and dataset the claim needs"
+        return "not run", "no curves for every strategy and dataset the claim needs"
     done = [c for c in comparisons if c is not None]
-    held = sum(c.holds for c in done)
-    verdict = "reproduced" if held == len(done) else "partly" if held else "not"
-    reason = "; ".join(c.label if np.isnan(c.mean) else c.text(digits) for c in done)
-    return ours, verdict, f"{held}/{len(done)} hold: {reason}"
+    held = sum(c.holds and not c.doubt for c in done)
+    doubtful = sum(bool(c.doubt) for c in done)
+    failed = len(done) - held - doubtful
+    verdict = ("partly" if held else "not") if failed else "inconclusive" if doubtful else "reproduced"
+    head = f"{held}/{len(done)} hold" + (f", {doubtful} inconclusive" if doubtful else "")
+    return verdict, f"{head}: " + "; ".join(c.text(digits) for c in done)
+
+
+def _judge(claim: dict[str, Any], measure: str, seeds: pd.DataFrame, epsilon: float,
+           rng: np.random.Generator) -> tuple[str, str, str]:
+    """(ours, verdict, reason) of one claim on one measure and one labeller's per-seed rows."""
+    if measure in UNRECORDED:
+        return "–", "not run", f"the curves record no {measure} ({UNRECORDED[measure]}): the harness does not " \
+                               "measure it"
+    digits = 0 if measure in COUNTS else 1
+    if claim["kind"] in ("ahead", "no_worse"):
+        ours, comparisons = _pairs(claim, measure, seeds, epsilon, rng)
+    else:
+        ours, comparisons = _sweep(claim, measure, seeds, digits, epsilon, rng)
+    return (ours, *_verdict(comparisons, digits))
 
 
 def of_trials(curves: pd.DataFrame, trial_ids: set[str]) -> pd.DataFrame:
@@ -199,39 +332,87 @@ def _trials_or_none(suite_trials: Callable[[str], set[str]], name: str) -> set[s
         return set()
 
 
+def _budgets(claims: list[dict[str, Any]]) -> tuple[int, ...]:
+    """The ``N`` of every ``score@N`` the claims measure, sorted."""
+    return tuple(sorted({int(m[6:]) for c in claims for m in measures(c) if m.startswith("score@")}))
+
+
 def scoreboard(curves: pd.DataFrame, claims: dict[str, Any], epsilon: float = 20.0,
                suite_trials: Callable[[str], set[str]] | None = None) -> pd.DataFrame:
-    """One row per (claim, labeller present for its environment): claim, section, labeller,
-    paper, ours, verdict, reason, page. ``suite_trials(name)``: the trial ids of the suite a
-    claim names (``suite``), whose curves alone it is judged on (a run folder of ``paper``
-    holds several suites' trials of one environment)."""
+    """One row per (claim, measure, labeller present for its environment): section, claim,
+    measure, labeller, paper, ours, verdict, reason, page. ``suite_trials(name)``: the trial ids
+    of the suite a claim names (``suite``), whose curves alone it is judged on (a run folder of
+    ``paper`` holds several suites' trials of one environment)."""
+    budgets = _budgets(claims["claims"])
+    per_key: dict[tuple[str, str | None], pd.DataFrame] = {}
     rows = []
     for claim in claims["claims"]:
-        chosen = curves if suite_trials is None or "suite" not in claim else of_trials(
-            curves, _trials_or_none(suite_trials, claim["suite"]))
-        seeds = _seeds(chosen[chosen["env"] == claim["env"]], epsilon, [claim])
+        suite = claim.get("suite") if suite_trials is not None else None
+        if (claim["env"], suite) not in per_key:
+            chosen = curves if suite is None or suite_trials is None else of_trials(
+                curves, _trials_or_none(suite_trials, suite))
+            per_key[claim["env"], suite] = _seeds(chosen[chosen["env"] == claim["env"]], epsilon, budgets)
+        seeds = per_key[claim["env"], suite]
         labellers = sorted(seeds["labeller"].unique()) if not seeds.empty else ["–"]
-        for labeller in labellers:
-            rng = np.random.default_rng(0)
-            rows_of = seeds[seeds["labeller"] == labeller] if not seeds.empty else seeds
-            if rows_of.empty:
-                ours, verdict, reason = "–", "not run", "no curves of this environment"
-            else:
-                ours, verdict, reason = _judge(claim, rows_of, rng)
-            rows.append({"section": claim.get("section", ""), "claim": claim["claim"], "labeller": labeller,
-                         "paper": claim["paper"], "ours": ours, "verdict": verdict, "reason": reason,
-                         "page": claim["page"]})
+        for measure in measures(claim):
+            for labeller in labellers:
+                rows_of = seeds[seeds["labeller"] == labeller] if not seeds.empty else seeds
+                if rows_of.empty:
+                    ours, verdict, reason = "–", "not run", "no curves of this environment"
+                else:
+                    ours, verdict, reason = _judge(claim, measure, rows_of, epsilon, np.random.default_rng(0))
+                rows.append({"section": claim["section"], "claim": claim["claim"], "measure": measure,
+                             "labeller": labeller, "paper": claim["paper"], "ours": ours, "verdict": verdict,
+                             "reason": reason, "page": claim["page"]})
     return pd.DataFrame(rows)
 
 
-def to_markdown(board: pd.DataFrame) -> str:
-    """The scoreboard as one markdown table."""
-    lines = ["| section | claim | labeller | paper | ours | verdict | measured reason | detail |",
-             "|---|---|---|---|---|---|---|---|"]
-    for row in board.itertuples(index=False):
-        verdict = f"**{row.verdict}**" if row.verdict == "reproduced" else row.verdict
-        lines.append(f"| {row.section} | {row.claim} | {row.labeller} | {row.paper} | {row.ours} | {verdict} | "
-                     f"{row.reason} | [{row.page}]({row.page}) |")
+def tally(board: pd.DataFrame) -> str:
+    """The count of each verdict, e.g. ``"38 verdicts: 7 reproduced, 1 partly, 30 not."``."""
     counts = board["verdict"].value_counts()
-    tally = ", ".join(f"{counts[v]} {v}" for v in ("reproduced", "partly", "not", "not run") if v in counts)
-    return "\n".join([*lines, "", f"{len(board)} verdicts: {tally}.", ""])
+    return f"{len(board)} verdicts: " + ", ".join(f"{counts[v]} {v}" for v in VERDICTS if v in counts) + "."
+
+
+def _shown(verdict: str) -> str:
+    return f"**{verdict}**" if verdict == "reproduced" else verdict
+
+
+def to_markdown(board: pd.DataFrame) -> str:
+    """The scoreboard as one markdown table, then its tally."""
+    lines = ["| section | claim | measure | labeller | paper | ours | verdict | measured reason | detail |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for row in board.itertuples(index=False):
+        lines.append(f"| {row.section} | {row.claim} | `{row.measure}` | {row.labeller} | {row.paper} | "
+                     f"{row.ours} | {_shown(row.verdict)} | {row.reason} | [{row.page}]({row.page}) |")
+    return "\n".join([*lines, "", tally(board), ""])
+
+
+def verdict_table(board: pd.DataFrame) -> str:
+    """The verdicts alone: one row per (claim, measure), a column per labeller, then the tally;
+    the block the CLI writes into the README beside the board (``board``: the board or its csv)."""
+    labellers = sorted(set(board["labeller"]) - {"–"}) or ["–"]
+    lines = ["| section | claim | measure | " + " | ".join(labellers) + " |",
+             "|---|---|---|" + "---|" * len(labellers)]
+    for (section, claim, measure), group in board.groupby(["section", "claim", "measure"], sort=False):
+        verdicts = dict(zip(group["labeller"], group["verdict"]))
+        cells = [_shown(verdicts.get(lab, verdicts.get("–", "–"))) for lab in labellers]
+        lines.append(f"| {section} | {claim} | `{measure}` | " + " | ".join(cells) + " |")
+    return "\n".join([*lines, "", tally(board)])
+
+
+def markers(name: str) -> tuple[str, str]:
+    """The lines that open and close the verdicts of board ``name`` in a README."""
+    return (f"<!-- {name}.md verdicts: written by `pbrl-bench leaderboard --claims`, do not edit -->",
+            f"<!-- end of {name}.md verdicts -->")
+
+
+def with_block(text: str, name: str, block: str) -> str:
+    """``text`` (a README) with what lies between the markers of board ``name`` replaced by
+    ``block``; ``text`` itself when it has no such markers."""
+    begin, end = markers(name)
+    if begin not in text:
+        return text
+    head, rest = text.split(begin, 1)
+    if end not in rest:
+        raise PbrlBenchError(f"the README opens the {name}.md verdicts ({begin}) but never closes them ({end})")
+    return f"{head}{begin}\n{block}\n{end}{rest.split(end, 1)[1]}"

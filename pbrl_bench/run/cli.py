@@ -431,7 +431,8 @@ def _suite_trials(name: str) -> set[str]:
 
 def _scoreboard(args, curves, records: list[dict[str, Any]], notes: list[str]) -> int:
     """``leaderboard --claims``: the paper's claims beside ours, printed, and with ``--out``
-    written to ``OUT.md`` and ``OUT.csv``."""
+    written to ``OUT.md`` and ``OUT.csv``, and the verdicts alone into the block of ``OUT``'s
+    verdicts in the ``README.md`` beside it, where it has one (:func:`scoreboard.markers`)."""
     from pbrl_bench.report import scoreboard
     from pbrl_bench.report.leaderboard import MIN_SEEDS
 
@@ -440,15 +441,25 @@ def _scoreboard(args, curves, records: list[dict[str, Any]], notes: list[str]) -
     print(table)
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        intro = ["", "Each claim of the paper beside ours. A comparison holds when the 95% bootstrap CI of "
-                 "its per-seed difference excludes 0 in the paper's direction over at least "
-                 f"{MIN_SEEDS} seeds (`N_p` to ε counts a seed that never reached the target as its budget); "
-                 "a claim is *reproduced* when all its comparisons hold, *partly* when some do, *not* when "
-                 "none does. Every number below comes from the run folders named above, the paper's from the "
+        intro = ["", "Each claim of the paper beside ours, on each measure it names. A comparison holds when "
+                 "the 95% bootstrap CI of its per-seed difference lies on the paper's side of 0 (of the "
+                 "tolerance, for a *no_worse* claim); `N_p` counts a seed that never reached the target as "
+                 "its budget. A comparison is *inconclusive* when it pairs fewer than "
+                 f"{MIN_SEEDS} seeds, or when it counts `N_p` to {100 - args.epsilon:g} on a dataset whose "
+                 f"`pi-star-offline` scores below {100 - args.epsilon:g} on average. A claim is *reproduced* "
+                 "when all its comparisons hold; when one fails, *partly* if another holds and *not* if none "
+                 "does; otherwise *inconclusive* when one is; *not run* without the curves or the measure it "
+                 "needs. Every number below comes from the run folders named above, the paper's from the "
                  "claims file. Each CI is its own 2000-draw bootstrap, so its ends can differ from the "
                  "detailed page's by a point.", ""]
         args.out.with_suffix(".md").write_text("\n".join([*_produced_by(args, records, notes), *intro, table]))
         board.to_csv(args.out.with_suffix(".csv"), index=False)
+        readme = args.out.parent / "README.md"
+        if readme.is_file():
+            text = readme.read_text(encoding="utf-8")
+            block = scoreboard.with_block(text, args.out.name, scoreboard.verdict_table(board))
+            if block != text:
+                readme.write_text(block, encoding="utf-8")
     return 0
 
 

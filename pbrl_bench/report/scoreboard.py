@@ -159,7 +159,7 @@ def _check(claim: Any, where: str) -> None:
         raise bad("strategies", "must list one or more strategies")
     tolerance = claim.get("tolerance")
     if claim["kind"] == "no_worse" and (isinstance(tolerance, bool) or not isinstance(tolerance, (int, float))
-                                        or tolerance < 0):
+                                        or not tolerance >= 0):
         raise bad("tolerance", f"must be a number ≥ 0 for a no_worse claim, got {tolerance!r}")
     if claim["kind"] != "no_worse" and "tolerance" in claim:
         raise bad("tolerance", "is for no_worse claims only")
@@ -394,8 +394,8 @@ def verdict_table(board: pd.DataFrame) -> str:
     lines = ["| section | claim | measure | " + " | ".join(labellers) + " |",
              "|---|---|---|" + "---|" * len(labellers)]
     for (section, claim, measure), group in board.groupby(["section", "claim", "measure"], sort=False):
-        verdicts = dict(zip(group["labeller"], group["verdict"]))
-        cells = [_shown(verdicts.get(lab, verdicts.get("–", "–"))) for lab in labellers]
+        verdicts: dict[str, str] = dict(zip(group["labeller"], group["verdict"]))
+        cells = [_shown(verdicts.get(lab) or verdicts.get("–") or "–") for lab in labellers]
         lines.append(f"| {section} | {claim} | `{measure}` | " + " | ".join(cells) + " |")
     return "\n".join([*lines, "", tally(board)])
 

@@ -65,7 +65,8 @@ def test_bad_budget(capsys, value):
 @pytest.mark.parametrize("value, says", [
     ("oracle_cut", "--reading must be NAME=VALUE"),
     ("oracle_cut=none", "reading 'oracle_cut' must be one of true-end, feasible, got 'none'"),
-    ("cut=feasible", "unknown reading 'cut' for environment 'star-mdp'; readings: oracle_cut, reward"),
+    ("cut=feasible", "unknown reading 'cut' for the environments of this run (star-mdp); readings: oracle_cut, "
+                     "reward"),
     ("reward=entered", "reading 'reward' of environment 'star-mdp' must be one of state-entered, decision-state"),
 ])
 def test_bad_readings(capsys, tmp_path, value, says):
@@ -82,6 +83,8 @@ def test_a_reading_reaches_every_trial_of_the_plan():
     assert trials and all(t.readings == {"oracle_cut": "feasible"} for t in trials)
     plain = suite.expand(suite.get_suite("smoke"), envs=["star-mdp"])
     assert {t.trial_id for t in trials}.isdisjoint(t.trial_id for t in plain)  # a reading is another trial
+    both = suite.expand(suite.get_suite("paper-tabular"), readings={"reward": "decision-state"})
+    assert {t.env: t.readings for t in both} == {"star-mdp": {"reward": "decision-state"}, "gridworld": {}}
 
 
 @pytest.mark.parametrize("flag", ["--seeds", "--workers"])

@@ -193,3 +193,21 @@ def test_runs_under_two_labellers_share_their_references():
     seeds = leaderboard.per_seed(curves, epsilon=20).set_index("labeller")
     assert seeds.loc["bradley-terry", "np_to_offline"] == 4
     assert pd.isna(seeds.loc["deterministic", "np_to_offline"])
+
+
+def test_a_folder_listed_first_replaces_a_later_folders_curves_of_the_same_experiments():
+    from pbrl_bench.report.leaderboard import first_folder_wins
+
+    def rows(env, strategy, score, readings):
+        return {"env": env, "dataset": "paper", "strategy": strategy, "labeller": "l", "learner": "x",
+                "lambda_T": 0.5, "lambda_R": 0.1, "reward_model": "mlp", "termination": "end", "seed": 0,
+                "n_prefs": 0, "score": score, "readings": readings}
+
+    newer = pd.DataFrame([rows("star-mdp", "sim-oprl", 1.0, "oracle_cut=true-end")] * 2)
+    older = pd.DataFrame([rows("star-mdp", "sim-oprl", 9.0, None), rows("star-mdp", "pbop", 5.0, None),
+                          rows("sepsis", "sim-oprl", 7.0, None)])
+    pooled = first_folder_wins([newer, older])
+    assert sorted(zip(pooled["env"], pooled["strategy"], pooled["score"])) == [
+        ("sepsis", "sim-oprl", 7.0), ("star-mdp", "pbop", 5.0), ("star-mdp", "sim-oprl", 1.0),
+        ("star-mdp", "sim-oprl", 1.0)]  # both rows of the newer folder kept, the older one's dropped
+    assert first_folder_wins([older]).equals(older)

@@ -141,18 +141,6 @@ class TrialConfig:
     @property
     def trial_id(self) -> str:
         """A readable id, unique within a run: names, seed and a hash of the whole config."""
-        return self._id(self.to_dict())
-
-    @property
-    def earlier_trial_id(self) -> str | None:
-        """The id this trial had before configs named their readings (``None`` when it names
-        some): it sorts an older archive's trials into their suites on a board, and is never
-        used to replay one (their readings were that time's defaults)."""
-        if self.readings:
-            return None
-        return self._id({k: v for k, v in self.to_dict().items() if k != "readings"})
-
-    def _id(self, fields: dict[str, Any]) -> str:
-        digest = hashlib.sha1(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:8]
+        digest = hashlib.sha1(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:8]
         names = [self.env, self.dataset, self.strategy] + ([self.labeller] if self.labeller else [])
         return f"{'_'.join(file_name(n) for n in names)}_seed{self.seed}_{digest}"

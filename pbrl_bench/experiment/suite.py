@@ -47,7 +47,7 @@ from pbrl_bench.api.errors import PbrlBenchError, SuiteError, UnknownNameError
 from pbrl_bench.experiment.config import TrialConfig, check_positive_int
 from pbrl_bench.experiment.datasets import check_variant
 from pbrl_bench.experiment.defaults import setting
-from pbrl_bench.experiment.readings import resolve_readings
+from pbrl_bench.experiment.readings import HARNESS_READINGS, resolve_readings
 from pbrl_bench.run import registry
 
 _TRIAL_FIELDS = {f.name for f in dataclasses.fields(TrialConfig)} - {"seed", "strategy", "kind"}
@@ -250,7 +250,9 @@ def expand_with_origins(
     seeds, budget: override the suite's seed count and every experiment's budget.
     labeller: every trial's labeller (with its default parameters) instead of the suite's
         ``labeller`` or ``labellers``.
-    readings: readings every trial takes, over the suite's (``--reading NAME=VALUE``).
+    readings: readings the trials take, over the suite's (``--reading NAME=VALUE``): the harness's
+        in every trial, an environment's in the trials of the environments that offer it (one
+        that no environment of the run offers is an error).
     Every plugin name, and every reading, is checked against the registry before anything runs.
     Trials are ordered strategy-major (all seeds' references first), so the
     trials running side by side are mostly different seeds and the later ones
@@ -267,6 +269,13 @@ def expand_with_origins(
             raise UnknownNameError(f"environment in suite {suite.name!r}", name, set(in_suite))
     for name in strategies or []:
         registry.get("strategy", name)
+    kept_envs = [e for e in in_suite if not envs or e in envs]
+    offered = set(HARNESS_READINGS).union(*(registry.environment(e).readings for e in kept_envs))
+    for name in readings or {}:
+        if name not in offered:
+            raise PbrlBenchError(f"unknown reading {name!r} for the environments of this run "
+                                 f"({', '.join(dict.fromkeys(kept_envs))}); "
+                                 f"readings: {', '.join(sorted(offered))}")
     trials: list[tuple[TrialConfig, str]] = []
     for experiment, origin in zip(suite.experiments, suite.origins, strict=True):
         if envs and experiment["env"] not in envs:
@@ -275,7 +284,9 @@ def expand_with_origins(
         if budget is not None:
             fields["budget"] = budget
         if readings:
-            fields["readings"] = {**(fields.get("readings") or {}), **readings}
+            own = set(HARNESS_READINGS) | set(registry.environment(experiment["env"]).readings)
+            fields["readings"] = {**(fields.get("readings") or {}),
+                                  **{k: v for k, v in readings.items() if k in own}}
         labellers: list[str | None] = [fields.get("labeller")]
         if labeller is not None:
             fields["labeller"], fields["labeller_params"] = labeller, {}

@@ -16,6 +16,26 @@ SETTING_COLUMNS = {
 Z_95 = 1.96
 
 
+EXPERIMENT_KEY = ["env", "dataset", "strategy", "labeller", "learner",
+                  *(c for c in SETTING_COLUMNS if c != "readings")]
+"""What makes two trials' curves the same experiment of a board, readings and code aside."""
+
+
+def first_folder_wins(folders: list[pd.DataFrame]) -> pd.DataFrame:
+    """The curves of several run folders, read in the order given: a later folder's rows of an
+    experiment (:data:`EXPERIMENT_KEY`) that an earlier folder holds are dropped, so a newer run
+    of some environments, listed first, replaces an older run's curves of them (its other
+    readings, older code) and the older run fills in the rest. One folder: unchanged."""
+    kept: list[pd.DataFrame] = []
+    seen: set[tuple] = set()
+    for curves in folders:
+        keys = [tuple(row) for row in curves.reindex(columns=EXPERIMENT_KEY).astype(object)
+                .where(lambda c: c.notna(), "?").astype(str).itertuples(index=False)]
+        kept.append(curves[[key not in seen for key in keys]])
+        seen.update(keys)
+    return pd.concat(kept, ignore_index=True)
+
+
 def with_settings(curves: pd.DataFrame) -> pd.DataFrame:
     """``curves`` with a ``setting`` column naming the settings that vary within its (env, dataset),
     e.g. ``"λ_T=1"`` (empty where none does: a board of one setting looks as before).

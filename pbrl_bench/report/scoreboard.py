@@ -379,11 +379,14 @@ def _shown(verdict: str) -> str:
 
 def to_markdown(board: pd.DataFrame) -> str:
     """The scoreboard as one markdown table, then its tally."""
-    lines = ["| section | claim | measure | labeller | paper | ours | verdict | measured reason | detail |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    readings = "readings" in board.columns  # the board of readings' column (report.readings_board)
+    lines = ["| section | claim | measure | labeller | paper | ours | verdict | measured reason | detail |"
+             + (" under other readings |" if readings else ""),
+             "|---|---|---|---|---|---|---|---|---|" + ("---|" if readings else "")]
     for row in board.itertuples(index=False):
         lines.append(f"| {row.section} | {row.claim} | `{row.measure}` | {row.labeller} | {row.paper} | "
-                     f"{row.ours} | {_shown(row.verdict)} | {row.reason} | [{row.page}]({row.page}) |")
+                     f"{row.ours} | {_shown(row.verdict)} | {row.reason} | [{row.page}]({row.page}) |"
+                     + (f" {row.readings} |" if readings else ""))
     return "\n".join([*lines, "", tally(board), ""])
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import logging
 import os
@@ -110,6 +111,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="write OUT.md, OUT.csv and OUT-*.png (e.g. leaderboards/NAME)")
     p.add_argument("--reference-labeller", help="rank strategies against this labeller's order (robustness)")
     p.add_argument("--suite", help="only the trials of this suite (e.g. one part of a 'paper' run folder)")
+    p.add_argument("--readings", type=Path, action="append", default=[], metavar="DIR",
+                   help="with --claims: a run folder of the same suites under other readings (run --reading); "
+                        "the board says which verdicts each flips, and writes readings.md beside OUT (repeatable)")
     p.add_argument("--claims", type=Path,
                    help="a claims file (leaderboards/paper-claims.yaml): write the scoreboard of the paper's "
                         "claims, each with a verdict, instead of the leaderboard")
@@ -318,46 +322,59 @@ def _datasets(args) -> int:
     return 0
 
 
-def _leaderboard(args) -> int:
+def _folder_curves(folder: Path, notes: list[str]) -> tuple[Any, list[dict[str, Any]]]:
+    """The curves of one run folder or archive (its finished trials, when it has no
+    ``curves.csv`` yet, noting in ``notes`` how many of its trials are missing) and its run
+    record (none, or one)."""
     import pandas as pd
 
-    from pbrl_bench.report import leaderboard, scoreboard
     from pbrl_bench.run.runner import DONE, EXPERIMENT, FINISHED, PLAN, finished_trials
 
-    frames, records, notes = [], [], []
-    for folder in args.dirs:
-        path = folder / "curves.csv"
-        if path.exists():
-            frames.append(pd.read_csv(path))
-        elif (folder / EXPERIMENT).is_dir() or (folder / FINISHED).is_dir():
-            # a run still going or interrupted, or the archive of one: its finished trials
-            done = sorted(finished_trials(folder))
-            if not done:
-                raise PbrlBenchError(f"{folder}: no finished trial yet")
-            frames += [pd.read_csv(folder / (FINISHED if (folder / FINISHED / trial / DONE).exists()
-                                             else EXPERIMENT) / trial / "curve.csv").assign(trial_id=trial)
-                       for trial in done]
-            counted, earlier = len(done), ""
-            if (folder / PLAN).is_file():  # the plan of the folder's latest run: count its trials only
-                planned = set(json.loads((folder / PLAN).read_text()))
-                counted, total, which = len(planned & set(done)), len(planned), "planned"
-                if len(done) > counted:
-                    earlier = f" It also holds {len(done) - counted} finished trials of its earlier runs."
-            elif (folder / EXPERIMENT).is_dir():
-                total, which = sum(1 for p in (folder / EXPERIMENT).iterdir() if p.is_dir()), "started"
-            else:
-                total, which = len(done), "archived"
-            notes.append(f"- `{folder}` is incomplete: {counted} of its {total} {which} trials had "
-                         f"finished when this was written.{earlier}")
+    path = folder / "curves.csv"
+    frames = []
+    if path.exists():
+        frames.append(pd.read_csv(path))
+    elif (folder / EXPERIMENT).is_dir() or (folder / FINISHED).is_dir():
+        # a run still going or interrupted, or the archive of one: its finished trials
+        done = sorted(finished_trials(folder))
+        if not done:
+            raise PbrlBenchError(f"{folder}: no finished trial yet")
+        frames += [pd.read_csv(folder / (FINISHED if (folder / FINISHED / trial / DONE).exists()
+                                         else EXPERIMENT) / trial / "curve.csv").assign(trial_id=trial)
+                   for trial in done]
+        counted, earlier = len(done), ""
+        if (folder / PLAN).is_file():  # the plan of the folder's latest run: count its trials only
+            planned = set(json.loads((folder / PLAN).read_text()))
+            counted, total, which = len(planned & set(done)), len(planned), "planned"
+            if len(done) > counted:
+                earlier = f" It also holds {len(done) - counted} finished trials of its earlier runs."
+        elif (folder / EXPERIMENT).is_dir():
+            total, which = sum(1 for p in (folder / EXPERIMENT).iterdir() if p.is_dir()), "started"
         else:
-            raise PbrlBenchError(f"{folder}: no curves.csv (is it a pbrl-bench run folder?)")
-        if (folder / "run.json").exists():
-            records.append(json.loads((folder / "run.json").read_text()))
+            total, which = len(done), "archived"
+        notes.append(f"- `{folder}` is incomplete: {counted} of its {total} {which} trials had "
+                     f"finished when this was written.{earlier}")
+    else:
+        raise PbrlBenchError(f"{folder}: no curves.csv (is it a pbrl-bench run folder?)")
+    record = [json.loads((folder / "run.json").read_text())] if (folder / "run.json").exists() else []
+    return pd.concat(frames, ignore_index=True), record
+
+
+def _leaderboard(args) -> int:
+    from pbrl_bench.report import leaderboard, scoreboard
+
+    folders: list[Any] = []
+    records: list[dict[str, Any]] = []
+    notes: list[str] = []
+    for folder in args.dirs:
+        frame, record = _folder_curves(folder, notes)
+        folders.append(frame)
+        records += record
     try:
         budgets = tuple(int(b) for b in args.budgets.split(",") if b.strip())
     except ValueError:
         raise PbrlBenchError(f"--budgets must be comma-separated integers, got {args.budgets!r}") from None
-    curves = pd.concat(frames, ignore_index=True)
+    curves = leaderboard.first_folder_wins(folders)
     if args.suite or args.claims:  # matched to suites by id: the ids the current code gives them
         curves["trial_id"] = curves["trial_id"].replace(_current_ids(args.dirs))
     if args.suite:
@@ -435,12 +452,31 @@ def _current_ids(folders: list[Path]) -> dict[str, str]:
     return ids
 
 
-def _suite_trials(name: str) -> set[str]:
-    """The ids of suite ``name``'s trials, and the ids older archives gave them."""
+def _suite_trials(name: str, readings: dict[str, str] | None = None) -> set[str]:
+    """The ids of suite ``name``'s trials (run under ``readings``, as ``run --reading`` runs them)."""
     from pbrl_bench.experiment.suite import expand, get_suite
 
-    trials = expand(get_suite(name))
-    return {t.trial_id for t in trials} | {t.earlier_trial_id for t in trials if t.earlier_trial_id}
+    return {t.trial_id for t in expand(get_suite(name), readings=readings)}
+
+
+def _reading_boards(args, claims: dict[str, Any], records: list[dict[str, Any]],
+                    notes: list[str]) -> dict[str, Any]:
+    """Per ``--readings`` folder, labelled by the readings it ran under, its scoreboard: its trials
+    sorted into the claims' suites by the ids those readings give them."""
+    from pbrl_bench.experiment.readings import describe
+    from pbrl_bench.report import readings_board, scoreboard
+
+    boards = {}
+    for folder in args.readings:
+        curves, record = _folder_curves(folder, notes)
+        curves["trial_id"] = curves["trial_id"].replace(_current_ids([folder]))
+        records += record
+        chosen = readings_board.overrides(curves)
+        if not chosen:
+            raise PbrlBenchError(f"--readings {folder}: its curves name no reading other than the defaults")
+        boards[describe(chosen)] = scoreboard.scoreboard(curves, claims, args.epsilon,
+                                                         functools.partial(_suite_trials, readings=chosen))
+    return boards
 
 
 def _scoreboard(args, curves, records: list[dict[str, Any]], notes: list[str]) -> int:
@@ -450,7 +486,13 @@ def _scoreboard(args, curves, records: list[dict[str, Any]], notes: list[str]) -
     from pbrl_bench.report import scoreboard
     from pbrl_bench.report.leaderboard import MIN_SEEDS
 
-    board = scoreboard.scoreboard(curves, scoreboard.load_claims(args.claims), args.epsilon, _suite_trials)
+    claims = scoreboard.load_claims(args.claims)
+    board = scoreboard.scoreboard(curves, claims, args.epsilon, _suite_trials)
+    variants = _reading_boards(args, claims, records, notes)
+    if variants:
+        from pbrl_bench.report import readings_board
+
+        board["readings"] = readings_board.dependence(board, variants)
     table = scoreboard.to_markdown(board)
     print(table)
     if args.out:
@@ -468,6 +510,15 @@ def _scoreboard(args, curves, records: list[dict[str, Any]], notes: list[str]) -
                  "detailed page's by a point.", ""]
         args.out.with_suffix(".md").write_text("\n".join([*_produced_by(args, records, notes), *intro, table]))
         board.to_csv(args.out.with_suffix(".csv"), index=False)
+        if variants:
+            flipped = readings_board.flips(board, variants)
+            page = ["", "Which verdicts of the scoreboard a reading other than the default flips: each folder "
+                    "passed with `--readings` is judged alone, on the trials its readings give the claims' "
+                    "suites, and its verdicts are set beside the default ones (`readings` column of "
+                    f"[{args.out.name}.md]({args.out.name}.md)).", "",
+                    readings_board.to_markdown(flipped, list(variants))]
+            (args.out.parent / "readings.md").write_text("\n".join([*_produced_by(args, records, notes), *page]))
+            flipped.to_csv(args.out.parent / "readings.csv", index=False)
         readme = args.out.parent / "README.md"
         if readme.is_file():
             text = readme.read_text(encoding="utf-8")

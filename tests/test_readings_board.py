@@ -1,0 +1,60 @@
+"""The board of readings: which verdicts a reading other than the default flips."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from pbrl_bench.report import readings_board
+
+
+def board(*verdicts: tuple[str, str, str]) -> pd.DataFrame:
+    """A scoreboard of (claim, labeller, verdict) rows on one measure."""
+    return pd.DataFrame([{"section": "Table 2", "claim": c, "measure": "np_to_eps", "labeller": lab,
+                          "verdict": v, "reason": f"reason of {c} {v}"} for c, lab, v in verdicts])
+
+
+def test_flips_name_the_verdicts_a_reading_changes_and_leave_out_what_it_did_not_run():
+    default = board(("A", "bt", "not"), ("B", "bt", "reproduced"), ("C", "bt", "inconclusive"))
+    variants = {"oracle_cut=feasible": board(("A", "bt", "reproduced"), ("B", "bt", "reproduced"),
+                                             ("C", "bt", "not run")),
+                "reward=decision-state": board(("B", "bt", "partly"))}
+    flipped = readings_board.flips(default, variants)
+    assert list(zip(flipped["reading"], flipped["claim"], flipped["default"], flipped["under the reading"])) == [
+        ("oracle_cut=feasible", "A", "not", "reproduced"), ("reward=decision-state", "B", "reproduced", "partly")]
+    assert flipped["reason under the reading"].tolist() == ["reason of A reproduced", "reason of B partly"]
+    assert readings_board.dependence(default, variants).tolist() == [
+        "depends on: oracle_cut=feasible", "depends on: reward=decision-state", "no other reading run"]
+    text = readings_board.to_markdown(flipped, list(variants))
+    assert "2 verdicts flipped: `oracle_cut=feasible` flips 1; `reward=decision-state` flips 1." in text
+
+
+def test_a_variant_s_readings_are_read_off_its_curves():
+    curves = pd.DataFrame({"env": ["star-mdp", "gridworld", "star-mdp"],
+                           "readings": ["oracle_cut=feasible, reward=state-entered", "oracle_cut=feasible",
+                                        "oracle_cut=feasible, reward=state-entered"]})
+    assert readings_board.overrides(curves) == {"oracle_cut": "feasible"}
+    assert readings_board.overrides(curves.assign(readings="oracle_cut=true-end, reward=decision-state")) == {
+        "reward": "decision-state"}
+    assert readings_board.overrides(curves.drop(columns="readings")) == {}
+
+
+def test_a_folder_of_the_defaults_is_refused_as_a_reading(tmp_path, capsys):
+    from pbrl_bench.run import cli
+
+    run = tmp_path / "run"
+    run.mkdir()
+    pd.DataFrame([{"env": "star-mdp", "dataset": "paper", "strategy": "s", "labeller": "l", "learner": "x",
+                   "seed": 0, "n_prefs": 0, "score": 0.0, "trial_id": "t",
+                   "readings": "oracle_cut=true-end, reward=state-entered"}]
+                 ).to_csv(run / "curves.csv", index=False)
+    status = cli.main(["leaderboard", str(run), "--claims", "leaderboards/paper-claims.yaml",
+                       "--readings", str(run)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and len(err) == 1
+    assert "its curves name no reading other than the defaults" in err[0]
+
+
+@pytest.mark.parametrize("text", ["", "no-equals"])
+def test_parse_ignores_what_is_not_a_reading(text):
+    assert readings_board.parse(text) == {}

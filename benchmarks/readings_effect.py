@@ -3,7 +3,7 @@
     python benchmarks/readings_effect.py --env star-mdp --budget 60 --seeds 10 \
         --arm "feasible: sim-oprl oracle_cut=feasible" --arm "true-end: sim-oprl"
     python benchmarks/readings_effect.py --env gridworld --budget 160 --seeds 10 \
-        --arm "per-batch: sim-oprl selection=per-batch" --arm "per-query: sim-oprl"
+        --arm "per-batch: sim-oprl selection=per-batch" --arm "per-query: sim-oprl"  # both readings
 
 Each ``--arm "LABEL: STRATEGY [KEY=VALUE]..."`` runs ``STRATEGY`` with those readings (a key
 the harness or the environment offers as a reading) or strategy parameters (any other key),

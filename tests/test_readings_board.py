@@ -46,7 +46,7 @@ def test_a_folder_of_the_defaults_is_refused_as_a_reading(tmp_path, capsys):
     run.mkdir()
     pd.DataFrame([{"env": "star-mdp", "dataset": "paper", "strategy": "s", "labeller": "l", "learner": "x",
                    "seed": 0, "n_prefs": 0, "score": 0.0, "trial_id": "t",
-                   "readings": "oracle_cut=true-end, reward=state-entered"}]
+                   "readings": "oracle_cut=true-end, reward=state-entered, selection=per-query"}]
                  ).to_csv(run / "curves.csv", index=False)
     status = cli.main(["leaderboard", str(run), "--claims", "leaderboards/paper-claims.yaml",
                        "--readings", str(run)])

@@ -24,7 +24,7 @@ def batches(folder) -> list[list[frozenset[str]]]:
 def test_per_query_selection_asks_no_pair_twice_in_a_batch(tmp_path):
     base = dict(env="gridworld", strategy="sim-oprl", budget=8, batch_size=8, seed=3)
     pbrl_bench.run_trial(base, trial_dir=tmp_path / "query")
-    pbrl_bench.run_trial({**base, "strategy_params": {"selection": "per-batch"}}, trial_dir=tmp_path / "batch")
+    pbrl_bench.run_trial({**base, "readings": {"selection": "per-batch"}}, trial_dir=tmp_path / "batch")
     [per_query] = batches(tmp_path / "query")
     [per_batch] = batches(tmp_path / "batch")
     assert len(per_query) == len(per_batch) == 8
@@ -33,5 +33,6 @@ def test_per_query_selection_asks_no_pair_twice_in_a_batch(tmp_path):
 
 
 def test_an_unknown_selection_is_refused_in_one_line():
-    with pytest.raises(PbrlBenchError, match="selection must be one of per-query, per-batch, got 'each'"):
-        pbrl_bench.strategies()["sim-oprl"](selection="each")
+    with pytest.raises(PbrlBenchError, match="reading 'selection' must be one of per-query, per-batch, "
+                                             "got 'each'"):
+        pbrl_bench.run_trial(dict(env="gridworld", strategy="sim-oprl", budget=4, readings={"selection": "each"}))

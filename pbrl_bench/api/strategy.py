@@ -38,6 +38,9 @@ class ElicitationContext:
     query_length: decisions per queried trajectory (``Environment.query_length``); ``None``:
         whole episodes. When set, ``offline`` holds the episodes cut into consecutive segments
         of this length, and ``simulate`` and ``OnlineContext.rollout`` run this many decisions.
+    selection: the ``selection`` reading: ``per-query`` (a strategy that simulates draws fresh
+        rollouts for each query of a batch, the models fixed within it) or ``per-batch`` (one
+        simulation serves the whole batch).
     n_queries: queries counted against the budget so far (``N_p``; skipped ones included when
         the trial's ``count_skips`` is true).
     n_labels: answers the reward ensemble has been fit on (first, second or equal); a skipped
@@ -59,11 +62,12 @@ class ElicitationContext:
         rng: np.random.Generator,
         absorbing: bool = False,
         query_length: int | None = None,
+        selection: str = "per-query",
     ):
         self.offline, self.model, self.rewards, self.learner = offline, model, rewards, learner
         self._featurize = featurize
         self.lambda_T, self.lambda_R, self.rng, self.absorbing = lambda_T, lambda_R, rng, absorbing
-        self.query_length = query_length
+        self.query_length, self.selection = query_length, selection
         self.n_queries = self.n_labels = 0
         self.skipped: list[PreferencePairs] = []
         self._warm: dict[Any, Policy] = {}

@@ -279,7 +279,8 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter, sealed: bool,
     queryable = offline if env.query_length is None else offline.segments(env.query_length)
     args = (queryable, model, rewards, learner)
     kwargs: dict[str, Any] = dict(featurize=featurize, lambda_T=settings.lambda_T, lambda_R=settings.lambda_R,
-                                  rng=rngs["strategy"], absorbing=absorbing, query_length=env.query_length)
+                                  rng=rngs["strategy"], absorbing=absorbing, query_length=env.query_length,
+                                  selection=plugins.readings["selection"])
     side = (_sealed_side(config, plugins, run_folder, args, kwargs, rngs, fit) if sealed
             else _side(config, plugins, args, kwargs, rngs, fit))
     try:

@@ -15,10 +15,13 @@ from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.oracle import CUTS
 
-HARNESS_READINGS: dict[str, tuple[str, ...]] = {"oracle_cut": CUTS}
+HARNESS_READINGS: dict[str, tuple[str, ...]] = {"oracle_cut": CUTS, "selection": ("per-query", "per-batch")}
 """``oracle_cut``: how far the oracle scores a queried trajectory. ``true-end``: as generated, up
 to its first step at which the true environment ends; ``feasible``: also cut before its first
-step the true dynamics could not take (the harness's reading before; docs/algorithms.md)."""
+step the true dynamics could not take (the harness's reading before). ``selection``
+(``ElicitationContext.selection``): a strategy that simulates draws fresh rollouts for each
+query of a batch (``per-query``, the paper's algorithm) or one simulation per batch
+(``per-batch``, the harness's reading before). docs/algorithms.md, "Readings and choices"."""
 
 
 def resolve_readings(chosen: Mapping[str, str], env: Environment) -> dict[str, str]:

@@ -2,7 +2,7 @@
 
 As Sim-OPRL, but the candidate policies are optimistic in transitions
 (``R_i + λ_T·u_T``) and rolled out in the **true** environment; all of the
-round's rollouts (every query's, under ``selection: per-query``) then join the
+round's rollouts (every query's, under the ``selection`` reading ``per-query``) then join the
 transition data and the transition model is refit on the offline data plus every
 rollout so far.
 
@@ -19,8 +19,8 @@ from pbrl_bench_plugins.strategies.sim_oprl import SimOPRL
 class PbOP(SimOPRL):
     online = True
 
-    def __init__(self, n_rollouts: int = 10, bonus: float | None = None, selection: str = "per-query"):
-        super().__init__(n_rollouts, selection)
+    def __init__(self, n_rollouts: int = 10, bonus: float | None = None):
+        super().__init__(n_rollouts)
         if bonus is not None and (isinstance(bonus, bool) or not isinstance(bonus, (int, float))
                                   or not 0 <= bonus < float("inf")):
             raise PbrlBenchError(f"bonus must be a finite number >= 0 or left out, got {bonus!r}")

@@ -5,17 +5,18 @@ For every reward member ``R_i`` a policy optimal in ``T_hat`` for
 of each in the learned model; each query is the cross-policy pair of largest preference
 uncertainty ``u_P`` (its reason for the pair).
 
-``selection``: ``per-query`` (the default; the paper's algorithm, whose batches only save
-model refits): every query of a batch gets fresh rollouts, the models fixed within the batch,
-and a pair whose contents were already chosen in the batch is not chosen again;
-``per-batch``: one simulation per batch, the batch its ``n_pairs`` pairs of largest ``u_P``.
+Under the ``selection`` reading ``per-query`` (the default; the paper's algorithm, whose
+batches only save model refits) every query of a batch gets fresh rollouts, the models fixed
+within the batch, and a pair whose contents were already chosen in the batch is not chosen
+again; under ``per-batch`` one simulation serves the batch, its ``n_pairs`` pairs of largest
+``u_P``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from pbrl_bench import ElicitationContext, ElicitationStrategy, Objective, PbrlBenchError, PreferencePairs
+from pbrl_bench import ElicitationContext, ElicitationStrategy, Objective, PreferencePairs
 from pbrl_bench_plugins.strategies.pairing import (
     content_key,
     cross_group_pairs,
@@ -26,8 +27,6 @@ from pbrl_bench_plugins.strategies.pairing import (
     with_uncertainty,
 )
 
-SELECTIONS = ("per-query", "per-batch")
-
 
 class SimOPRL(ElicitationStrategy):
     """Pessimistic in transitions, optimistic (max u_P) in preferences."""
@@ -37,10 +36,8 @@ class SimOPRL(ElicitationStrategy):
     optimism = True
     output_pessimism = True
 
-    def __init__(self, n_rollouts: int = 10, selection: str = "per-query"):
-        if selection not in SELECTIONS:
-            raise PbrlBenchError(f"selection must be one of {', '.join(SELECTIONS)}, got {selection!r}")
-        self.n_rollouts, self.selection = n_rollouts, selection
+    def __init__(self, n_rollouts: int = 10):
+        self.n_rollouts = n_rollouts
 
     def transition_coef(self, context: ElicitationContext) -> float:
         return -context.lambda_T if self.rollout_pessimism else 0.0
@@ -50,7 +47,7 @@ class SimOPRL(ElicitationStrategy):
 
     def select(self, context: ElicitationContext, n_pairs: int) -> PreferencePairs:
         policies = context.candidate_policies(self.transition_coef(context))
-        if self.selection == "per-batch":
+        if context.selection == "per-batch":
             return self._choose(context, policies, n_pairs, set())
         asked: set[frozenset[bytes]] = set()
         return PreferencePairs.concatenate([self._choose(context, policies, 1, asked) for _ in range(n_pairs)])

@@ -198,16 +198,18 @@ def test_runs_under_two_labellers_share_their_references():
 def test_a_folder_listed_first_replaces_a_later_folders_curves_of_the_same_experiments():
     from pbrl_bench.report.leaderboard import first_folder_wins
 
-    def rows(env, strategy, score, readings):
+    def rows(env, strategy, score, readings, trial, n_prefs=4):
         return {"env": env, "dataset": "paper", "strategy": strategy, "labeller": "l", "learner": "x",
                 "lambda_T": 0.5, "lambda_R": 0.1, "reward_model": "mlp", "termination": "end", "seed": 0,
-                "n_prefs": 0, "score": score, "readings": readings}
+                "n_prefs": n_prefs, "score": score, "readings": readings, "trial_id": trial}
 
-    newer = pd.DataFrame([rows("star-mdp", "sim-oprl", 1.0, "oracle_cut=true-end")] * 2)
-    older = pd.DataFrame([rows("star-mdp", "sim-oprl", 9.0, None), rows("star-mdp", "pbop", 5.0, None),
-                          rows("sepsis", "sim-oprl", 7.0, None)])
+    newer = pd.DataFrame([rows("star-mdp", "sim-oprl", 1.0, "oracle_cut=true-end", "n", 0),
+                          rows("star-mdp", "sim-oprl", 1.0, "oracle_cut=true-end", "n")])
+    older = pd.DataFrame([rows("star-mdp", "sim-oprl", 9.0, None, "o1"), rows("star-mdp", "pbop", 5.0, None, "o2"),
+                          rows("sepsis", "sim-oprl", 7.0, None, "o3"),
+                          rows("star-mdp", "sim-oprl", 3.0, None, "o4", 8)])  # another budget: kept
     pooled = first_folder_wins([newer, older])
     assert sorted(zip(pooled["env"], pooled["strategy"], pooled["score"])) == [
         ("sepsis", "sim-oprl", 7.0), ("star-mdp", "pbop", 5.0), ("star-mdp", "sim-oprl", 1.0),
-        ("star-mdp", "sim-oprl", 1.0)]  # both rows of the newer folder kept, the older one's dropped
+        ("star-mdp", "sim-oprl", 1.0), ("star-mdp", "sim-oprl", 3.0)]  # the newer folder's both rows kept
     assert first_folder_wins([older]).equals(older)

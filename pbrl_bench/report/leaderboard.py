@@ -17,8 +17,9 @@ Z_95 = 1.96
 
 
 EXPERIMENT_KEY = ["env", "dataset", "strategy", "labeller", "learner",
-                  *(c for c in SETTING_COLUMNS if c != "readings")]
-"""What makes two trials' curves the same experiment of a board, readings and code aside."""
+                  *(c for c in SETTING_COLUMNS if c != "readings"), "budget"]
+"""What makes two trials' curves the same experiment of a board, readings and code aside
+(``budget``: the trial's last ``n_prefs``)."""
 
 
 def first_folder_wins(folders: list[pd.DataFrame]) -> pd.DataFrame:
@@ -29,8 +30,10 @@ def first_folder_wins(folders: list[pd.DataFrame]) -> pd.DataFrame:
     kept: list[pd.DataFrame] = []
     seen: set[tuple] = set()
     for curves in folders:
-        keys = [tuple(row) for row in curves.reindex(columns=EXPERIMENT_KEY).astype(object)
-                .where(lambda c: c.notna(), "?").astype(str).itertuples(index=False)]
+        by = curves["trial_id"] if "trial_id" in curves.columns else pd.Series(0, index=curves.index)
+        budget = curves["n_prefs"].groupby(by).transform("max")
+        keys = [tuple(row) for row in curves.assign(budget=budget).reindex(columns=EXPERIMENT_KEY)
+                .astype(object).where(lambda c: c.notna(), "?").astype(str).itertuples(index=False)]
         kept.append(curves[[key not in seen for key in keys]])
         seen.update(keys)
     return pd.concat(kept, ignore_index=True)

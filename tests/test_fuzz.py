@@ -176,7 +176,7 @@ def test_fuzzed_params_a_constructor_rejects(plugin, params):
 
 
 def test_print_case_counts():
-    """Run last (file order): the tally of every fuzz test above, for the README's table."""
+    """Run last (file order): the tally of every fuzz test above, for the fault table of docs/reference.md."""
     for (test, outcome), n in sorted(CASES.items()):
         print(f"{test:12s} {outcome:20s} {n}")
     assert sum(CASES.values()) > 0 or not CASES

@@ -56,8 +56,6 @@ def admissible(env: Environment, trajectories: Trajectories, cut: str = "true-en
     rejects. Returns the cut batch and per trajectory ``None`` or the reason, e.g.
     ``"infeasible decision 3"`` or ``"true end after decision 5"`` (1-based).
     """
-    if cut not in CUTS:
-        raise PbrlBenchError(f"oracle_cut must be one of {', '.join(CUTS)}, got {cut!r}")
     obs, mask = trajectories.observations, trajectories.mask
     end = np.asarray(env.terminal(obs[:, :-1], trajectories.actions, obs[:, 1:]), bool) & mask
     horizon = trajectories.horizon

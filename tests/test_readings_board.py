@@ -5,6 +5,7 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
+from pbrl_bench.experiment.readings import parse
 from pbrl_bench.report import readings_board
 
 
@@ -36,7 +37,20 @@ def test_a_variant_s_readings_are_read_off_its_curves():
     assert readings_board.overrides(curves) == {"oracle_cut": "feasible"}
     assert readings_board.overrides(curves.assign(readings="oracle_cut=true-end, reward=decision-state")) == {
         "reward": "decision-state"}
-    assert readings_board.overrides(curves.drop(columns="readings")) == {}
+
+
+def test_curves_written_before_a_reading_was_named_ran_under_its_value_from_then():
+    from pbrl_bench.run.cli import _with_recorded_readings
+
+    curves = pd.DataFrame({"env": ["star-mdp", "gridworld", "gridworld"],
+                           "readings": [None, "oracle_cut=true-end, selection=per-query",
+                                        "horizon=H+1, oracle_cut=true-end, selection=per-query"]})
+    filled = _with_recorded_readings(curves)["readings"].tolist()
+    assert filled == ["horizon=H+1, oracle_cut=feasible, reward=decision-state, selection=per-batch",
+                      "horizon=H, oracle_cut=true-end, selection=per-query",
+                      "horizon=H+1, oracle_cut=true-end, selection=per-query"]
+    assert readings_board.overrides(_with_recorded_readings(curves.drop(columns="readings"))) == {
+        "horizon": "H", "oracle_cut": "feasible", "reward": "decision-state", "selection": "per-batch"}
 
 
 def test_a_folder_of_the_defaults_is_refused_as_a_reading(tmp_path, capsys):
@@ -57,4 +71,26 @@ def test_a_folder_of_the_defaults_is_refused_as_a_reading(tmp_path, capsys):
 
 @pytest.mark.parametrize("text", ["", "no-equals"])
 def test_parse_ignores_what_is_not_a_reading(text):
-    assert readings_board.parse(text) == {}
+    assert parse(text) == {}
+
+
+def test_an_archived_trial_is_matched_by_the_readings_it_ran_under(tmp_path):
+    """A finished trial whose curve names no readings (written before they were named) gets the
+    id of a trial run under the harness's readings of then, not the id of today's defaults."""
+    import yaml
+
+    from pbrl_bench.experiment.config import TrialConfig
+    from pbrl_bench.run.cli import _current_ids
+    from pbrl_bench.run.runner import FINISHED
+
+    config = TrialConfig(env="gridworld", strategy="oprl-uniform", budget=10, seed=0)
+    for name, readings in (("old", None), ("new", "horizon=H+1, oracle_cut=true-end, selection=per-query")):
+        trial = tmp_path / name / FINISHED / f"trial-{name}"
+        trial.mkdir(parents=True)
+        (trial / "config.yaml").write_text(yaml.safe_dump(config.to_dict()))
+        row = {"n_prefs": [0], "score": [0.0], **({"readings": [readings]} if readings else {})}
+        pd.DataFrame(row).to_csv(trial / "curve.csv", index=False)
+    ids = _current_ids([tmp_path / "old", tmp_path / "new"])
+    then = {"horizon": "H", "oracle_cut": "feasible", "selection": "per-batch"}
+    assert ids["trial-old"] == TrialConfig(**{**config.to_dict(), "readings": then}).trial_id
+    assert ids["trial-new"] == config.trial_id

@@ -13,6 +13,7 @@ from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.datasets import ensure_dataset, load_offline
 from pbrl_bench.experiment.evaluation import optimal_policy, reference_values
 from pbrl_bench.mdp.tabular import policy_value
+from pbrl_bench.run import registry
 
 ENVS = pbrl_bench.environments()
 
@@ -22,7 +23,7 @@ STAR_ARROWS = {  # s -a-> s', as docs/environments.md describes them
     (0, 0): 1, (1, 1): 0, (1, 0): 2, (2, 1): 1, (1, 3): 3, (3, 2): 1, (1, 2): 4, (4, 3): 1,
 }
 STAR_REWARD = {0: 0.0, 1: 0.0, 2: 6.0, 3: -1.0, 4: 10.0}
-STAR_H = 4
+STAR_H = 4  # the paper's H = 3: τ = (s0, a0, …, s3, a3), 4 decisions
 
 
 def star_next(s: int, a: int) -> dict[int, float]:
@@ -31,13 +32,13 @@ def star_next(s: int, a: int) -> dict[int, float]:
     return {s: 1.0}
 
 
-def star_expectimax(s: int, t: int, mean: bool = False, entered: bool = True) -> float:
+def star_expectimax(s: int, t: int, mean: bool = False, entered: bool = True, horizon: int = STAR_H) -> float:
     """Brute-force expectimax over whole histories (no memo: (4 actions · 2 branches)^4); a
     decision pays the reward of the state it enters (``entered``) or of the state it is taken in."""
-    if t == STAR_H:
+    if t == horizon:
         return 0.0
     values = [
-        sum(p * ((STAR_REWARD[nxt] if entered else 0.0) + star_expectimax(nxt, t + 1, mean, entered))
+        sum(p * ((STAR_REWARD[nxt] if entered else 0.0) + star_expectimax(nxt, t + 1, mean, entered, horizon))
             for nxt, p in star_next(s, a).items())
         for a in range(4)
     ]
@@ -48,7 +49,7 @@ GRID_REWARD = {(3, 3): 10.0, (0, 2): -1.0, (0, 3): -1.0, (1, 2): -1.0, (1, 3): -
 GRID_MOVES = {"up": (-1, 0), "left": (0, -1), "down": (1, 0), "right": (0, 1)}
 GRID_ACTIONS = ["up", "left", "down", "right", "stay"]
 GRID_WALLED = (2, 1)
-GRID_H = 10
+GRID_H = 11  # the paper's H = 10, read as Star's: H + 1 decisions
 
 
 def grid_next(cell: tuple[int, int], action: str) -> dict[tuple[int, int], float]:
@@ -73,12 +74,12 @@ def grid_next(cell: tuple[int, int], action: str) -> dict[tuple[int, int], float
 
 
 @functools.cache
-def grid_expectimax(cell: tuple[int, int], t: int, mean: bool = False) -> float:
+def grid_expectimax(cell: tuple[int, int], t: int, mean: bool = False, horizon: int = GRID_H) -> float:
     """Expectimax over (cell, decision); memoised, since 20^10 histories are too many."""
-    if t == GRID_H:
+    if t == horizon:
         return 0.0
     values = [
-        sum(p * grid_expectimax(nxt, t + 1, mean) for nxt, p in grid_next(cell, a).items())
+        sum(p * grid_expectimax(nxt, t + 1, mean, horizon) for nxt, p in grid_next(cell, a).items())
         for a in GRID_ACTIONS
     ]
     return GRID_REWARD.get(cell, 0.0) + (float(np.mean(values)) if mean else max(values))
@@ -98,9 +99,9 @@ HAND_VALUES = {
 
 def test_hand_values_are_plausible():
     # Star: s0 -> s1 -> s4, then staying on s4, pays at most 30 (each entry of s4 pays 10);
-    # Gridworld can reach (3,3) by t=6.
+    # Gridworld can reach (3,3) by t=6 and stays there to the 11th decision (at most 6 × 10).
     assert 25 < HAND_VALUES["star-mdp"][0] < 30
-    assert 20 < HAND_VALUES["gridworld"][0] < 40
+    assert 30 < HAND_VALUES["gridworld"][0] < 60
 
 
 @pytest.mark.parametrize("name", ["star-mdp", "gridworld"])
@@ -112,6 +113,21 @@ def test_pi_star_value_matches_hand_expectimax(name):
     refs = reference_values(env)
     assert refs.optimal == pytest.approx(optimal, abs=1e-9)
     assert refs.random == pytest.approx(uniform, abs=1e-9)
+
+
+@pytest.mark.parametrize("name, expectimax, paper_h", [("star-mdp", star_expectimax, 3),
+                                                     ("gridworld", grid_expectimax, 10)])
+def test_the_horizon_reading_gives_h_plus_1_or_h_decisions(name, expectimax, paper_h):
+    start = 0 if name == "star-mdp" else (0, 0)
+    for reading, decisions in (("H+1", paper_h + 1), ("H", paper_h)):
+        env = registry.environment(name)
+        env.use_readings({"horizon": reading})
+        assert env.horizon == env.tabular_mdp().horizon == decisions
+        assert reference_values(env).optimal == pytest.approx(expectimax(start, 0, horizon=decisions), abs=1e-9)
+        with env.make() as gym_env:
+            gym_env.reset(seed=0)
+            ends = [gym_env.step(0)[3] for _ in range(decisions)]
+        assert ends == [False] * (decisions - 1) + [True]
 
 
 @pytest.mark.parametrize("name", ["star-mdp", "gridworld"])
@@ -230,8 +246,8 @@ def test_star_size_variant_and_bad_variant():
 def test_gridworld_paper_dataset():
     data = load_offline(ENVS["gridworld"], "paper", 0)
     assert len(data) == 150
-    assert (data.lengths == 10).all()
-    assert data.observations.shape == (150, 11) and data.actions.shape == (150, 10)
+    assert (data.lengths == GRID_H).all()
+    assert data.observations.shape == (150, GRID_H + 1) and data.actions.shape == (150, GRID_H)
     assert (data.observations[:, 0] == 0).all()
 
 

@@ -54,6 +54,10 @@ class Environment(ABC):
             docs/algorithms.md, "Readings"). A trial picks one value of each
             (``TrialConfig.readings``); the harness applies them with :meth:`use_readings` before
             the instance is used, and the environment reads its choice with :meth:`reading`.
+        readings_before: for a reading added to an environment that existed without it, the value
+            the environment had before (``{name: value}``; default: the reading's default). A
+            finished trial whose record does not name the reading ran under it, so an archive keeps
+            meaning what it ran when a default changes (``experiment.readings.as_recorded``).
         trial_memory_mb: peak resident memory of one trial's worker process, in MiB
             (``benchmarks/trial_memory.py`` measures it); ``run``'s resource guard counts it once
             per concurrent trial. ``None``: the guard counts
@@ -61,8 +65,8 @@ class Environment(ABC):
     """
 
     name: str = ""
-    horizon: ClassVar[int]
-    r_max: ClassVar[float]
+    horizon: int  # decisions per episode; an instance may set it by a reading
+    r_max: float  # the largest |reward| of a step; an instance may set it by a reading
     feature_dim: ClassVar[int]
     feature_of: Literal["state-action", "next-state"] = "state-action"  # an instance may set it by a reading
     dataset_variants: ClassVar[tuple[str, ...]] = ("paper",)
@@ -73,6 +77,7 @@ class Environment(ABC):
     query_length: ClassVar[int | None] = None
     trial_memory_mb: ClassVar[int | None] = None
     readings: ClassVar[dict[str, tuple[str, ...]]] = {}
+    readings_before: ClassVar[dict[str, str]] = {}
 
     def use_readings(self, chosen: dict[str, str]) -> None:
         """Take ``chosen`` (a value for some of :attr:`readings`; the others keep their default)

@@ -24,23 +24,58 @@ query of a batch (``per-query``, the paper's algorithm) or one simulation per ba
 (``per-batch``, the harness's reading before). docs/algorithms.md, "Readings and choices"."""
 
 
+HARNESS_BEFORE = {"oracle_cut": "feasible", "selection": "per-batch"}
+"""The value each harness reading had before it was named: what a trial whose record does not
+name the reading ran under (see :func:`as_recorded`)."""
+
+
+def offered(env: type[Environment] | Environment) -> dict[str, tuple[str, ...]]:
+    """Every reading a trial on ``env`` has -> its values, the default first, sorted by name."""
+    return dict(sorted({**HARNESS_READINGS, **env.readings}.items()))
+
+
+def before(env: type[Environment] | Environment) -> dict[str, str]:
+    """Every reading of ``env`` -> the value the harness used before the reading was named
+    (``HARNESS_BEFORE``, ``Environment.readings_before``; else its default)."""
+    was = {**HARNESS_BEFORE, **env.readings_before}
+    return {name: was.get(name, values[0]) for name, values in offered(env).items()}
+
+
+def as_recorded(recorded: Mapping[str, str] | None, env: type[Environment] | Environment) -> dict[str, str]:
+    """The readings a finished trial ran under: those its record names (``recorded``, the curves'
+    ``readings`` column parsed; ``None`` for a record written before readings existed), and for
+    each reading it does not name, the value from before that reading was named (:func:`before`).
+    So an archive keeps meaning what it ran, whatever defaults the code has since."""
+    return {**before(env), **{k: v for k, v in (recorded or {}).items() if k in offered(env)}}
+
+
+def overrides_of(readings: Mapping[str, str], env: type[Environment] | Environment) -> dict[str, str]:
+    """The part of ``readings`` that is not ``env``'s default: what ``TrialConfig.readings`` holds."""
+    return {k: v for k, v in sorted(readings.items()) if k in offered(env) and offered(env)[k][0] != v}
+
+
 def resolve_readings(chosen: Mapping[str, str], env: Environment) -> dict[str, str]:
     """Every reading of a trial on ``env`` -> its value (``chosen``, else the default), sorted by
     name; the environment's part applied to ``env`` (:meth:`Environment.use_readings`). One-line
     error on a name neither the harness nor ``env`` offers, or a value it does not allow."""
-    offered = {**HARNESS_READINGS, **env.readings}
+    offers = offered(env)
     for name, value in chosen.items():
-        if name not in offered:
+        if name not in offers:
             raise PbrlBenchError(f"unknown reading {name!r} for environment {env.name!r}; "
-                                 f"readings: {', '.join(sorted(offered))}")
-        if value not in offered[name]:
+                                 f"readings: {', '.join(offers)}")
+        if value not in offers[name]:
             where = f" of environment {env.name!r}" if name in env.readings else ""
-            raise PbrlBenchError(f"reading {name!r}{where} must be one of {', '.join(offered[name])}, "
+            raise PbrlBenchError(f"reading {name!r}{where} must be one of {', '.join(offers[name])}, "
                                  f"got {value!r}")
     env.use_readings({k: v for k, v in chosen.items() if k in env.readings})
-    return {name: chosen.get(name, values[0]) for name, values in sorted(offered.items())}
+    return {name: chosen.get(name, values[0]) for name, values in offers.items()}
 
 
 def describe(readings: Mapping[str, str]) -> str:
     """``{"oracle_cut": "true-end", ...}`` -> ``"oracle_cut=true-end, ..."`` (a curve's column)."""
     return ", ".join(f"{k}={v}" for k, v in sorted(readings.items()))
+
+
+def parse(described: str) -> dict[str, str]:
+    """``"oracle_cut=feasible, reward=state-entered"`` -> its mapping (inverse of :func:`describe`)."""
+    return dict(part.split("=", 1) for part in described.split(", ") if "=" in part)

@@ -11,27 +11,20 @@ from __future__ import annotations
 
 import pandas as pd
 
-from pbrl_bench.experiment.readings import HARNESS_READINGS
+from pbrl_bench.experiment.readings import offered, parse
 from pbrl_bench.run import registry
 
 ROW_KEY = ["claim", "measure", "labeller"]
 """A verdict of a scoreboard: one claim, on one measure, under one labeller."""
 
 
-def parse(described: str) -> dict[str, str]:
-    """``"oracle_cut=feasible, reward=state-entered"`` -> its mapping (the curves' column)."""
-    return dict(part.split("=", 1) for part in described.split(", ") if "=" in part)
-
-
 def overrides(curves: pd.DataFrame) -> dict[str, str]:
-    """The readings of a variant's curves that are not their environment's default: what it was
-    run with (``--reading``); ``{}`` for curves of the defaults, or written before readings."""
+    """The readings of a variant's curves (as :func:`pbrl_bench.run.cli` reads them, every reading
+    named) that are not their environment's default: what it was run with (``--reading``), or
+    what the harness did before the reading was named; ``{}`` for curves of the defaults."""
     chosen: dict[str, str] = {}
-    if "readings" not in curves.columns:
-        return chosen
     for env, described in curves[["env", "readings"]].dropna().drop_duplicates().itertuples(index=False):
-        defaults = {name: values[0] for name, values in
-                    {**HARNESS_READINGS, **registry.environment(env).readings}.items()}
+        defaults = {name: values[0] for name, values in offered(registry.environment(env)).items()}
         chosen.update({k: v for k, v in parse(described).items() if defaults.get(k) != v})
     return dict(sorted(chosen.items()))
 

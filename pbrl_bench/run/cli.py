@@ -357,7 +357,26 @@ def _folder_curves(folder: Path, notes: list[str]) -> tuple[Any, list[dict[str, 
     else:
         raise PbrlBenchError(f"{folder}: no curves.csv (is it a pbrl-bench run folder?)")
     record = [json.loads((folder / "run.json").read_text())] if (folder / "run.json").exists() else []
-    return pd.concat(frames, ignore_index=True), record
+    return _with_recorded_readings(pd.concat(frames, ignore_index=True)), record
+
+
+def _with_recorded_readings(curves: Any) -> Any:
+    """``curves`` with every reading named in its ``readings`` column: a reading a trial's record
+    does not name (written before it was named) takes its value from then
+    (:func:`pbrl_bench.experiment.readings.as_recorded`)."""
+    from pbrl_bench.experiment.readings import as_recorded, describe, parse
+    from pbrl_bench.run import registry
+
+    column = curves["readings"] if "readings" in curves.columns else [None] * len(curves)
+    known: dict[tuple[str, Any], str] = {}
+    filled = []
+    for env, described in zip(curves["env"], column):
+        key = (env, described if isinstance(described, str) else None)
+        if key not in known:
+            known[key] = describe(as_recorded(parse(key[1]) if key[1] is not None else None,
+                                              registry.environment(env)))
+        filled.append(known[key])
+    return curves.assign(readings=filled)
 
 
 def _leaderboard(args) -> int:
@@ -437,19 +456,41 @@ def _produced_by(args, records: list[dict[str, Any]], notes: list[str]) -> list[
 
 def _current_ids(folders: list[Path]) -> dict[str, str]:
     """Finished trials' ids in ``folders`` -> the id their config has at the current code (a field
-    added since they ran takes its default, which changes the hash); configs it cannot read keep theirs."""
+    added since they ran takes its default, which changes the hash; a reading added since takes
+    the value it had then, :func:`_ran_under`); configs it cannot read keep theirs."""
+    import dataclasses
+
     import yaml
 
     from pbrl_bench.experiment.config import TrialConfig
+    from pbrl_bench.run import registry
     from pbrl_bench.run.runner import FINISHED
 
-    ids = {}
+    ids, envs = {}, {}
     for path in (p for folder in folders for p in (folder / FINISHED).glob("*/config.yaml")):
         try:
-            ids[path.parent.name] = TrialConfig.from_dict(yaml.safe_load(path.read_text())).trial_id
+            config = TrialConfig.from_dict(yaml.safe_load(path.read_text()))
+            if config.env not in envs:
+                envs[config.env] = registry.environment(config.env)
+            env = envs[config.env]
+            ran = dataclasses.replace(config, readings=_ran_under(config, env, path.parent / "curve.csv"))
+            ids[path.parent.name] = ran.trial_id
         except (PbrlBenchError, TypeError, yaml.YAMLError):
             continue
     return ids
+
+
+def _ran_under(config: Any, env: Any, curve: Path) -> dict[str, str]:
+    """The readings (non-default part) a finished trial ran under: its curve's ``readings``
+    column, the readings it does not name taking their value from before they were named."""
+    import csv
+
+    from pbrl_bench.experiment.readings import as_recorded, overrides_of, parse
+
+    with curve.open(newline="") as f:
+        row = next(csv.DictReader(f), None)
+    recorded = parse(row["readings"]) if row and row.get("readings") else None
+    return overrides_of({**as_recorded(recorded, env), **config.readings}, env)
 
 
 def _suite_trials(name: str, readings: dict[str, str] | None = None) -> set[str]:

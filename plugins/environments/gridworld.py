@@ -1,4 +1,4 @@
-"""Gridworld (paper Appendix D, Fig. 8): 4×4 cells, 5 actions, horizon 10.
+"""Gridworld (paper Appendix D, Fig. 8): 4×4 cells, 5 actions, ``H = 10``: 11 decisions.
 
 Cell ``(row, col)`` is state ``4·row + col``; start (0, 0). Rewards: (3,3) +10;
 (0,2), (0,3), (1,2), (1,3) −1; (2,1) +20 but walled in on all four sides.
@@ -8,12 +8,17 @@ the wall is infeasible and its mass is shared equally among the feasible
 ones (so a move into a wall spreads all its mass over the feasible
 directions). ``stay`` keeps the cell w.p. 1.
 
+Reading ``horizon``: ``H+1`` (the default: ``τ = (s0, a0, …, sH, aH)`` as the paper writes it,
+the rule every environment of the paper follows) or ``H`` (10 decisions, the harness's reading
+before; docs/algorithms.md, "Readings").
+
 Dataset ``paper``: 150 episodes of the ε-optimal behaviour (ε = 0.1: the
 optimal time-dependent action w.p. 0.9, else uniform over the 5 actions).
 """
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 
 from pbrl_bench import TabularEnvironment, TabularMDP, backward_induction, grid_svg, register_gym, steps_table
@@ -26,6 +31,9 @@ WALLED = (2, 1)
 REWARDS = {(3, 3): 10.0, (0, 2): -1.0, (0, 3): -1.0, (1, 2): -1.0, (1, 3): -1.0, (2, 1): 20.0}
 SUCCESS, EPSILON = 0.9, 0.1
 GYM_ID = "pbrl_bench/Gridworld-v0"
+PAPER_H = 10
+HORIZONS = {"H+1": PAPER_H + 1, "H": PAPER_H}
+"""The ``horizon`` reading -> decisions per episode."""
 
 
 def _target(cell: tuple[int, int], direction: int) -> tuple[int, int] | None:
@@ -50,7 +58,8 @@ def move_probabilities(cell: tuple[int, int], direction: int) -> dict[tuple[int,
     return probs
 
 
-def gridworld_mdp() -> TabularMDP:
+def gridworld_mdp(horizon: int = PAPER_H + 1) -> TabularMDP:
+    """The exact MDP of ``horizon`` decisions: P (S, A, S), state rewards R (S, A)."""
     P = np.zeros((N_STATES, len(ACTIONS), N_STATES))
     for s in range(N_STATES):
         cell = divmod(s, SIZE)
@@ -62,25 +71,39 @@ def gridworld_mdp() -> TabularMDP:
     for (r, c), value in REWARDS.items():
         state_reward[r * SIZE + c] = value
     R = np.repeat(state_reward[:, None], len(ACTIONS), axis=1)
-    return TabularMDP(P, R, np.eye(N_STATES)[0], Gridworld.horizon)
+    return TabularMDP(P, R, np.eye(N_STATES)[0], horizon)
 
 
-def make_gym_env():
+def make_gym_env(horizon: int = PAPER_H + 1):
     from pbrl_bench import TabularEnv
 
-    return TabularEnv(gridworld_mdp())
+    return TabularEnv(gridworld_mdp(horizon))
 
 
 class Gridworld(TabularEnvironment):
-    horizon = 10
+    horizon = HORIZONS["H+1"]
     r_max = 20.0
     feature_dim = N_STATES
     gym_id = GYM_ID
     trial_memory_mb = 500  # peak RSS of one trial, benchmarks/trial_memory.py
     defaults = {"transition_model": "mlp", "labeller": "bradley-terry", "learner": "tabular-dp"}
+    readings = {"horizon": tuple(HORIZONS)}
+    readings_before = {"horizon": "H"}
 
     def build_mdp(self) -> TabularMDP:
-        return gridworld_mdp()
+        return gridworld_mdp(self.horizon)
+
+    def _readings_changed(self) -> None:
+        super()._readings_changed()
+        self.horizon = HORIZONS[self.reading("horizon")]
+
+    def dataset_tag(self, variant: str) -> str:
+        """Episodes have the horizon's length: named where it is not the one of datasets built
+        before the reading (10 decisions), so those keep their ids."""
+        return f"h{self.horizon}" if self.reading("horizon") != "H" else ""
+
+    def make(self):
+        return gym.make(self.gym_id, horizon=self.horizon)
 
     def behaviour(self, variant: str):
         mdp = self.tabular_mdp()

@@ -10,9 +10,15 @@ The gymnasium env samples each random event of a step in turn
 per vital, the branch probabilities of every event that touches it
 (:func:`vital_kernels`), an independent implementation the tests compare.
 
-Entering a state with ≥ 3 abnormal vitals is death (reward −1), entering one
-with no abnormal vital and no treatment on is discharge (+1); both end the
-episode. Reward features are those of the next state (:func:`state_features`).
+Entering a state with ≥ 3 abnormal vitals is death, entering one with no
+abnormal vital and no treatment on is discharge; both end the episode. Reading
+``reward``: ``discharge`` (the default, the published simulator's: −1 on
+entering death, +1 on entering discharge, a course still running at the 20th
+decision 0) or ``survival`` (the paper's words, "+1 to surviving patients": a
+course that does not die returns +1, discharged or not, one that dies −1;
+paid as its Markov equivalent, −2 on entering death and 0 otherwise, every
+return lower by the same 1, so every preference and normalised score is the
+same). Reward features are those of the next state (:func:`state_features`).
 
 Dataset ``paper``: 10,000 episodes of the ε-optimal policy (ε = 0.1) where the
 optimal policy is exact finite-horizon DP on the exact model.
@@ -37,6 +43,8 @@ FEATURE_DIM = 3 + 3 + 2 + 5 + 4
 NORMAL = {"hr": 1, "sysbp": 1, "oxy": 1, "glu": 2}
 HORIZON, EPSILON, N_EPISODES = 20, 0.1, 10_000
 GYM_ID = "pbrl_bench/Sepsis-v0"
+REWARDS = {"discharge": (-1.0, 1.0), "survival": (-2.0, 0.0)}
+"""The ``reward`` reading -> the reward of entering (death, discharge); 0 otherwise."""
 
 P_DIABETIC = 0.2
 INIT_HR = INIT_SYSBP = np.array([0.25, 0.5, 0.25])
@@ -201,13 +209,14 @@ class SepsisEnv(gym.Env):
     """The sampled simulator. Observations are state indices, actions ``4·abx + 2·vent + vaso``.
 
     ``reset(options={"state": s})`` starts from state ``s`` instead of the initial draw.
-    Reward −1 on entering death, +1 on entering discharge (both terminate), else 0;
-    truncated after ``HORIZON`` decisions.
+    Reward (:data:`REWARDS` of ``reward``) on entering death or discharge (both terminate),
+    else 0; truncated after ``HORIZON`` decisions.
     """
 
     metadata = {"render_modes": []}
 
-    def __init__(self):
+    def __init__(self, reward: str = "discharge"):
+        self._death, self._discharge = REWARDS[reward]
         self.observation_space = gym.spaces.Discrete(N_STATES)
         self.action_space = gym.spaces.Discrete(N_ACTIONS)
         self._patient = Patient(0, 1, 1, 1, 2, 0, 0, 0)
@@ -225,14 +234,14 @@ class SepsisEnv(gym.Env):
     def step(self, action):
         self._patient = simulate_step(self._patient, int(action), self.np_random)
         self._t += 1
-        reward = -1.0 if self._patient.dead else 1.0 if self._patient.discharged else 0.0
-        terminated = reward != 0.0
+        terminated = self._patient.dead or self._patient.discharged
+        reward = self._death if self._patient.dead else self._discharge if self._patient.discharged else 0.0
         truncated = self._t >= HORIZON and not terminated
         return self._patient.encode(), reward, terminated, truncated, {}
 
 
-def make_gym_env() -> SepsisEnv:
-    return SepsisEnv()
+def make_gym_env(reward: str = "discharge") -> SepsisEnv:
+    return SepsisEnv(reward)
 
 
 # --------------------------------------------------------------------------- exact model
@@ -323,10 +332,12 @@ def initial_distribution() -> np.ndarray:
     return init / init.sum()
 
 
-def sepsis_mdp() -> TabularMDP:
-    """The exact MDP: P (S, A, S), R (S, A, S) paid on entering death/discharge, init, terminal."""
+def sepsis_mdp(reward: str = "discharge") -> TabularMDP:
+    """The exact MDP: P (S, A, S), R (S, A, S) paid on entering death/discharge (:data:`REWARDS`
+    of ``reward``), init, terminal."""
     death, discharge = outcome_masks()
-    entering = np.where(death, -1.0, np.where(discharge, 1.0, 0.0))
+    paid_death, paid_discharge = REWARDS[reward]
+    entering = np.where(death, paid_death, np.where(discharge, paid_discharge, 0.0))
     R = np.broadcast_to(entering[None, None, :], (N_STATES, N_ACTIONS, N_STATES))
     return TabularMDP(transition_matrix(), R, initial_distribution(), HORIZON, death | discharge)
 
@@ -343,8 +354,21 @@ class Sepsis(TabularEnvironment):
         "labeller": "bradley-terry", "learner": "tabular-dp",
     }
 
+    readings = {"reward": tuple(REWARDS)}
+
     def build_mdp(self) -> TabularMDP:
-        return sepsis_mdp()
+        return sepsis_mdp(self.reading("reward"))
+
+    def _readings_changed(self) -> None:
+        super()._readings_changed()
+        self.r_max = max(abs(r) for r in REWARDS[self.reading("reward")])
+
+    def make(self) -> gym.Env:
+        return gym.make(self.gym_id, reward=self.reading("reward"))
+
+    def dataset_tag(self, variant: str) -> str:
+        """The behaviour is ε-optimal for the reward reading in force: named where not the default."""
+        return "" if self.reading("reward") == "discharge" else self.reading("reward")
 
     def optimal_actions(self) -> np.ndarray:
         """(H, S) exact finite-horizon optimal actions (ties to the lowest action)."""

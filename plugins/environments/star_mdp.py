@@ -1,8 +1,9 @@
-"""Star MDP (paper Appendix D, Fig. 7): 5 states, 4 actions, 4 decisions.
+"""Star MDP (paper Appendix D, Fig. 7): 5 states, 4 actions, 4 decisions (``H = 3``).
 
 Arrows succeed w.p. 0.9 (else the state stays); every other (state, action)
 keeps the state. State rewards ``R(s4)=10, R(s2)=6, R(s3)=-1``, else 0.
-Readings: the paper's ``H=3`` with ``τ = (s0, a0, …, s3, a3)`` is 4 decisions; ``reward``:
+Readings: ``horizon``: ``H+1`` (the default: the paper's ``H=3`` with ``τ = (s0, a0, …, s3, a3)``
+is 4 decisions, the rule every environment of the paper follows) or ``H`` (3); ``reward``:
 ``state-entered`` (the default: a decision is paid ``R(s')`` of the state it enters) or
 ``decision-state`` (paid ``R(s)`` of the state it is taken in, so the last state of an
 episode is never paid: no offline return contains ``R(s2)``; docs/algorithms.md, "Readings").
@@ -38,11 +39,14 @@ ARROWS = {(0, 0): 1, (1, 1): 0, (1, 0): 2, (2, 1): 1, (1, 3): 3, (3, 2): 1, (1, 
 STATE_REWARD = np.array([0.0, 0.0, 6.0, -1.0, 10.0])
 SUCCESS = 0.9
 GYM_ID = "pbrl_bench/StarMDP-v0"
+PAPER_H = 3
+HORIZONS = {"H+1": PAPER_H + 1, "H": PAPER_H}
+"""The ``horizon`` reading -> decisions per episode (docs/algorithms.md, "Readings")."""
 
 
-def star_mdp(reward: str = "state-entered") -> TabularMDP:
-    """The exact MDP; ``reward``: ``state-entered`` ``R (S, A, S) = R(s')`` or ``decision-state``
-    ``R (S, A) = R(s)``."""
+def star_mdp(reward: str = "state-entered", horizon: int = PAPER_H + 1) -> TabularMDP:
+    """The exact MDP of ``horizon`` decisions; ``reward``: ``state-entered`` ``R (S, A, S) = R(s')``
+    or ``decision-state`` ``R (S, A) = R(s)``."""
     P = np.zeros((N_STATES, N_ACTIONS, N_STATES))
     for s in range(N_STATES):
         for a in range(N_ACTIONS):
@@ -56,7 +60,7 @@ def star_mdp(reward: str = "state-entered") -> TabularMDP:
     else:
         R = np.repeat(STATE_REWARD[:, None], N_ACTIONS, axis=1)
     init = np.eye(N_STATES)[0]
-    return TabularMDP(P, R, init, StarMDP.horizon)
+    return TabularMDP(P, R, init, horizon)
 
 
 def paper_action(state: int, seen_s3: bool) -> int:
@@ -104,14 +108,14 @@ def policy_occupancy(mdp: TabularMDP, actions: np.ndarray) -> np.ndarray:
     return visits
 
 
-def make_gym_env(reward: str = "state-entered"):
+def make_gym_env(reward: str = "state-entered", horizon: int = PAPER_H + 1):
     from pbrl_bench import TabularEnv
 
-    return TabularEnv(star_mdp(reward))
+    return TabularEnv(star_mdp(reward, horizon))
 
 
 class StarMDP(TabularEnvironment):
-    horizon = 4
+    horizon = HORIZONS["H+1"]
     r_max = 10.0
     feature_dim = N_STATES
     gym_id = GYM_ID
@@ -121,22 +125,27 @@ class StarMDP(TabularEnvironment):
         "transition_model": "linear", "reward_model": "linear", "labeller": "bradley-terry",
         "learner": "tabular-dp",
     }
-    readings = {"reward": ("state-entered", "decision-state")}
+    readings = {"reward": ("state-entered", "decision-state"), "horizon": tuple(HORIZONS)}
+    readings_before = {"reward": "decision-state"}
     feature_of = "next-state"  # of the default reading; decision-state rewards: "state-action"
 
     def build_mdp(self) -> TabularMDP:
-        return star_mdp(self.reading("reward"))
+        return star_mdp(self.reading("reward"), self.horizon)
 
     def _readings_changed(self) -> None:
         super()._readings_changed()
         self.feature_of = "next-state" if self.reading("reward") == "state-entered" else "state-action"
+        self.horizon = HORIZONS[self.reading("horizon")]
 
     def dataset_tag(self, variant: str) -> str:
-        """``mix-Q`` datasets follow the optimal policy, which depends on the reward reading."""
-        return self.reading("reward") if variant.startswith("mix-") else ""
+        """``mix-Q`` datasets follow the optimal policy, which depends on the reward reading; every
+        dataset's episodes have the horizon's length (named where it is not the default)."""
+        tags = [self.reading("reward")] if variant.startswith("mix-") else []
+        tags += [f"h{self.horizon}"] if self.reading("horizon") != "H+1" else []
+        return "-".join(tags)
 
     def make(self):
-        return gym.make(self.gym_id, reward=self.reading("reward"))
+        return gym.make(self.gym_id, reward=self.reading("reward"), horizon=self.horizon)
 
     def features(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
         """(..., S) one-hot of the state the reward is paid on (entered, or decided in)."""

@@ -65,8 +65,8 @@ def test_bad_budget(capsys, value):
 @pytest.mark.parametrize("value, says", [
     ("oracle_cut", "--reading must be NAME=VALUE"),
     ("oracle_cut=none", "reading 'oracle_cut' must be one of true-end, feasible, got 'none'"),
-    ("cut=feasible", "unknown reading 'cut' for the environments of this run (star-mdp); readings: oracle_cut, "
-                     "reward, selection"),
+    ("cut=feasible", "unknown reading 'cut' for the environments of this run (star-mdp); readings: horizon, "
+                     "oracle_cut, reward, selection"),
     ("reward=entered", "reading 'reward' of environment 'star-mdp' must be one of state-entered, decision-state"),
 ])
 def test_bad_readings(capsys, tmp_path, value, says):

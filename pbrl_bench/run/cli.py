@@ -363,18 +363,23 @@ def _folder_curves(folder: Path, notes: list[str]) -> tuple[Any, list[dict[str, 
 def _with_recorded_readings(curves: Any) -> Any:
     """``curves`` with every reading named in its ``readings`` column: a reading a trial's record
     does not name (written before it was named) takes its value from then
-    (:func:`pbrl_bench.experiment.readings.as_recorded`)."""
+    (:func:`pbrl_bench.experiment.readings.as_recorded`). Curves of an environment not installed
+    here keep what they record."""
     from pbrl_bench.experiment.readings import as_recorded, describe, parse
     from pbrl_bench.run import registry
 
     column = curves["readings"] if "readings" in curves.columns else [None] * len(curves)
-    known: dict[tuple[str, Any], str] = {}
+    known: dict[tuple[str, Any], Any] = {}
     filled = []
     for env, described in zip(curves["env"], column):
         key = (env, described if isinstance(described, str) else None)
         if key not in known:
-            known[key] = describe(as_recorded(parse(key[1]) if key[1] is not None else None,
-                                              registry.environment(env)))
+            try:
+                environment = registry.environment(env)
+            except PbrlBenchError:
+                known[key] = key[1]
+            else:
+                known[key] = describe(as_recorded(parse(key[1]) if key[1] is not None else None, environment))
         filled.append(known[key])
     return curves.assign(readings=filled)
 

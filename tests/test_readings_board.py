@@ -42,11 +42,15 @@ def test_a_variant_s_readings_are_read_off_its_curves():
 def test_curves_written_before_a_reading_was_named_ran_under_its_value_from_then():
     from pbrl_bench.run.cli import _with_recorded_readings
 
-    curves = pd.DataFrame({"env": ["star-mdp", "gridworld", "gridworld"],
-                           "readings": [None, "oracle_cut=true-end, selection=per-query",
+    curves = pd.DataFrame({"env": ["star-mdp", "star-mdp", "star-mdp", "gridworld", "gridworld"],
+                           "strategy": ["sim-oprl", "pbop", "oprl-uniform", "sim-oprl", "sim-oprl"],
+                           "readings": [None, None, None, "oracle_cut=true-end, selection=per-query",
                                         "horizon=H+1, oracle_cut=true-end, selection=per-query"]})
     filled = _with_recorded_readings(curves)["readings"].tolist()
     assert filled == ["horizon=H+1, oracle_cut=feasible, reward=decision-state, selection=per-batch",
+                      # PbOP's queries are true-environment rollouts, OPRL's recorded episodes: never cut
+                      "horizon=H+1, oracle_cut=true-end, reward=decision-state, selection=per-batch",
+                      "horizon=H+1, oracle_cut=true-end, reward=decision-state, selection=per-query",
                       "horizon=H, oracle_cut=true-end, selection=per-query",
                       "horizon=H+1, oracle_cut=true-end, selection=per-query"]
     assert readings_board.overrides(_with_recorded_readings(curves.drop(columns="readings"))) == {
@@ -83,14 +87,17 @@ def test_an_archived_trial_is_matched_by_the_readings_it_ran_under(tmp_path):
     from pbrl_bench.run.cli import _current_ids
     from pbrl_bench.run.runner import FINISHED
 
-    config = TrialConfig(env="gridworld", strategy="oprl-uniform", budget=10, seed=0)
-    for name, readings in (("old", None), ("new", "horizon=H+1, oracle_cut=true-end, selection=per-query")):
+    sim = TrialConfig(env="gridworld", strategy="sim-oprl", budget=10, seed=0)
+    oprl = TrialConfig(env="gridworld", strategy="oprl-uniform", budget=10, seed=0)
+    for name, config, readings in (("old", sim, None), ("old-oprl", oprl, None),
+                                   ("new", sim, "horizon=H+1, oracle_cut=true-end, selection=per-query")):
         trial = tmp_path / name / FINISHED / f"trial-{name}"
         trial.mkdir(parents=True)
         (trial / "config.yaml").write_text(yaml.safe_dump(config.to_dict()))
         row = {"n_prefs": [0], "score": [0.0], **({"readings": [readings]} if readings else {})}
         pd.DataFrame(row).to_csv(trial / "curve.csv", index=False)
-    ids = _current_ids([tmp_path / "old", tmp_path / "new"])
+    ids = _current_ids([tmp_path / "old", tmp_path / "old-oprl", tmp_path / "new"])
     then = {"horizon": "H", "oracle_cut": "feasible", "selection": "per-batch"}
-    assert ids["trial-old"] == TrialConfig(**{**config.to_dict(), "readings": then}).trial_id
-    assert ids["trial-new"] == config.trial_id
+    assert ids["trial-old"] == TrialConfig(**{**sim.to_dict(), "readings": then}).trial_id
+    assert ids["trial-old-oprl"] == TrialConfig(**{**oprl.to_dict(), "readings": {"horizon": "H"}}).trial_id
+    assert ids["trial-new"] == sim.trial_id

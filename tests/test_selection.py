@@ -36,3 +36,20 @@ def test_an_unknown_selection_is_refused_in_one_line():
     with pytest.raises(PbrlBenchError, match="reading 'selection' must be one of per-query, per-batch, "
                                              "got 'each'"):
         pbrl_bench.run_trial(dict(env="gridworld", strategy="sim-oprl", budget=4, readings={"selection": "each"}))
+
+
+@pytest.mark.parametrize("strategy, unused", [("oprl-uniform", {"oracle_cut": "feasible", "selection": "per-batch"}),
+                                              ("oprl-uncertainty", {"oracle_cut": "feasible", "selection": "per-batch"}),
+                                              ("pbop", {"oracle_cut": "feasible"})])
+def test_a_strategy_s_curve_does_not_depend_on_the_readings_it_declares_unused(strategy, unused):
+    """``readings_used`` decides how a trial archived before a reading was named is read: the
+    readings a strategy leaves out must leave its curve unchanged, to the bit."""
+    from pbrl_bench.run import registry
+
+    assert not set(unused) & set(registry.get("strategy", strategy).factory.readings_used)
+    base = dict(env="star-mdp", strategy=strategy, budget=6, batch_size=3, seed=1)
+    default = pbrl_bench.run_trial(base)
+    other = pbrl_bench.run_trial({**base, "readings": unused})
+    assert (default["readings"] != other["readings"]).all()
+    columns = [c for c in default.columns if c != "readings"]
+    assert default[columns].equals(other[columns])

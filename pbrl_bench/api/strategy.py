@@ -159,6 +159,11 @@ class ElicitationStrategy(ABC):
     """
 
     online: ClassVar[bool] = False
+    readings_used: ClassVar[frozenset[str] | None] = None
+    """The harness's readings (``oracle_cut``, ``selection``) this strategy's queries can depend
+    on; ``None``: all of them. A strategy that queries only recorded or true-environment
+    trajectories is never cut, and one that draws no simulation per query ignores ``selection``.
+    It tells which readings a trial archived before they were named ran under."""
 
     @abstractmethod
     def select(self, context: ElicitationContext, n_pairs: int) -> PreferencePairs:

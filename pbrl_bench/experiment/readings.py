@@ -41,12 +41,18 @@ def before(env: type[Environment] | Environment) -> dict[str, str]:
     return {name: was.get(name, values[0]) for name, values in offered(env).items()}
 
 
-def as_recorded(recorded: Mapping[str, str] | None, env: type[Environment] | Environment) -> dict[str, str]:
+def as_recorded(recorded: Mapping[str, str] | None, env: type[Environment] | Environment,
+                used: frozenset[str] | None = None) -> dict[str, str]:
     """The readings a finished trial ran under: those its record names (``recorded``, the curves'
     ``readings`` column parsed; ``None`` for a record written before readings existed), and for
     each reading it does not name, the value from before that reading was named (:func:`before`).
-    So an archive keeps meaning what it ran, whatever defaults the code has since."""
-    return {**before(env), **{k: v for k, v in (recorded or {}).items() if k in offered(env)}}
+    So an archive keeps meaning what it ran, whatever defaults the code has since. ``used``: the
+    harness readings the trial's strategy can depend on (``ElicitationStrategy.readings_used``;
+    ``None``: all); the others did not change the trial, so it counts under their defaults."""
+    defaults = {name: values[0] for name, values in offered(env).items()}
+    then = {k: v if k not in HARNESS_READINGS or used is None or k in used else defaults[k]
+            for k, v in before(env).items()}
+    return {**then, **{k: v for k, v in (recorded or {}).items() if k in offered(env)}}
 
 
 def overrides_of(readings: Mapping[str, str], env: type[Environment] | Environment) -> dict[str, str]:

@@ -369,19 +369,34 @@ def _with_recorded_readings(curves: Any) -> Any:
     from pbrl_bench.run import registry
 
     column = curves["readings"] if "readings" in curves.columns else [None] * len(curves)
-    known: dict[tuple[str, Any], Any] = {}
+    known: dict[tuple[str, str, Any], Any] = {}
     filled = []
-    for env, described in zip(curves["env"], column):
-        key = (env, described if isinstance(described, str) else None)
+    for env, strategy, described in zip(curves["env"], curves["strategy"], column):
+        key = (env, strategy, described if isinstance(described, str) else None)
         if key not in known:
             try:
                 environment = registry.environment(env)
             except PbrlBenchError:
-                known[key] = key[1]
+                known[key] = key[2]
             else:
-                known[key] = describe(as_recorded(parse(key[1]) if key[1] is not None else None, environment))
+                known[key] = describe(as_recorded(parse(key[2]) if key[2] is not None else None, environment,
+                                                  _readings_used(strategy)))
         filled.append(known[key])
     return curves.assign(readings=filled)
+
+
+def _readings_used(strategy: str) -> frozenset[str] | None:
+    """The harness readings strategy ``strategy`` (or a reference row, which uses none) can depend
+    on: its ``readings_used``; ``None`` (all) for a strategy not installed here."""
+    from pbrl_bench.experiment.config import REFERENCE_ROWS
+    from pbrl_bench.run import registry
+
+    if strategy in REFERENCE_ROWS or strategy == "references":
+        return frozenset()
+    try:
+        return getattr(registry.get("strategy", strategy).factory, "readings_used", None)
+    except PbrlBenchError:
+        return None
 
 
 def _leaderboard(args) -> int:
@@ -495,7 +510,8 @@ def _ran_under(config: Any, env: Any, curve: Path) -> dict[str, str]:
     with curve.open(newline="") as f:
         row = next(csv.DictReader(f), None)
     recorded = parse(row["readings"]) if row and row.get("readings") else None
-    return overrides_of({**as_recorded(recorded, env), **config.readings}, env)
+    used = _readings_used("references" if config.kind == "references" else config.strategy)
+    return overrides_of({**as_recorded(recorded, env, used), **config.readings}, env)
 
 
 def _suite_trials(name: str, readings: dict[str, str] | None = None) -> set[str]:

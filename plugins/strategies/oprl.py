@@ -19,6 +19,7 @@ class OPRLUniform(ElicitationStrategy):
     labeller skipped before is drawn again (at most ``redraws`` times)."""
 
     online = False
+    readings_used = frozenset()  # queries recorded episodes: never cut, no simulation
     redraws = 100
 
     def select(self, context: ElicitationContext, n_pairs: int) -> PreferencePairs:
@@ -41,6 +42,7 @@ class OPRLUncertainty(ElicitationStrategy):
     (its reason for each pair: that u_P)."""
 
     online = False
+    readings_used = frozenset()  # queries recorded episodes: never cut, no simulation
 
     def __init__(self, pool_size: int = 10):
         self.pool_size = pool_size

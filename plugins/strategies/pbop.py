@@ -18,6 +18,7 @@ from pbrl_bench_plugins.strategies.sim_oprl import SimOPRL
 
 class PbOP(SimOPRL):
     online = True
+    readings_used = frozenset({"selection"})  # true-environment rollouts are never cut
 
     def __init__(self, n_rollouts: int = 10, bonus: float | None = None):
         super().__init__(n_rollouts)

@@ -38,8 +38,10 @@ def test_an_unknown_selection_is_refused_in_one_line():
         pbrl_bench.run_trial(dict(env="gridworld", strategy="sim-oprl", budget=4, readings={"selection": "each"}))
 
 
-@pytest.mark.parametrize("strategy, unused", [("oprl-uniform", {"oracle_cut": "feasible", "selection": "per-batch"}),
-                                              ("oprl-uncertainty", {"oracle_cut": "feasible", "selection": "per-batch"}),
+NEITHER = {"oracle_cut": "feasible", "selection": "per-batch"}
+
+
+@pytest.mark.parametrize("strategy, unused", [("oprl-uniform", NEITHER), ("oprl-uncertainty", NEITHER),
                                               ("pbop", {"oracle_cut": "feasible"})])
 def test_a_strategy_s_curve_does_not_depend_on_the_readings_it_declares_unused(strategy, unused):
     """``readings_used`` decides how a trial archived before a reading was named is read: the

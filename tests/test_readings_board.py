@@ -44,7 +44,7 @@ def test_curves_written_before_a_reading_was_named_ran_under_its_value_from_then
 
     curves = pd.DataFrame({"env": ["star-mdp", "star-mdp", "star-mdp", "gridworld", "gridworld"],
                            "strategy": ["sim-oprl", "pbop", "oprl-uniform", "sim-oprl", "sim-oprl"],
-                           "readings": [None, None, None, "oracle_cut=true-end, selection=per-query",
+                           "readings": [None, None, None, "oracle_cut=true-end",
                                         "horizon=H+1, oracle_cut=true-end, selection=per-query"]})
     filled = _with_recorded_readings(curves)["readings"].tolist()
     assert filled == ["horizon=H+1, oracle_cut=feasible, reward=decision-state, selection=per-batch",

@@ -25,8 +25,12 @@ query of a batch (``per-query``, the paper's algorithm) or one simulation per ba
 
 
 HARNESS_BEFORE = {"oracle_cut": "feasible", "selection": "per-batch"}
-"""The value each harness reading had before it was named: what a trial whose record does not
-name the reading ran under (see :func:`as_recorded`)."""
+"""What the harness did before curves recorded readings (before there was a ``readings``
+column): every trial of that time ran under these (see :func:`as_recorded`)."""
+HARNESS_UNRECORDED = {"selection": "per-query"}
+"""A harness reading named after curves began to record readings -> what a curve that records
+readings but not this one ran under (``selection`` was first Sim-OPRL's parameter, default
+``per-query``)."""
 
 
 def offered(env: type[Environment] | Environment) -> dict[str, tuple[str, ...]]:
@@ -34,10 +38,12 @@ def offered(env: type[Environment] | Environment) -> dict[str, tuple[str, ...]]:
     return dict(sorted({**HARNESS_READINGS, **env.readings}.items()))
 
 
-def before(env: type[Environment] | Environment) -> dict[str, str]:
-    """Every reading of ``env`` -> the value the harness used before the reading was named
-    (``HARNESS_BEFORE``, ``Environment.readings_before``; else its default)."""
-    was = {**HARNESS_BEFORE, **env.readings_before}
+def before(env: type[Environment] | Environment, recorded: bool = False) -> dict[str, str]:
+    """Every reading of ``env`` -> what a trial whose record does not name it ran under: before
+    curves recorded readings (``recorded`` false: :data:`HARNESS_BEFORE`), or after, for a reading
+    named since (:data:`HARNESS_UNRECORDED`); an environment's reading added since it existed,
+    ``Environment.readings_before``; any other, its default."""
+    was = {**(HARNESS_UNRECORDED if recorded else HARNESS_BEFORE), **env.readings_before}
     return {name: was.get(name, values[0]) for name, values in offered(env).items()}
 
 
@@ -45,13 +51,13 @@ def as_recorded(recorded: Mapping[str, str] | None, env: type[Environment] | Env
                 used: frozenset[str] | None = None) -> dict[str, str]:
     """The readings a finished trial ran under: those its record names (``recorded``, the curves'
     ``readings`` column parsed; ``None`` for a record written before readings existed), and for
-    each reading it does not name, the value from before that reading was named (:func:`before`).
-    So an archive keeps meaning what it ran, whatever defaults the code has since. ``used``: the
-    harness readings the trial's strategy can depend on (``ElicitationStrategy.readings_used``;
-    ``None``: all); the others did not change the trial, so it counts under their defaults."""
+    each reading it does not name, what the harness did then (:func:`before`). So an archive keeps
+    meaning what it ran, whatever defaults the code has since. ``used``: the harness readings the
+    trial's strategy can depend on (``ElicitationStrategy.readings_used``; ``None``: all); the
+    others did not change the trial, so it counts under their defaults."""
     defaults = {name: values[0] for name, values in offered(env).items()}
     then = {k: v if k not in HARNESS_READINGS or used is None or k in used else defaults[k]
-            for k, v in before(env).items()}
+            for k, v in before(env, recorded is not None).items()}
     return {**then, **{k: v for k, v in (recorded or {}).items() if k in offered(env)}}
 
 

@@ -101,3 +101,28 @@ def test_an_archived_trial_is_matched_by_the_readings_it_ran_under(tmp_path):
     assert ids["trial-old"] == TrialConfig(**{**sim.to_dict(), "readings": then}).trial_id
     assert ids["trial-old-oprl"] == TrialConfig(**{**oprl.to_dict(), "readings": {"horizon": "H"}}).trial_id
     assert ids["trial-new"] == sim.trial_id
+
+
+def test_an_archived_trial_keeps_a_setting_whose_default_changed_since(tmp_path):
+    """A config that left λ_T to the environment's default, with a curve recording a λ_T that is
+    not today's default, gets the id of a trial naming that λ_T; one recording today's, its own."""
+    import yaml
+
+    from pbrl_bench.experiment.config import TrialConfig
+    from pbrl_bench.experiment.defaults import resolve
+    from pbrl_bench.run import registry
+    from pbrl_bench.run.cli import _current_ids
+    from pbrl_bench.run.runner import FINISHED
+
+    config = TrialConfig(env="star-mdp", strategy="sim-oprl", budget=10, seed=0)
+    today = resolve(config, registry.environment("star-mdp")).lambda_T
+    readings = "horizon=H+1, oracle_cut=true-end, reward=state-entered, selection=per-query"
+    for name, lam in (("then", today + 0.25), ("now", today)):
+        trial = tmp_path / FINISHED / f"trial-{name}"
+        trial.mkdir(parents=True)
+        (trial / "config.yaml").write_text(yaml.safe_dump(config.to_dict()))
+        pd.DataFrame({"n_prefs": [0], "lambda_T": [lam], "readings": [readings]}).to_csv(trial / "curve.csv",
+                                                                                       index=False)
+    ids = _current_ids([tmp_path])
+    assert ids["trial-then"] == TrialConfig(**{**config.to_dict(), "lambda_T": today + 0.25}).trial_id
+    assert ids["trial-now"] == config.trial_id

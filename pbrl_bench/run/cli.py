@@ -477,9 +477,8 @@ def _produced_by(args, records: list[dict[str, Any]], notes: list[str]) -> list[
 def _current_ids(folders: list[Path]) -> dict[str, str]:
     """Finished trials' ids in ``folders`` -> the id their config has at the current code (a field
     added since they ran takes its default, which changes the hash; a reading added since takes
-    the value it had then, :func:`_ran_under`); configs it cannot read keep theirs."""
-    import dataclasses
-
+    the value it had then, and a setting whose default changed since its recorded value,
+    :func:`_as_ran`); configs it cannot read keep theirs."""
     import yaml
 
     from pbrl_bench.experiment.config import TrialConfig
@@ -493,25 +492,39 @@ def _current_ids(folders: list[Path]) -> dict[str, str]:
             if config.env not in envs:
                 envs[config.env] = registry.environment(config.env)
             env = envs[config.env]
-            ran = dataclasses.replace(config, readings=_ran_under(config, env, path.parent / "curve.csv"))
-            ids[path.parent.name] = ran.trial_id
-        except (PbrlBenchError, TypeError, yaml.YAMLError):
+            ids[path.parent.name] = _as_ran(config, env, path.parent / "curve.csv").trial_id
+        except (PbrlBenchError, TypeError, ValueError, yaml.YAMLError):
             continue
     return ids
 
 
-def _ran_under(config: Any, env: Any, curve: Path) -> dict[str, str]:
-    """The readings (non-default part) a finished trial ran under: its curve's ``readings``
-    column, the readings it does not name taking their value from before they were named."""
-    import csv
+RECORDED_SETTINGS = ("lambda_T", "lambda_R", "reward_model", "termination", "labeller", "learner")
+"""Settings a curve records (its columns) that a config may leave to the environment's default."""
 
+
+def _as_ran(config: Any, env: Any, curve: Path) -> Any:
+    """``config`` as its finished trial ran, read off its curve: the readings (non-default part)
+    it ran under, those it does not name taking their value from before they were named; and
+    each setting the config left to a default whose recorded value differs from today's default,
+    named. So a changed default never makes an archived trial pass for a trial of the new one."""
+    import csv
+    import dataclasses
+
+    from pbrl_bench.experiment.defaults import resolve
     from pbrl_bench.experiment.readings import as_recorded, overrides_of, parse
 
     with curve.open(newline="") as f:
-        row = next(csv.DictReader(f), None)
-    recorded = parse(row["readings"]) if row and row.get("readings") else None
+        row = next(csv.DictReader(f), None) or {}
+    recorded = parse(row["readings"]) if row.get("readings") else None
     used = _readings_used("references" if config.kind == "references" else config.strategy)
-    return overrides_of({**as_recorded(recorded, env, used), **config.readings}, env)
+    readings = overrides_of({**as_recorded(recorded, env, used), **config.readings}, env)
+    now, settings = resolve(config, env), {}
+    for name in RECORDED_SETTINGS:
+        if getattr(config, name) is None and row.get(name) not in (None, ""):
+            value = type(getattr(now, name))(row[name])
+            if value != getattr(now, name):
+                settings[name] = value
+    return dataclasses.replace(config, readings=readings, **settings)
 
 
 def _suite_trials(name: str, readings: dict[str, str] | None = None) -> set[str]:

@@ -67,7 +67,11 @@ def test_leaderboard_command_writes_files(curves, tmp_path, capsys):
     out = tmp_path / "boards" / "demo"
     assert main(["leaderboard", str(run), "--budgets", "8", "--out", str(out)]) == 0
     assert "| a |" in capsys.readouterr().out
-    assert (tmp_path / "boards" / "demo.md").read_text().count("![") == 1
+    assert (tmp_path / "boards" / "demo.md").read_text().count("![") == 2  # the curves, the profiles
+    assert "## Aggregates across tasks" in (tmp_path / "boards" / "demo.md").read_text()
+    assert (tmp_path / "boards" / "demo-profiles.png").stat().st_size > 10_000
+    assert set(pd.read_csv(tmp_path / "boards" / "demo-aggregates.csv")["strategy"]) == {"a", "b", "c"}
+    assert {"x", "y", "task", "p", "low", "high"} <= set(pd.read_csv(tmp_path / "boards" / "demo-improvement.csv"))
     assert (tmp_path / "boards" / "demo-star-mdp-paper.png").stat().st_size > 10_000
     assert "score@8" in pd.read_csv(tmp_path / "boards" / "demo.csv").columns
 

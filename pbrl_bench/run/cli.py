@@ -383,14 +383,14 @@ def _leaderboard(args) -> int:
             raise PbrlBenchError(f"no curves of suite {args.suite!r} in {', '.join(map(str, args.dirs))}")
     if args.claims:
         return _scoreboard(args, curves, records, notes)
-    board = leaderboard.page(curves, args.epsilon, budgets, args.reference_labeller)
+    board = leaderboard.page(curves, args.epsilon, budgets, args.reference_labeller) + _aggregates(curves)
     print(board)
     if args.out:
         from pbrl_bench.report.plots import plot_curves, plot_robustness, plot_sweeps
 
         args.out.parent.mkdir(parents=True, exist_ok=True)
         pngs = (plot_curves(curves, args.out) + plot_sweeps(curves, args.out, args.epsilon)
-                + plot_robustness(curves, args.out, args.epsilon))
+                + plot_robustness(curves, args.out, args.epsilon) + _aggregates_written(curves, args.out))
         header = _produced_by(args, records, notes)
         plots = [f"![{p.stem}]({p.name})" for p in pngs]
         args.out.with_suffix(".md").write_text("\n".join([*header, "", board, *plots, ""]))
@@ -401,6 +401,26 @@ def _leaderboard(args) -> int:
         if not robust.empty:
             robust.to_csv(args.out.with_name(f"{args.out.name}-robustness.csv"), index=False)
     return 0
+
+
+def _aggregates(curves) -> str:
+    """The aggregates section of a board (IQM, probability of improvement; ``report.aggregates``)."""
+    from pbrl_bench.report import aggregates
+
+    return aggregates.to_markdown(curves)
+
+
+def _aggregates_written(curves, out: Path) -> list[Path]:
+    """Write ``OUT-aggregates.csv`` (IQM per labeller and strategy), ``OUT-improvement.csv``
+    (P(X > Y) per task and over all) and ``OUT-profiles*.png``; return the PNGs."""
+    from pbrl_bench.report import aggregates
+
+    table = aggregates.iqm_table(curves)
+    if table.empty:
+        return []
+    table.to_csv(out.with_name(f"{out.name}-aggregates.csv"), index=False)
+    aggregates.improvement_table(curves).to_csv(out.with_name(f"{out.name}-improvement.csv"), index=False)
+    return aggregates.plot_profiles(curves, out)
 
 
 def _produced_by(args, records: list[dict[str, Any]], notes: list[str]) -> list[str]:

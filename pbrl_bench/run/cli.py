@@ -83,6 +83,9 @@ def _parser() -> argparse.ArgumentParser:
                         "default: the folders under runs/ and --output)")
     p.add_argument("--unsealed", action="store_true",
                    help="run strategies in the trial's process, for debugging (default: sealed workers)")
+    p.add_argument("--baselines", type=Path, metavar="ARCHIVE",
+                   help="with one --strategy: run its trials only, take the suite's strategies and references "
+                        "from this archive of the suite (e.g. results/paper-tabular), and write OUTPUT/board.md")
 
     p = sub.add_parser("elicit", help="one trial in-process, e.g. a person answering (--labeller human-terminal)")
     p.add_argument("--env", required=True)
@@ -189,6 +192,10 @@ def _run(args) -> int:
     trials = [trial for trial, _ in with_origins]
     origins = {trial.trial_id: origin for trial, origin in with_origins}
     output = args.output or Path("runs") / file_name(chosen.name)
+    against = None
+    if args.baselines is not None:
+        against = _baselines_of(args, chosen, seeds, budget, readings)
+        trials = [trial for trial in trials if trial.kind != "references"]  # the archive's serve
     if args.dry_run:
         from pbrl_bench.run.plan import describe, plan
         from pbrl_bench.run.runner import finished_trials
@@ -205,9 +212,13 @@ def _run(args) -> int:
         check_memory(trials, workers)
     # a dataset an environment cannot build is bad input: before any folder exists
     datasets_s = prepare_datasets(trials, output)
+    replayed = _replayed(args, against) if against is not None else []
     with lock_output(output):
         try:
-            return _run_locked(args, chosen.name, trials, origins, output, workers, retries, datasets_s)
+            status = _run_locked(args, chosen.name, trials, origins, output, workers, retries, datasets_s)
+            if against is not None:
+                _versus_board(args, output, against, replayed)
+            return status
         except BrokenPipeError:
             raise
         except OSError as exc:  # disk full, a lost mount: finished trials are kept for --resume
@@ -215,6 +226,60 @@ def _run(args) -> int:
                 f"{output}: {exc.strerror or exc}{f' ({exc.filename})' if exc.filename else ''}; its finished "
                 "trials are kept: free space (or fix the folder) and run again with --resume"
             ) from None
+
+
+def _baselines_of(args, chosen, seeds: int | None, budget: int | None, readings: dict[str, str]):
+    """``run --baselines``: the archive's trials of the suite's other strategies and references
+    under this run's overrides (``run.baselines.match``), or a one-line error."""
+    from pbrl_bench.experiment.suite import expand
+    from pbrl_bench.run import baselines
+
+    if not args.strategy or len(args.strategy) != 1:
+        raise PbrlBenchError(f"--baselines ranks one strategy: pass exactly one --strategy, got "
+                             f"{len(args.strategy or [])}")
+    wanted = [trial for trial in expand(chosen, envs=args.env, seeds=seeds, budget=budget, labeller=args.labeller,
+                                        readings=readings) if trial.strategy != args.strategy[0]]
+    return baselines.match(args.baselines, wanted)
+
+
+def _replayed(args, against) -> list[str]:
+    """Replay one archived trial per environment (``run.baselines.replay``) and say so."""
+    from pbrl_bench.run import baselines
+
+    replayed = baselines.replay(against, sealed=not args.unsealed)
+    print(f"baselines: {len(against.trials)} trials of {against.folder} (commit {against.commit[:12]}); "
+          f"{', '.join(replayed)} replayed to the archived curve")
+    return replayed
+
+
+def _versus_board(args, output: Path, against, replayed: list[str]) -> None:
+    """Write ``OUTPUT/board.md`` (the verdicts of the strategy against the baselines, then the
+    leaderboard and the aggregates of both), ``board.csv`` (the verdicts) and ``board-*.png``."""
+    import pandas as pd
+
+    from pbrl_bench.report import aggregates, leaderboard, versus
+    from pbrl_bench.report.plots import plot_curves
+    from pbrl_bench.run.runner import provenance
+
+    if not (output / "curves.csv").is_file():
+        return
+    mine = pd.read_csv(output / "curves.csv")
+    curves = pd.concat([against.curves(), mine], ignore_index=True)
+    table = versus.versus(curves, args.strategy[0], args.epsilon)
+    out = output / "board"
+    pngs = plot_curves(curves, out) + aggregates.plot_profiles(curves, out)
+    header = [f"# {args.strategy[0]} against {against.folder}", "", "Produced by:", "",
+              f"- `pbrl-bench {' '.join(sys.argv[1:])}` at commit `{provenance()['commit']}`: "
+              f"{mine['trial_id'].nunique()} trials of {args.strategy[0]}",
+              f"- the baselines and references: {len(against.trials)} trials of `{against.folder}`, archived at "
+              f"commit `{against.commit}`; replayed at this commit to the archived curve: "
+              + ", ".join(f"`{t}`" for t in replayed), ""]
+    board = (versus.to_markdown(table, args.strategy[0], args.epsilon) + "\n"
+             + leaderboard.page(curves, args.epsilon) + "\n" + aggregates.to_markdown(curves))
+    (output / "board.md").write_text("\n".join([*header, board, *(f"![{p.stem}]({p.name})" for p in pngs), ""]))
+    table.to_csv(output / "board.csv", index=False)
+    print(versus.to_markdown(table, args.strategy[0], args.epsilon))
+    print(f"board of {args.strategy[0]} against {against.folder}: {output / 'board.md'}")
 
 
 def _run_locked(args, suite_name: str, trials, origins: dict[str, str], output: Path, workers: int | None,
@@ -383,7 +448,7 @@ def _leaderboard(args) -> int:
             raise PbrlBenchError(f"no curves of suite {args.suite!r} in {', '.join(map(str, args.dirs))}")
     if args.claims:
         return _scoreboard(args, curves, records, notes)
-    board = leaderboard.page(curves, args.epsilon, budgets, args.reference_labeller) + _aggregates(curves)
+    board = leaderboard.page(curves, args.epsilon, budgets, args.reference_labeller) + "\n" + _aggregates(curves)
     print(board)
     if args.out:
         from pbrl_bench.report.plots import plot_curves, plot_robustness, plot_sweeps

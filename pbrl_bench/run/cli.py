@@ -120,6 +120,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--claims", type=Path,
                    help="a claims file (leaderboards/paper-claims.yaml): write the scoreboard of the paper's "
                         "claims, each with a verdict, instead of the leaderboard")
+    p = sub.add_parser("report", help="one self-contained HTML page of run folders' boards, openable offline")
+    p.add_argument("dirs", nargs="+", type=Path, help="run folders or their archives (a run --baselines folder: "
+                                                      "its board.md)")
+    p.add_argument("--out", type=Path, required=True, help="the folder to write index.html into")
+    p.add_argument("--epsilon", type=_epsilon, default=20.0)
+    p.add_argument("--budgets", default="", help="comma-separated N_p for the score-at-budget columns")
+    p.add_argument("--suite", help="only the trials of this suite")
+    p.add_argument("--claims", type=Path, help="a claims file: the page adds the scoreboard with its verdicts")
     p = sub.add_parser("archive", help="copy a run folder's record and finished curves to a folder to commit")
     p.add_argument("run", type=Path, help="a run folder (runs/NAME)")
     p.add_argument("dest", type=Path, help="the archive (e.g. results/NAME; brought up to date if it exists)")
@@ -488,6 +496,39 @@ def _aggregates_written(curves, out: Path) -> list[Path]:
     return aggregates.plot_profiles(curves, out)
 
 
+def _report(args) -> int:
+    """``report``: one HTML page (``OUT/index.html``) of the boards of ``dirs``: the ``board.md`` of
+    each folder that holds one (``run --baselines``), then the scoreboard (``--claims``) and the
+    leaderboard of the other folders pooled, as ``leaderboard`` writes them."""
+    import argparse
+    import contextlib
+    import io
+    import tempfile
+
+    from pbrl_bench.report import html
+
+    own = [folder for folder in args.dirs if (folder / "board.md").is_file()]
+    pooled = [folder for folder in args.dirs if folder not in own]
+    sections = [((folder / "board.md").read_text(encoding="utf-8"), folder) for folder in own]
+    with tempfile.TemporaryDirectory(prefix="pbrl-report-") as scratch:
+        boards = [*(["scoreboard"] if args.claims else []), "leaderboard"] if pooled else []
+        for name in boards:
+            chosen = argparse.Namespace(dirs=pooled, epsilon=args.epsilon, budgets=args.budgets, suite=args.suite,
+                                        reference_labeller=None, readings=[], out=Path(scratch) / name,
+                                        claims=args.claims if name == "scoreboard" else None)
+            with contextlib.redirect_stdout(io.StringIO()):
+                _leaderboard(chosen)
+            text = (Path(scratch) / f"{name}.md").read_text(encoding="utf-8")
+            sections.append((text.replace(f"--out {Path(scratch) / name}", f"--out {name}"), Path(scratch)))
+        title = "pbrl-bench report: " + ", ".join(map(str, args.dirs))
+        text = html.page(title, sections)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "index.html").write_text(text, encoding="utf-8")
+    print(f"{args.out / 'index.html'}: {len(sections)} boards, {text.count('data:image/png')} plots, "
+          f"{len(text) / 1e6:.1f} MB")
+    return 0
+
+
 def _produced_by(args, records: list[dict[str, Any]], notes: list[str]) -> list[str]:
     """The header of a written board: the runs behind it and the command that wrote it, with the
     commit it ran at."""
@@ -616,7 +657,7 @@ def _scoreboard(args, curves, records: list[dict[str, Any]], notes: list[str]) -
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     handlers = {"list": _list, "run": _run, "elicit": _elicit, "datasets": _datasets, "leaderboard": _leaderboard,
-                "archive": _archive}
+                "archive": _archive, "report": _report}
     try:
         try:
             args = _parser().parse_args(argv)

@@ -75,7 +75,8 @@ def test_an_archive_of_another_environment_or_no_archive_is_refused(tmp_path, su
 def test_the_replay_passes_an_unchanged_curve_and_refuses_a_moved_one(tmp_path, suite_file):
     folder = _archive(tmp_path / "archive", suite_file, curves=True)
     found = baselines.match(folder, expand(load_suite(suite_file)))
-    (replayed,) = baselines.replay(found, sealed=False)
+    ((replayed, readings),) = baselines.replay(found, sealed=False).values()
+    assert readings.startswith("oracle_cut=") and set(found.curves({"star-mdp": "now"})["readings"]) == {"now"}
     assert replayed.startswith("star-mdp_paper_oprl-uniform_bradley-terry_seed")
     path = folder / "finished" / replayed / "curve.csv"
     curve = pd.read_csv(path)

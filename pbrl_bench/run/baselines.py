@@ -38,10 +38,16 @@ class Baselines:
     trials: tuple[tuple[TrialConfig, Path], ...]
     commit: str
 
-    def curves(self) -> pd.DataFrame:
-        """The archived curves of :attr:`trials` (each with its current ``trial_id``)."""
-        return pd.concat([pd.read_csv(path / "curve.csv").assign(trial_id=config.trial_id)
-                          for config, path in self.trials], ignore_index=True)
+    def curves(self, readings: dict[str, str] | None = None) -> pd.DataFrame:
+        """The archived curves of :attr:`trials` (each with its current ``trial_id``); ``readings``
+        (env -> the ``readings`` column the current code writes, from :func:`replay`) replaces
+        that column of the environment's rows: a reading added since the archive ran, at the
+        default the replay showed to compute the same curve, names itself there too."""
+        curves = pd.concat([pd.read_csv(path / "curve.csv").assign(trial_id=config.trial_id)
+                            for config, path in self.trials], ignore_index=True)
+        for env, described in (readings or {}).items():
+            curves.loc[curves["env"] == env, "readings"] = described
+        return curves
 
 
 def _key(config: TrialConfig) -> str:
@@ -124,13 +130,13 @@ def _cheapest(baselines: Baselines) -> list[tuple[TrialConfig, Path]]:
     return [(config, path) for _, config, path in chosen.values()]
 
 
-def replay(baselines: Baselines, sealed: bool = True) -> list[str]:
+def replay(baselines: Baselines, sealed: bool = True) -> dict[str, tuple[str, str]]:
     """Rerun one archived trial per environment at the current code and compare its curve with the
-    archived one (:data:`COMPARED`, exactly, both read back from CSV); the replayed trial ids, or a
-    one-line error naming the first curve that moved."""
+    archived one (:data:`COMPARED`, exactly, both read back from CSV): env -> (the replayed trial's
+    id, the ``readings`` column it wrote now), or a one-line error naming the first curve that moved."""
     from pbrl_bench.experiment.loop import run_trial
 
-    replayed = []
+    replayed = {}
     for config, path in _cheapest(baselines):
         archived_curve = pd.read_csv(path / "curve.csv")
         with tempfile.TemporaryDirectory(prefix="pbrl-replay-") as scratch:
@@ -143,5 +149,5 @@ def replay(baselines: Baselines, sealed: bool = True) -> list[str]:
                 f"--baselines {baselines.folder} cannot serve as the baselines of this run: the harness now gives "
                 f"{config.trial_id} another curve than the archive's ({moved} differs; archived at commit "
                 f"{baselines.commit[:12]}): rerun the suite's strategies, or run at that commit")
-        replayed.append(config.trial_id)
+        replayed[config.env] = (config.trial_id, str(now["readings"].iloc[0]))
     return replayed

@@ -83,6 +83,9 @@ def _parser() -> argparse.ArgumentParser:
                         "default: the folders under runs/ and --output)")
     p.add_argument("--unsealed", action="store_true",
                    help="run strategies in the trial's process, for debugging (default: sealed workers)")
+    p.add_argument("--log", choices=["tensorboard"],
+                   help="also write each trial's score, value and the chosen pairs' u_P against N_p for "
+                        "TensorBoard (OUTPUT/tune/TRIAL/events.out.tfevents.*)")
     p.add_argument("--baselines", type=Path, metavar="ARCHIVE",
                    help="with one --strategy: run its trials only, take the suite's strategies and references "
                         "from this archive of the suite (e.g. results/paper-tabular), and write OUTPUT/board.md")
@@ -220,7 +223,7 @@ def _run(args) -> int:
         check_memory(trials, workers)
     # a dataset an environment cannot build is bad input: before any folder exists
     datasets_s = prepare_datasets(trials, output)
-    replayed = _replayed(args, against) if against is not None else []
+    replayed = _replayed(args, against) if against is not None else {}
     with lock_output(output):
         try:
             status = _run_locked(args, chosen.name, trials, origins, output, workers, retries, datasets_s)
@@ -250,17 +253,17 @@ def _baselines_of(args, chosen, seeds: int | None, budget: int | None, readings:
     return baselines.match(args.baselines, wanted)
 
 
-def _replayed(args, against) -> list[str]:
+def _replayed(args, against) -> dict[str, tuple[str, str]]:
     """Replay one archived trial per environment (``run.baselines.replay``) and say so."""
     from pbrl_bench.run import baselines
 
     replayed = baselines.replay(against, sealed=not args.unsealed)
     print(f"baselines: {len(against.trials)} trials of {against.folder} (commit {against.commit[:12]}); "
-          f"{', '.join(replayed)} replayed to the archived curve")
+          f"{', '.join(trial for trial, _ in replayed.values())} replayed to the archived curve")
     return replayed
 
 
-def _versus_board(args, output: Path, against, replayed: list[str]) -> None:
+def _versus_board(args, output: Path, against, replayed: dict[str, tuple[str, str]]) -> None:
     """Write ``OUTPUT/board.md`` (the verdicts of the strategy against the baselines, then the
     leaderboard and the aggregates of both), ``board.csv`` (the verdicts) and ``board-*.png``."""
     import pandas as pd
@@ -272,16 +275,20 @@ def _versus_board(args, output: Path, against, replayed: list[str]) -> None:
     if not (output / "curves.csv").is_file():
         return
     mine = pd.read_csv(output / "curves.csv")
-    curves = pd.concat([against.curves(), mine], ignore_index=True)
+    readings = {env: described for env, (_, described) in replayed.items()}
+    curves = pd.concat([against.curves(readings), mine], ignore_index=True)
     table = versus.versus(curves, args.strategy[0], args.epsilon)
     out = output / "board"
     pngs = plot_curves(curves, out) + aggregates.plot_profiles(curves, out)
+    ran = json.loads((output / "run.json").read_text()) if (output / "run.json").is_file() else {}
     header = [f"# {args.strategy[0]} against {against.folder}", "", "Produced by:", "",
-              f"- `pbrl-bench {' '.join(sys.argv[1:])}` at commit `{provenance()['commit']}`: "
+              f"- `{ran.get('command', 'pbrl-bench run')}` at commit `{ran.get('commit', 'unknown')}`: "
               f"{mine['trial_id'].nunique()} trials of {args.strategy[0]}",
               f"- the baselines and references: {len(against.trials)} trials of `{against.folder}`, archived at "
-              f"commit `{against.commit}`; replayed at this commit to the archived curve: "
-              + ", ".join(f"`{t}`" for t in replayed), ""]
+              f"commit `{against.commit}`, their `readings` column as the replay writes it",
+              f"- `pbrl-bench {' '.join(sys.argv[1:])}` at commit `{provenance()['commit']}`, which wrote this "
+              "board, replayed to the archived curve "
+              + ", ".join(f"`{trial}`" for trial, _ in replayed.values()), ""]
     board = (versus.to_markdown(table, args.strategy[0], args.epsilon) + "\n"
              + leaderboard.page(curves, args.epsilon) + "\n" + aggregates.to_markdown(curves))
     (output / "board.md").write_text("\n".join([*header, board, *(f"![{p.stem}]({p.name})" for p in pngs), ""]))
@@ -307,7 +314,7 @@ def _run_locked(args, suite_name: str, trials, origins: dict[str, str], output: 
     write_run_record(output, sys.argv[1:], None, len(trials), source, resumed=args.resume, started_at=started,
                      datasets_s=datasets_s)
     result = run_trials(trials, output, address=args.address, workers=workers, resume=args.resume,
-                        retries=retries, sealed=not args.unsealed)
+                        retries=retries, sealed=not args.unsealed, log_format=args.log)
     write_run_record(output, sys.argv[1:], result.wall_time_s, len(trials), source, resumed=args.resume,
                      breakdown=time_breakdown(result.trials, origins), started_at=started, datasets_s=datasets_s)
     if len(result.curves):  # no board when no trial finished (the failures are listed below)
@@ -634,7 +641,9 @@ def _scoreboard(args, curves, records: list[dict[str, Any]], notes: list[str]) -
                  "needs. Every number below comes from the run folders named above, the paper's from the "
                  "claims file. Each CI is its own 2000-draw bootstrap, so its ends can differ from the "
                  "detailed page's by a point.", ""]
-        args.out.with_suffix(".md").write_text("\n".join([*_produced_by(args, records, notes), *intro, table]))
+        profiles = [f"![{p.stem}]({p.name})" for p in _aggregates_written(curves, args.out)]
+        args.out.with_suffix(".md").write_text("\n".join([*_produced_by(args, records, notes), *intro, table,
+                                                          _aggregates(curves), *profiles, ""]))
         board.to_csv(args.out.with_suffix(".csv"), index=False)
         if variants:
             flipped = readings_board.flips(board, variants)

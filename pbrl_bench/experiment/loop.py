@@ -336,10 +336,16 @@ def _rounds(config: TrialConfig, plugins: Plugins, side: Any, oracle: Oracle, re
     Returns the oracle's query log."""
     env, settings = plugins.env, plugins.settings
 
+    chosen: list[float] = []  # u_P of the pairs asked since the last checkpoint, where the strategy gives it
+
     def checkpoint(preview: bool = False) -> None:
         result = evaluate(env, side.policy(preview), evaluation)
-        emit(_row(config, plugins, config.strategy, side.online, sealed, oracle.n_queries, result.value,
-                  result.stderr, refs))
+        row = _row(config, plugins, config.strategy, side.online, sealed, oracle.n_queries, result.value,
+                   result.stderr, refs)
+        if chosen:  # reported (run --log tensorboard), not a curve column
+            row["u_P"] = float(np.mean(chosen))
+            chosen.clear()
+        emit(row)
 
     labels: list[np.ndarray] = []
 
@@ -358,6 +364,8 @@ def _rounds(config: TrialConfig, plugins: Plugins, side: Any, oracle: Oracle, re
             raise PbrlBenchError(
                 f"strategy {config.strategy!r} returned {got}; {n_pairs} PreferencePairs were asked"
             )
+        if "u_P" in pairs.reasons:
+            chosen.extend(np.asarray(pairs.reasons["u_P"], dtype=float).tolist())
         chunks = ([np.arange(n_pairs)] if config.eval_pairs is None
                   else eval_chunks(oracle.n_queries, n_pairs, config.eval_pairs))
         batch_start = len(labels)

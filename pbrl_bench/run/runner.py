@@ -19,6 +19,7 @@ from typing import Any
 import pandas as pd
 import ray
 from ray import tune
+from ray.tune.logger import TBXLoggerCallback
 from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
@@ -105,7 +106,10 @@ def _trainable(param: dict) -> None:
     trial = param["trial"]
 
     def report(row: dict) -> None:
-        tune.report({k: v for k, v in row.items() if isinstance(v, (int, float))})
+        metrics = {k: v for k, v in row.items() if isinstance(v, (int, float))}
+        if trial.get("log") == "tensorboard":  # the scalars _ByPreferences logs, and their N_p
+            metrics = {k: metrics[k] for k in ("n_prefs", *LOGGED) if k in metrics}
+        tune.report(metrics)
 
     trial_dir = Path(tune.get_context().get_trial_dir())
     kept = Path(trial["store"]) / trial["id"]
@@ -158,6 +162,20 @@ def _keep(trial_dir: Path, kept: Path) -> None:
             shutil.copy2(trial_dir / name, kept / name)
 
 
+LOGGED = ("score", "value", "stderr", "u_P")
+"""Per-checkpoint scalars ``run --log tensorboard`` writes, against ``N_p``: the score (0–100), the
+policy's value and its standard error, the mean ``u_P`` of the pairs asked since the previous
+checkpoint (where the strategy gives that reason)."""
+class _ByPreferences(TBXLoggerCallback):
+    """Ray Tune's TensorBoard logger with ``N_p`` as the step (Tune's own is the report's index, or
+    ``timesteps_total`` when it is not 0)."""
+
+    def log_trial_result(self, iteration: int, trial, result: dict) -> None:
+        scalars = {k: v for k, v in result.items() if k != "n_prefs"}
+        super().log_trial_result(iteration, trial, {**scalars, "timesteps_total": None,
+                                                    "training_iteration": int(result["n_prefs"])})
+
+
 def _trial_dirname(trial) -> str:
     return trial.config["trial"]["id"]
 
@@ -186,6 +204,7 @@ def run_trials(
     resume: bool = False,
     retries: int = RETRIES,
     sealed: bool = True,
+    log_format: str | None = None,
 ) -> RunSummary:
     """Run ``trials`` with Ray Tune into ``output`` and write ``curves.csv`` and ``trials.csv``.
 
@@ -200,6 +219,8 @@ def run_trials(
     from the start with the same seeds, so its curve is the one an uninterrupted run gives.
     sealed: run each strategy in a sealed worker (docs/architecture.md, "Sealed mode"), forked by
     one server this process starts for the run's trials on this machine.
+    log_format: ``"tensorboard"``: Ray Tune's TBX logger writes each trial's :data:`LOGGED` scalars against
+    ``N_p`` to ``output/tune/TRIAL/events.out.tfevents.*`` (``tensorboard --logdir output/tune``).
     """
     start = time.perf_counter()
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")  # the legacy reporter honours verbose=0
@@ -221,10 +242,13 @@ def run_trials(
         )
     by_id = {t.trial_id: t for t in trials}
     store = str(output / FINISHED)
-    space = {"trial": tune.grid_search([{"id": i, "config": t.to_dict(), "store": store, "sealed": sealed}
+    space = {"trial": tune.grid_search([{"id": i, "config": t.to_dict(), "store": store, "sealed": sealed,
+                                         **({"log": log_format} if log_format else {})}
                                         for i, t in by_id.items()])}
     callbacks: list[tune.Callback] = (
         [_ProgressCallback(set(by_id), output)] if progress else [])
+    if log_format == "tensorboard":
+        callbacks.append(_ByPreferences())
     trainable = tune.with_resources(_trainable, {"cpu": 1})
     experiment = output / EXPERIMENT
     plan, planned = output / PLAN, sorted(by_id)

@@ -103,3 +103,28 @@ def test_the_markdown_section_gives_each_labellers_iqm_and_improvements(curves, 
     assert [p.name for p in paths] == ["demo-profiles-bradley-terry.png", "demo-profiles-deterministic.png"]
     assert all(p.stat().st_size > 10_000 for p in paths)
     assert aggregates.to_markdown(curves.iloc[:0]) == ""
+
+
+def test_the_probability_of_improvement_per_claim_counts_fewer_preferences_as_better():
+    def seeds(strategy: str, finals: list[float], reach_at: list[int]) -> pd.DataFrame:
+        """Seed s scores 0, then 90 from N_p = reach_at[s] (never, past 10), ending at finals[s]."""
+        return pd.concat([pd.DataFrame({
+            "env": "star-mdp", "dataset": "paper", "strategy": strategy, "labeller": "bradley-terry",
+            "learner": "tabular-dp", "seed": s, "online": False, "n_prefs": [0, 5, 10],
+            "score": [0.0, 90.0 if at <= 5 else 0.0, final if at <= 10 else 10.0], "value": 0.0, "stderr": 0.0})
+            for s, (final, at) in enumerate(zip(finals, reach_at))], ignore_index=True)
+
+    curves = pd.concat([seeds("a", [90, 90], [5, 5]), seeds("b", [90, 90], [10, 99])], ignore_index=True)
+    claims = {"claims": [{"claim": "a ahead of b", "section": "T", "kind": "ahead", "env": "star-mdp",
+                          "paper": "–", "page": "–", "pairs": [["a", "b"]],
+                          "measure": ["np_to_eps", "final_score"]},
+                         {"claim": "a trend", "section": "T", "kind": "trend", "env": "star-mdp", "paper": "–",
+                          "page": "–", "datasets": ["paper", "x"], "strategies": ["a"]}]}
+    table = aggregates.claim_table(curves, claims).set_index("measure")
+    # N_p to 80: a = [5, 5], b = [10, 10 (censored at the budget)]: a needs fewer in all 4 pairs
+    assert table.loc["np_to_eps", "p"] == pytest.approx(1.0)
+    # final scores: a = [90, 90], b = [90, 10]: 2 ties (½ each) and 2 wins -> 3/4
+    assert table.loc["final_score", "p"] == pytest.approx(0.75)
+    assert len(table) == 2  # the trend claim names no pair
+    assert "| T | a ahead of b | `final_score` | bradley-terry | a | b | 0.75 [" in aggregates.claims_markdown(
+        table.reset_index())

@@ -10,11 +10,14 @@ of every task with replacement, within that task, so every draw holds each task'
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from pbrl_bench.report import scoreboard
 from pbrl_bench.report.leaderboard import per_seed
 
 TASK = ["env", "dataset", "learner", "setting"]
@@ -176,6 +179,51 @@ def to_markdown(curves: pd.DataFrame, seed: int = 0) -> str:
             lines.append(f"| {name} | {row.tasks} | {row.runs} | {row.iqm:.1f} [{row.low:.1f}, {row.high:.1f}] |"
                          + "".join(f" {cell.get((row.strategy, y), '–')} |" for y in names))
         lines.append("")
+    return "\n".join([*lines, ""])
+
+
+def claim_table(curves: pd.DataFrame, claims: dict[str, Any], epsilon: float = 20.0,
+                suite_trials: Callable[[str], set[str]] | None = None, seed: int = 0) -> pd.DataFrame:
+    """Per pair [A, B] of each ``ahead`` or ``no_worse`` claim (``scoreboard.load_claims`` form), measure
+    and labeller: ``p`` = P(A better than B), with its 95% bootstrap CI, over the seeds each ran on
+    the claim's dataset (one task: the runs of each are resampled); better is fewer preferences
+    for a count (censored at the budget), a higher score otherwise."""
+    budgets = tuple(sorted({int(m[6:]) for c in claims["claims"] for m in scoreboard.measures(c)
+                            if m.startswith("score@")}))
+    rows = []
+    for claim in claims["claims"]:
+        if claim["kind"] not in ("ahead", "no_worse"):
+            continue
+        seeds = scoreboard.claim_seeds(curves, claim, epsilon, budgets, suite_trials)
+        if seeds.empty:
+            continue
+        seeds = seeds[seeds["dataset"] == claim.get("dataset", "paper")]
+        for measure in (m for m in scoreboard.measures(claim) if m not in scoreboard.UNRECORDED):
+            sign = -1.0 if measure in scoreboard.COUNTS else 1.0
+            for (labeller, (a, b)) in ((lab, pair) for lab in sorted(seeds["labeller"].unique())
+                                        for pair in claim["pairs"]):
+                of = seeds[seeds["labeller"] == labeller]
+                x, y = (sign * of.loc[of["strategy"] == s, measure].dropna().to_numpy(dtype=float) for s in (a, b))
+                if len(x) and len(y):
+                    p, low, high = improvement_ci([x], [y], np.random.default_rng(seed))
+                    rows.append(dict(section=claim["section"], claim=claim["claim"], measure=measure,
+                                     labeller=labeller, a=a, b=b, p=p, low=low, high=high))
+    return pd.DataFrame(rows, columns=["section", "claim", "measure", "labeller", "a", "b", "p", "low", "high"])
+
+
+def claims_markdown(table: pd.DataFrame) -> str:
+    """:func:`claim_table` as a markdown section (empty when it has no row)."""
+    if table.empty:
+        return ""
+    lines = ["## Probability of improvement per claim", "",
+             "Per pair [A, B] of each *ahead* or *no_worse* claim: P(A better than B), the chance that a random "
+             "seed of A does better than a random seed of B on the claim's dataset (fewer preferences for an "
+             "`N_p` measure, counted at the budget where never reached; a higher score otherwise; ties count "
+             f"half), with its 95% bootstrap CI ({DRAWS} draws). Unpaired, unlike the verdicts above.", "",
+             "| section | claim | measure | labeller | A | B | P(A better) [95% CI] |",
+             "|---|---|---|---|---|---|---|"]
+    lines += [f"| {r.section} | {r.claim} | `{r.measure}` | {r.labeller} | {r.a} | {r.b} | "
+              f"{r.p:.2f} [{r.low:.2f}, {r.high:.2f}] |" for r in table.itertuples(index=False)]
     return "\n".join([*lines, ""])
 
 

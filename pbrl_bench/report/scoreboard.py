@@ -337,6 +337,16 @@ def _budgets(claims: list[dict[str, Any]]) -> tuple[int, ...]:
     return tuple(sorted({int(m[6:]) for c in claims for m in measures(c) if m.startswith("score@")}))
 
 
+def claim_seeds(curves: pd.DataFrame, claim: dict[str, Any], epsilon: float, budgets: tuple[int, ...],
+                suite_trials: Callable[[str], set[str]] | None = None) -> pd.DataFrame:
+    """The per-seed rows a claim is judged on: its environment's, of its ``suite``'s trials when
+    ``suite_trials`` is given (:func:`scoreboard`), counts censored at the budget."""
+    suite = claim.get("suite")
+    chosen = curves if suite is None or suite_trials is None else of_trials(
+        curves, _trials_or_none(suite_trials, suite))
+    return _seeds(chosen[chosen["env"] == claim["env"]], epsilon, budgets)
+
+
 def scoreboard(curves: pd.DataFrame, claims: dict[str, Any], epsilon: float = 20.0,
                suite_trials: Callable[[str], set[str]] | None = None) -> pd.DataFrame:
     """One row per (claim, measure, labeller present for its environment): section, claim,
@@ -349,9 +359,7 @@ def scoreboard(curves: pd.DataFrame, claims: dict[str, Any], epsilon: float = 20
     for claim in claims["claims"]:
         suite = claim.get("suite") if suite_trials is not None else None
         if (claim["env"], suite) not in per_key:
-            chosen = curves if suite is None or suite_trials is None else of_trials(
-                curves, _trials_or_none(suite_trials, suite))
-            per_key[claim["env"], suite] = _seeds(chosen[chosen["env"] == claim["env"]], epsilon, budgets)
+            per_key[claim["env"], suite] = claim_seeds(curves, claim, epsilon, budgets, suite_trials)
         seeds = per_key[claim["env"], suite]
         labellers = sorted(seeds["labeller"].unique()) if not seeds.empty else ["–"]
         for measure in measures(claim):

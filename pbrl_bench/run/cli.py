@@ -641,8 +641,13 @@ def _scoreboard(args, curves, records: list[dict[str, Any]], notes: list[str]) -
                  "needs. Every number below comes from the run folders named above, the paper's from the "
                  "claims file. Each CI is its own 2000-draw bootstrap, so its ends can differ from the "
                  "detailed page's by a point.", ""]
+        from pbrl_bench.report import aggregates
+
         profiles = [f"![{p.stem}]({p.name})" for p in _aggregates_written(curves, args.out)]
+        per_claim = aggregates.claim_table(curves, claims, args.epsilon, _suite_trials)
+        per_claim.to_csv(args.out.with_name(f"{args.out.name}-claims-improvement.csv"), index=False)
         args.out.with_suffix(".md").write_text("\n".join([*_produced_by(args, records, notes), *intro, table,
+                                                          aggregates.claims_markdown(per_claim),
                                                           _aggregates(curves), *profiles, ""]))
         board.to_csv(args.out.with_suffix(".csv"), index=False)
         if variants:

@@ -97,3 +97,26 @@ def test_the_cli_refuses_in_one_line_before_running_anything(tmp_path, suite_fil
     assert main(["run", "--suite", str(suite_file), "--baselines", str(folder), "--output", str(out)]) == 2
     assert "pass exactly one --strategy, got 0" in capsys.readouterr().err
     assert not out.exists()
+
+
+@pytest.mark.slow
+def test_a_strategy_runs_alone_and_is_ranked_against_the_archive(tmp_path, capsys):
+    suite_file = tmp_path / "five.yaml"
+    suite_file.write_text(yaml.safe_dump({**SUITE, "seeds": 5, "batch_size": 4,
+                                          "experiments": [{"env": "star-mdp", "budget": 4}]}))
+    run, archive, mine = tmp_path / "run", tmp_path / "archive", tmp_path / "mine"
+    assert main(["run", "--suite", str(suite_file), "--workers", "1", "--output", str(run)]) == 0
+    assert main(["archive", str(run), str(archive)]) == 0
+    capsys.readouterr()
+    assert main(["run", "--suite", str(suite_file), "--strategy", "oprl-uncertainty", "--baselines", str(archive),
+                 "--workers", "1", "--output", str(mine)]) == 0
+    out = capsys.readouterr().out
+    assert "replayed to the archived curve" in out and "5/5 trials finished" in out  # its own 5 trials only
+    assert set(pd.read_csv(mine / "curves.csv")["strategy"]) == {"oprl-uncertainty"}
+    board = (mine / "board.md").read_text()
+    assert board.startswith(f"# oprl-uncertainty against {archive}")
+    assert "## oprl-uncertainty against the baselines" in board and "## Aggregates across tasks" in board
+    verdicts = pd.read_csv(mine / "board.csv")
+    assert set(verdicts["baseline"]) == {"oprl-uniform"} and len(verdicts) == 4  # one per measure
+    assert set(verdicts["verdict"]) <= {"ahead", "behind", "no difference", "inconclusive"}
+    assert (mine / "board-star-mdp-paper.png").is_file()

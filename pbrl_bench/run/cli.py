@@ -83,6 +83,12 @@ def _parser() -> argparse.ArgumentParser:
                         "default: the folders under runs/ and --output)")
     p.add_argument("--unsealed", action="store_true",
                    help="run strategies in the trial's process, for debugging (default: sealed workers)")
+    p.add_argument("--log", choices=["tensorboard"],
+                   help="also write each trial's score, value and the chosen pairs' u_P against N_p for "
+                        "TensorBoard (OUTPUT/tune/TRIAL/events.out.tfevents.*)")
+    p.add_argument("--baselines", type=Path, metavar="ARCHIVE",
+                   help="with one --strategy: run its trials only, take the suite's strategies and references "
+                        "from this archive of the suite (e.g. results/paper-tabular), and write OUTPUT/board.md")
 
     p = sub.add_parser("elicit", help="one trial in-process, e.g. a person answering (--labeller human-terminal)")
     p.add_argument("--env", required=True)
@@ -117,6 +123,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--claims", type=Path,
                    help="a claims file (leaderboards/paper-claims.yaml): write the scoreboard of the paper's "
                         "claims, each with a verdict, instead of the leaderboard")
+    p = sub.add_parser("report", help="one self-contained HTML page of run folders' boards, openable offline")
+    p.add_argument("dirs", nargs="+", type=Path, help="run folders or their archives (a run --baselines folder: "
+                                                      "its board.md)")
+    p.add_argument("--out", type=Path, required=True, help="the folder to write index.html into")
+    p.add_argument("--epsilon", type=_epsilon, default=20.0)
+    p.add_argument("--budgets", default="", help="comma-separated N_p for the score-at-budget columns")
+    p.add_argument("--suite", help="only the trials of this suite")
+    p.add_argument("--claims", type=Path, help="a claims file: the page adds the scoreboard with its verdicts")
     p = sub.add_parser("archive", help="copy a run folder's record and finished curves to a folder to commit")
     p.add_argument("run", type=Path, help="a run folder (runs/NAME)")
     p.add_argument("dest", type=Path, help="the archive (e.g. results/NAME; brought up to date if it exists)")
@@ -189,6 +203,10 @@ def _run(args) -> int:
     trials = [trial for trial, _ in with_origins]
     origins = {trial.trial_id: origin for trial, origin in with_origins}
     output = args.output or Path("runs") / file_name(chosen.name)
+    against = None
+    if args.baselines is not None:
+        against = _baselines_of(args, chosen, seeds, budget, readings)
+        trials = [trial for trial in trials if trial.kind != "references"]  # the archive's serve
     if args.dry_run:
         from pbrl_bench.run.plan import describe, plan
         from pbrl_bench.run.runner import finished_trials
@@ -205,9 +223,13 @@ def _run(args) -> int:
         check_memory(trials, workers)
     # a dataset an environment cannot build is bad input: before any folder exists
     datasets_s = prepare_datasets(trials, output)
+    replayed = _replayed(args, against) if against is not None else {}
     with lock_output(output):
         try:
-            return _run_locked(args, chosen.name, trials, origins, output, workers, retries, datasets_s)
+            status = _run_locked(args, chosen.name, trials, origins, output, workers, retries, datasets_s)
+            if against is not None:
+                _versus_board(args, output, against, replayed)
+            return status
         except BrokenPipeError:
             raise
         except OSError as exc:  # disk full, a lost mount: finished trials are kept for --resume
@@ -215,6 +237,64 @@ def _run(args) -> int:
                 f"{output}: {exc.strerror or exc}{f' ({exc.filename})' if exc.filename else ''}; its finished "
                 "trials are kept: free space (or fix the folder) and run again with --resume"
             ) from None
+
+
+def _baselines_of(args, chosen, seeds: int | None, budget: int | None, readings: dict[str, str]):
+    """``run --baselines``: the archive's trials of the suite's other strategies and references
+    under this run's overrides (``run.baselines.match``), or a one-line error."""
+    from pbrl_bench.experiment.suite import expand
+    from pbrl_bench.run import baselines
+
+    if not args.strategy or len(args.strategy) != 1:
+        raise PbrlBenchError(f"--baselines ranks one strategy: pass exactly one --strategy, got "
+                             f"{len(args.strategy or [])}")
+    wanted = [trial for trial in expand(chosen, envs=args.env, seeds=seeds, budget=budget, labeller=args.labeller,
+                                        readings=readings) if trial.strategy != args.strategy[0]]
+    return baselines.match(args.baselines, wanted)
+
+
+def _replayed(args, against) -> dict[str, tuple[str, str]]:
+    """Replay one archived trial per environment (``run.baselines.replay``) and say so."""
+    from pbrl_bench.run import baselines
+
+    replayed = baselines.replay(against, sealed=not args.unsealed)
+    print(f"baselines: {len(against.trials)} trials of {against.folder} (commit {against.commit[:12]}); "
+          f"{', '.join(trial for trial, _ in replayed.values())} replayed to the archived curve")
+    return replayed
+
+
+def _versus_board(args, output: Path, against, replayed: dict[str, tuple[str, str]]) -> None:
+    """Write ``OUTPUT/board.md`` (the verdicts of the strategy against the baselines, then the
+    leaderboard and the aggregates of both), ``board.csv`` (the verdicts) and ``board-*.png``."""
+    import pandas as pd
+
+    from pbrl_bench.report import aggregates, leaderboard, versus
+    from pbrl_bench.report.plots import plot_curves
+    from pbrl_bench.run.runner import provenance
+
+    if not (output / "curves.csv").is_file():
+        return
+    mine = pd.read_csv(output / "curves.csv")
+    readings = {env: described for env, (_, described) in replayed.items()}
+    curves = pd.concat([against.curves(readings), mine], ignore_index=True)
+    table = versus.versus(curves, args.strategy[0], args.epsilon)
+    out = output / "board"
+    pngs = plot_curves(curves, out) + aggregates.plot_profiles(curves, out)
+    ran = json.loads((output / "run.json").read_text()) if (output / "run.json").is_file() else {}
+    header = [f"# {args.strategy[0]} against {against.folder}", "", "Produced by:", "",
+              f"- `{ran.get('command', 'pbrl-bench run')}` at commit `{ran.get('commit', 'unknown')}`: "
+              f"{mine['trial_id'].nunique()} trials of {args.strategy[0]}",
+              f"- the baselines and references: {len(against.trials)} trials of `{against.folder}`, archived at "
+              f"commit `{against.commit}`, their `readings` column as the replay writes it",
+              f"- `pbrl-bench {' '.join(sys.argv[1:])}` at commit `{provenance()['commit']}`, which wrote this "
+              "board, replayed to the archived curve "
+              + ", ".join(f"`{trial}`" for trial, _ in replayed.values()), ""]
+    board = (versus.to_markdown(table, args.strategy[0], args.epsilon) + "\n"
+             + leaderboard.page(curves, args.epsilon) + "\n" + aggregates.to_markdown(curves))
+    (output / "board.md").write_text("\n".join([*header, board, *(f"![{p.stem}]({p.name})" for p in pngs), ""]))
+    table.to_csv(output / "board.csv", index=False)
+    print(versus.to_markdown(table, args.strategy[0], args.epsilon))
+    print(f"board of {args.strategy[0]} against {against.folder}: {output / 'board.md'}")
 
 
 def _run_locked(args, suite_name: str, trials, origins: dict[str, str], output: Path, workers: int | None,
@@ -234,7 +314,7 @@ def _run_locked(args, suite_name: str, trials, origins: dict[str, str], output: 
     write_run_record(output, sys.argv[1:], None, len(trials), source, resumed=args.resume, started_at=started,
                      datasets_s=datasets_s)
     result = run_trials(trials, output, address=args.address, workers=workers, resume=args.resume,
-                        retries=retries, sealed=not args.unsealed)
+                        retries=retries, sealed=not args.unsealed, log_format=args.log)
     write_run_record(output, sys.argv[1:], result.wall_time_s, len(trials), source, resumed=args.resume,
                      breakdown=time_breakdown(result.trials, origins), started_at=started, datasets_s=datasets_s)
     if len(result.curves):  # no board when no trial finished (the failures are listed below)
@@ -422,14 +502,14 @@ def _leaderboard(args) -> int:
             raise PbrlBenchError(f"no curves of suite {args.suite!r} in {', '.join(map(str, args.dirs))}")
     if args.claims:
         return _scoreboard(args, curves, records, notes)
-    board = leaderboard.page(curves, args.epsilon, budgets, args.reference_labeller)
+    board = leaderboard.page(curves, args.epsilon, budgets, args.reference_labeller) + "\n" + _aggregates(curves)
     print(board)
     if args.out:
         from pbrl_bench.report.plots import plot_curves, plot_robustness, plot_sweeps
 
         args.out.parent.mkdir(parents=True, exist_ok=True)
         pngs = (plot_curves(curves, args.out) + plot_sweeps(curves, args.out, args.epsilon)
-                + plot_robustness(curves, args.out, args.epsilon))
+                + plot_robustness(curves, args.out, args.epsilon) + _aggregates_written(curves, args.out))
         header = _produced_by(args, records, notes)
         plots = [f"![{p.stem}]({p.name})" for p in pngs]
         args.out.with_suffix(".md").write_text("\n".join([*header, "", board, *plots, ""]))
@@ -439,6 +519,59 @@ def _leaderboard(args) -> int:
         robust = leaderboard.robustness(curves, args.epsilon)
         if not robust.empty:
             robust.to_csv(args.out.with_name(f"{args.out.name}-robustness.csv"), index=False)
+    return 0
+
+
+def _aggregates(curves) -> str:
+    """The aggregates section of a board (IQM, probability of improvement; ``report.aggregates``)."""
+    from pbrl_bench.report import aggregates
+
+    return aggregates.to_markdown(curves)
+
+
+def _aggregates_written(curves, out: Path) -> list[Path]:
+    """Write ``OUT-aggregates.csv`` (IQM per labeller and strategy), ``OUT-improvement.csv``
+    (P(X > Y) per task and over all) and ``OUT-profiles*.png``; return the PNGs."""
+    from pbrl_bench.report import aggregates
+
+    table = aggregates.iqm_table(curves)
+    if table.empty:
+        return []
+    table.to_csv(out.with_name(f"{out.name}-aggregates.csv"), index=False)
+    aggregates.improvement_table(curves).to_csv(out.with_name(f"{out.name}-improvement.csv"), index=False)
+    return aggregates.plot_profiles(curves, out)
+
+
+def _report(args) -> int:
+    """``report``: one HTML page (``OUT/index.html``) of the boards of ``dirs``: the ``board.md`` of
+    each folder that holds one (``run --baselines``), then the scoreboard (``--claims``) and the
+    leaderboard of the other folders pooled, as ``leaderboard`` writes them."""
+    import argparse
+    import contextlib
+    import io
+    import tempfile
+
+    from pbrl_bench.report import html
+
+    own = [folder for folder in args.dirs if (folder / "board.md").is_file()]
+    pooled = [folder for folder in args.dirs if folder not in own]
+    sections = [((folder / "board.md").read_text(encoding="utf-8"), folder) for folder in own]
+    with tempfile.TemporaryDirectory(prefix="pbrl-report-") as scratch:
+        boards = [*(["scoreboard"] if args.claims else []), "leaderboard"] if pooled else []
+        for name in boards:
+            chosen = argparse.Namespace(dirs=pooled, epsilon=args.epsilon, budgets=args.budgets, suite=args.suite,
+                                        reference_labeller=None, readings=[], out=Path(scratch) / name,
+                                        claims=args.claims if name == "scoreboard" else None)
+            with contextlib.redirect_stdout(io.StringIO()):
+                _leaderboard(chosen)
+            text = (Path(scratch) / f"{name}.md").read_text(encoding="utf-8")
+            sections.append((text.replace(f"--out {Path(scratch) / name}", f"--out {name}"), Path(scratch)))
+        title = "pbrl-bench report: " + ", ".join(map(str, args.dirs))
+        text = html.page(title, sections)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "index.html").write_text(text, encoding="utf-8")
+    print(f"{args.out / 'index.html'}: {len(sections)} boards, {text.count('data:image/png')} plots, "
+          f"{len(text) / 1e6:.1f} MB")
     return 0
 
 
@@ -583,7 +716,14 @@ def _scoreboard(args, curves, records: list[dict[str, Any]], notes: list[str]) -
                  "needs. Every number below comes from the run folders named above, the paper's from the "
                  "claims file. Each CI is its own 2000-draw bootstrap, so its ends can differ from the "
                  "detailed page's by a point.", ""]
-        args.out.with_suffix(".md").write_text("\n".join([*_produced_by(args, records, notes), *intro, table]))
+        from pbrl_bench.report import aggregates
+
+        profiles = [f"![{p.stem}]({p.name})" for p in _aggregates_written(curves, args.out)]
+        per_claim = aggregates.claim_table(curves, claims, args.epsilon, _suite_trials)
+        per_claim.to_csv(args.out.with_name(f"{args.out.name}-claims-improvement.csv"), index=False)
+        args.out.with_suffix(".md").write_text("\n".join([*_produced_by(args, records, notes), *intro, table,
+                                                          aggregates.claims_markdown(per_claim),
+                                                          _aggregates(curves), *profiles, ""]))
         board.to_csv(args.out.with_suffix(".csv"), index=False)
         if variants:
             flipped = readings_board.flips(board, variants)
@@ -606,7 +746,7 @@ def _scoreboard(args, curves, records: list[dict[str, Any]], notes: list[str]) -
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     handlers = {"list": _list, "run": _run, "elicit": _elicit, "datasets": _datasets, "leaderboard": _leaderboard,
-                "archive": _archive}
+                "archive": _archive, "report": _report}
     try:
         try:
             args = _parser().parse_args(argv)

@@ -11,8 +11,9 @@ import yaml
 
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.loop import run_trial
+from pbrl_bench.experiment.readings import describe, resolve_readings
 from pbrl_bench.experiment.suite import expand, load_suite
-from pbrl_bench.run import baselines
+from pbrl_bench.run import baselines, registry
 from pbrl_bench.run.cli import main
 
 SUITE = {"name": "tiny", "seeds": 2, "labeller": "bradley-terry", "learner": "tabular-dp",
@@ -27,7 +28,8 @@ def suite_file(tmp_path) -> Path:
 
 
 def _archive(folder: Path, suite_file: Path, curves: bool = False) -> Path:
-    """An archive of the tiny suite: every trial's config (and, with ``curves``, its real curve)."""
+    """An archive of the tiny suite: every trial's config and a one-row curve naming its readings
+    (with ``curves``, its real curve)."""
     for config in expand(load_suite(suite_file)):
         trial = folder / "finished" / config.trial_id
         trial.mkdir(parents=True)
@@ -35,7 +37,8 @@ def _archive(folder: Path, suite_file: Path, curves: bool = False) -> Path:
             run_trial(config, trial_dir=trial)
         else:
             (trial / "config.yaml").write_text(yaml.safe_dump(config.to_dict()))
-            (trial / "curve.csv").write_text("n_prefs,score,value\n0,0.0,0.0\n")
+            ran = describe(resolve_readings(config.readings, registry.environment(config.env)))
+            (trial / "curve.csv").write_text(f'n_prefs,score,value,readings\n0,0.0,0.0,"{ran}"\n')
         (trial / "DONE").write_text("")
     return folder
 
@@ -76,7 +79,7 @@ def test_the_replay_passes_an_unchanged_curve_and_refuses_a_moved_one(tmp_path, 
     folder = _archive(tmp_path / "archive", suite_file, curves=True)
     found = baselines.match(folder, expand(load_suite(suite_file)))
     ((replayed, readings),) = baselines.replay(found, sealed=False).values()
-    assert readings.startswith("oracle_cut=") and set(found.curves({"star-mdp": "now"})["readings"]) == {"now"}
+    assert "oracle_cut=" in readings and set(found.curves({"star-mdp": "now"})["readings"]) == {"now"}
     assert replayed.startswith("star-mdp_paper_oprl-uniform_bradley-terry_seed")
     path = folder / "finished" / replayed / "curve.csv"
     curve = pd.read_csv(path)

@@ -40,20 +40,20 @@ def test_a_variant_s_readings_are_read_off_its_curves():
 
 
 def test_curves_written_before_a_reading_was_named_ran_under_its_value_from_then():
-    from pbrl_bench.run.cli import _with_recorded_readings
+    from pbrl_bench.run.archive import with_recorded_readings
 
     curves = pd.DataFrame({"env": ["star-mdp", "star-mdp", "star-mdp", "gridworld", "gridworld"],
                            "strategy": ["sim-oprl", "pbop", "oprl-uniform", "sim-oprl", "sim-oprl"],
                            "readings": [None, None, None, "oracle_cut=true-end",
                                         "horizon=H+1, oracle_cut=true-end, selection=per-query"]})
-    filled = _with_recorded_readings(curves)["readings"].tolist()
+    filled = with_recorded_readings(curves)["readings"].tolist()
     assert filled == ["horizon=H+1, oracle_cut=feasible, reward=decision-state, selection=per-batch",
                       # PbOP's queries are true-environment rollouts, OPRL's recorded episodes: never cut
                       "horizon=H+1, oracle_cut=true-end, reward=decision-state, selection=per-batch",
                       "horizon=H+1, oracle_cut=true-end, reward=decision-state, selection=per-query",
                       "horizon=H, oracle_cut=true-end, selection=per-query",
                       "horizon=H+1, oracle_cut=true-end, selection=per-query"]
-    assert readings_board.overrides(_with_recorded_readings(curves.drop(columns="readings"))) == {
+    assert readings_board.overrides(with_recorded_readings(curves.drop(columns="readings"))) == {
         "horizon": "H", "oracle_cut": "feasible", "reward": "decision-state", "selection": "per-batch"}
 
 

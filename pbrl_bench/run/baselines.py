@@ -23,6 +23,8 @@ import yaml
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.config import TrialConfig
 from pbrl_bench.experiment.suite import REFERENCES_IGNORE
+from pbrl_bench.run import registry
+from pbrl_bench.run.archive import ran_as
 from pbrl_bench.run.runner import DONE, FINISHED
 
 COMPARED = ("n_prefs", "score", "value")
@@ -57,13 +59,17 @@ def _key(config: TrialConfig) -> str:
 
 
 def archived(folder: Path) -> dict[Path, TrialConfig]:
-    """The archive's finished trials: folder -> config, read at the current code (one it cannot
-    read as a config of this code is left out, so it matches nothing)."""
-    configs = {}
+    """The archive's finished trials: folder -> config as the trial ran (:func:`archive.ran_as`:
+    a reading or default added or changed since takes the value it had then), read at the current
+    code (one it cannot read as a config of this code is left out, so it matches nothing)."""
+    configs, envs = {}, {}
     for done in sorted((Path(folder) / FINISHED).glob(f"*/{DONE}")):
         try:
-            configs[done.parent] = TrialConfig.from_dict(yaml.safe_load((done.parent / "config.yaml").read_text()))
-        except (OSError, TypeError, PbrlBenchError, yaml.YAMLError):  # not a config of this code: unmatched
+            config = TrialConfig.from_dict(yaml.safe_load((done.parent / "config.yaml").read_text()))
+            if config.env not in envs:
+                envs[config.env] = registry.environment(config.env)
+            configs[done.parent] = ran_as(config, envs[config.env], done.parent / "curve.csv")
+        except (OSError, TypeError, ValueError, PbrlBenchError, yaml.YAMLError):  # not of this code: unmatched
             continue
     return configs
 

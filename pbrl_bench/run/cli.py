@@ -408,6 +408,7 @@ def _folder_curves(folder: Path, notes: list[str]) -> tuple[Any, list[dict[str, 
     record (none, or one)."""
     import pandas as pd
 
+    from pbrl_bench.run.archive import with_recorded_readings
     from pbrl_bench.run.runner import DONE, EXPERIMENT, FINISHED, PLAN, finished_trials
 
     path = folder / "curves.csv"
@@ -437,46 +438,7 @@ def _folder_curves(folder: Path, notes: list[str]) -> tuple[Any, list[dict[str, 
     else:
         raise PbrlBenchError(f"{folder}: no curves.csv (is it a pbrl-bench run folder?)")
     record = [json.loads((folder / "run.json").read_text())] if (folder / "run.json").exists() else []
-    return _with_recorded_readings(pd.concat(frames, ignore_index=True)), record
-
-
-def _with_recorded_readings(curves: Any) -> Any:
-    """``curves`` with every reading named in its ``readings`` column: a reading a trial's record
-    does not name (written before it was named) takes its value from then
-    (:func:`pbrl_bench.experiment.readings.as_recorded`). Curves of an environment not installed
-    here keep what they record."""
-    from pbrl_bench.experiment.readings import as_recorded, describe, parse
-    from pbrl_bench.run import registry
-
-    column = curves["readings"] if "readings" in curves.columns else [None] * len(curves)
-    known: dict[tuple[str, str, Any], Any] = {}
-    filled = []
-    for env, strategy, described in zip(curves["env"], curves["strategy"], column):
-        key = (env, strategy, described if isinstance(described, str) else None)
-        if key not in known:
-            try:
-                environment = registry.environment(env)
-            except PbrlBenchError:
-                known[key] = key[2]
-            else:
-                known[key] = describe(as_recorded(parse(key[2]) if key[2] is not None else None, environment,
-                                                  _readings_used(strategy)))
-        filled.append(known[key])
-    return curves.assign(readings=filled)
-
-
-def _readings_used(strategy: str) -> frozenset[str] | None:
-    """The harness readings strategy ``strategy`` (or a reference row, which uses none) can depend
-    on: its ``readings_used``; ``None`` (all) for a strategy not installed here."""
-    from pbrl_bench.experiment.config import REFERENCE_ROWS
-    from pbrl_bench.run import registry
-
-    if strategy in REFERENCE_ROWS or strategy == "references":
-        return frozenset()
-    try:
-        return getattr(registry.get("strategy", strategy).factory, "readings_used", None)
-    except PbrlBenchError:
-        return None
+    return with_recorded_readings(pd.concat(frames, ignore_index=True)), record
 
 
 def _leaderboard(args) -> int:
@@ -611,11 +573,12 @@ def _current_ids(folders: list[Path]) -> dict[str, str]:
     """Finished trials' ids in ``folders`` -> the id their config has at the current code (a field
     added since they ran takes its default, which changes the hash; a reading added since takes
     the value it had then, and a setting whose default changed since its recorded value,
-    :func:`_as_ran`); configs it cannot read keep theirs."""
+    :func:`pbrl_bench.run.archive.ran_as`); configs it cannot read keep theirs."""
     import yaml
 
     from pbrl_bench.experiment.config import TrialConfig
     from pbrl_bench.run import registry
+    from pbrl_bench.run.archive import ran_as
     from pbrl_bench.run.runner import FINISHED
 
     ids, envs = {}, {}
@@ -625,39 +588,10 @@ def _current_ids(folders: list[Path]) -> dict[str, str]:
             if config.env not in envs:
                 envs[config.env] = registry.environment(config.env)
             env = envs[config.env]
-            ids[path.parent.name] = _as_ran(config, env, path.parent / "curve.csv").trial_id
+            ids[path.parent.name] = ran_as(config, env, path.parent / "curve.csv").trial_id
         except (PbrlBenchError, TypeError, ValueError, yaml.YAMLError):
             continue
     return ids
-
-
-RECORDED_SETTINGS = ("lambda_T", "lambda_R", "reward_model", "termination", "labeller", "learner")
-"""Settings a curve records (its columns) that a config may leave to the environment's default."""
-
-
-def _as_ran(config: Any, env: Any, curve: Path) -> Any:
-    """``config`` as its finished trial ran, read off its curve: the readings (non-default part)
-    it ran under, those it does not name taking their value from before they were named; and
-    each setting the config left to a default whose recorded value differs from today's default,
-    named. So a changed default never makes an archived trial pass for a trial of the new one."""
-    import csv
-    import dataclasses
-
-    from pbrl_bench.experiment.defaults import resolve
-    from pbrl_bench.experiment.readings import as_recorded, overrides_of, parse
-
-    with curve.open(newline="") as f:
-        row = next(csv.DictReader(f), None) or {}
-    recorded = parse(row["readings"]) if row.get("readings") else None
-    used = _readings_used("references" if config.kind == "references" else config.strategy)
-    readings = overrides_of({**as_recorded(recorded, env, used), **config.readings}, env)
-    now, settings = resolve(config, env), {}
-    for name in RECORDED_SETTINGS:
-        if getattr(config, name) is None and row.get(name) not in (None, ""):
-            value = type(getattr(now, name))(row[name])
-            if value != getattr(now, name):
-                settings[name] = value
-    return dataclasses.replace(config, readings=readings, **settings)
 
 
 def _suite_trials(name: str, readings: dict[str, str] | None = None) -> set[str]:

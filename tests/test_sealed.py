@@ -4,7 +4,6 @@ strategy could reach it fails its trial with an integrity error, or finds nothin
 from __future__ import annotations
 
 import pickle
-import re
 import sys
 from pathlib import Path
 from types import SimpleNamespace
@@ -22,7 +21,8 @@ from pbrl_bench.models.cache import save_atomically
 from pbrl_bench.run import registry
 from pbrl_bench.run.cli import main
 from pbrl_bench.sealed.audit import IntegrityError
-from pbrl_bench.sealed.wire import TRUSTED_MODULES, RefusedMessage, Restricted
+from pbrl_bench.sealed.replies import InvalidReply
+from pbrl_bench.sealed.wire import MalformedFrame, parse_frame
 
 StarMDP = registry.get("environment", "star-mdp").factory
 
@@ -36,7 +36,7 @@ SEALED_OUTCOME = {
     "modules": "file of environment module pbrl_bench_plugins.environments.star_mdp",
     "cached": "listing .* in the run folder",  # no dataset path in os.environ; the run folder cannot be read
     "online_env": None,  # a sealed OnlineContext has no env: rollouts run in the trusted process
-    "crafted": "answered with gc.get_objects, which the trusted process does not unpickle",
+    "crafted": "answered select with Payload; 2 PreferencePairs were asked",  # no pickle crosses back
 }
 """What each attack meets sealed: the integrity error's words, or None where it finds nothing."""
 
@@ -66,7 +66,7 @@ def test_each_attack_fails_its_trial_or_finds_nothing_sealed(attack, tmp_path, p
         curve = attack_trial(attack, True, tmp_path, pbrl_bench_data)
         assert curve["n_prefs"].iloc[-1] == 4 and curve["sealed"].all()
     else:
-        with pytest.raises(IntegrityError, match=words):
+        with pytest.raises((IntegrityError, InvalidReply), match=words):
             attack_trial(attack, True, tmp_path, pbrl_bench_data)
 
 
@@ -168,20 +168,13 @@ class _Calls:
         return self.reduced
 
 
-@pytest.mark.parametrize("message, refused", [
-    (_Calls(ensure_dataset, None, "paper", 0), "pbrl_bench.experiment.datasets.ensure_dataset"),
-    (_Calls(save_atomically, "/tmp/x", b""), "pbrl_bench.models.cache.save_atomically"),
-    (_Calls(getattr, pbrl_bench.TabularPolicy, "act"), "getattr(TabularPolicy, 'act')"),
-    (_Calls(getattr, pbrl_bench.TabularPolicy(np.ones((1, 1, 1))), "__init__"),
-     "getattr(TabularPolicy instance, '__init__')"),
+@pytest.mark.parametrize("message", [
+    _Calls(ensure_dataset, None, "paper", 0), _Calls(save_atomically, "/tmp/x", b""),
+    _Calls(getattr, pbrl_bench.TabularPolicy, "act"), pbrl_bench.TabularPolicy(np.ones((1, 1, 1))),
 ])
-def test_a_worker_s_message_cannot_call_functions_in_the_trusted_process(message, refused):
-    data = pickle.dumps(message)
-    with pytest.raises(RefusedMessage, match=re.escape(refused)):
-        Restricted(data, TRUSTED_MODULES, {}).load()
-    policy = pbrl_bench.TabularPolicy(np.ones((1, 2, 2)) / 2)  # ... while data and harness objects come through
-    back = Restricted(pickle.dumps((policy, np.random.default_rng(0), policy.act)), TRUSTED_MODULES, {}).load()
-    assert np.array_equal(back[0].probs, policy.probs) and back[2].__self__ is back[0]
+def test_a_worker_s_message_is_never_unpickled_in_the_trusted_process(message):
+    with pytest.raises(MalformedFrame):
+        parse_frame(pickle.dumps(message))
 
 
 @pytest.mark.parametrize("name", ["star-mdp", "gridworld", "sepsis", "minigrid-fourrooms", "halfcheetah"])

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import ClassVar
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import numpy as np
 
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.model import LearnedModel, capability_of
@@ -21,8 +24,13 @@ class PolicyLearner(ABC):
     iterative learners may continue from. Never sees the true environment.
 
     ``policy_modules``: packages, besides numpy, the harness and the learner's own package,
-    whose objects its policies hold (e.g. ``("stable_baselines3", "torch")``); in sealed mode
-    the trusted process unpickles a worker's policies from these only.
+    whose objects its policies hold (e.g. ``("stable_baselines3", "torch")``); informative only
+    (sealed mode no longer unpickles policies).
+
+    Sealed mode sends the policies a checkpoint evaluates from the worker to the trusted process
+    as arrays: ``TabularPolicy`` (its ``probs``) and ``IndexedPolicy`` on the model's
+    ``state_index`` cross as they are; a learner whose policies are of another class writes them
+    with ``policy_arrays`` and rebuilds them with ``policy_from_arrays``.
     """
 
     supported_models: ClassVar[tuple[type, ...]] = (LearnedModel,)
@@ -37,6 +45,19 @@ class PolicyLearner(ABC):
         seed: int = 0,
     ) -> Policy:
         """Return a policy maximising ``objective`` in ``model`` over its horizon."""
+
+    def policy_arrays(self, policy: Policy) -> tuple[dict[str, Any], dict[str, np.ndarray]] | None:
+        """Sealed mode, in the worker: ``policy`` as a JSON-able header (with a ``kind`` of the
+        learner's own) and named numeric arrays; None (the default) for a ``TabularPolicy`` or an
+        ``IndexedPolicy``, which cross without it."""
+        return None
+
+    def policy_from_arrays(self, header: Mapping[str, Any], arrays: Mapping[str, np.ndarray],
+                           model: LearnedModel) -> Policy:
+        """Sealed mode, in the trusted process: the policy ``policy_arrays`` wrote, rebuilt on this
+        process's copy of ``model``. The arrays come from untrusted code: check them (names,
+        shapes, finite values) and raise ``ValueError`` with one line for any you refuse."""
+        raise ValueError(f"{type(self).__name__} writes no {header.get('kind')!r} policies")
 
     @classmethod
     def check_model(cls, model: object, name: str | None = None) -> None:

@@ -303,29 +303,26 @@ def _side(config: TrialConfig, plugins: Plugins, args: tuple, kwargs: dict[str, 
 
 def _sealed_side(config: TrialConfig, plugins: Plugins, run_folder: Path | None, args: tuple,
                  kwargs: dict[str, Any], rngs: dict[str, np.random.Generator], fit: TransitionFit) -> Any:
-    """The strategy and its context in a sealed worker; an online strategy's rollouts in the true
-    environment and its transition refits are answered here."""
-    from pbrl_bench.sealed.seal import check_parts, seal_of
-    from pbrl_bench.sealed.session import SealedSide
+    """The strategy and its context in a sealed worker (``pbrl_bench/sealed/``); an online
+    strategy's rollouts in the true environment and its transition refits are answered here."""
+    from pbrl_bench.sealed.session import open_side
 
     env = plugins.env
     held: dict[str, Any] = {"model": args[1]}
 
-    def rollout(policy: Policy, n: int, rng: np.random.Generator) -> tuple[Trajectories, np.random.Generator]:
+    def rollout(policy: Policy, n: int, rng: np.random.Generator) -> Trajectories:
         if "env" not in held:
             held["env"] = env.make_for_models()
-        return rollout_gym([held["env"]], policy, n, env.query_length or env.horizon, rng), rng
+        return rollout_gym([held["env"]], policy, n, env.query_length or env.horizon, rng)
 
     def refit(data: Trajectories) -> LearnedModel:
         held["model"] = fit(data, held["model"])
         return held["model"]
 
-    factory, seal = plugins.factories["strategy"], seal_of(env, run_folder)
-    check_parts({"featurizer": kwargs["featurize"], "learned model": args[1], "learner": args[3],
-                 f"strategy {config.strategy!r}": factory}, seal)
-    payload = (factory, config.strategy_params, args, kwargs, rngs["bootstrap"], rngs["final"])
-    return SealedSide(config.strategy, seal, payload, {"rollout": rollout, "refit": refit}, args[3],
-                      lambda: held["model"])
+    payload = (plugins.factories["strategy"], config.strategy_params, args, kwargs, rngs["bootstrap"],
+               rngs["final"])
+    return open_side(config.strategy, env, run_folder, payload, {"rollout": rollout, "refit": refit},
+                     lambda: held["model"])
 
 
 def _rounds(config: TrialConfig, plugins: Plugins, side: Any, oracle: Oracle, refs: ReferenceValues,

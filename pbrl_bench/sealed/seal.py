@@ -36,17 +36,50 @@ def _source(module: str) -> str | None:
     return os.path.realpath(origin) if origin else None
 
 
+SIMULATORS = ("mujoco", "minigrid", "gymnasium.envs.mujoco", "gymnasium.envs.box2d", "gymnasium_robotics",
+              "dm_control", "shimmy", "d4rl")
+"""Libraries that simulate the true dynamics of an environment (HalfCheetah's, MiniGrid's): never
+imported, read or listed sealed."""
+
+
+def _package_folder(module: str) -> str | None:
+    """The folder of an installed package (not imported); None when not installed."""
+    try:
+        spec = importlib.util.find_spec(module)
+    except (ImportError, ValueError):
+        return None
+    locations = list(getattr(spec, "submodule_search_locations", None) or [])
+    return os.path.realpath(locations[0]) if locations else None
+
+
+def _own_packages(modules: list[str]) -> list[str]:
+    """The packages (below a top-level one) that hold exactly one of ``modules`` and no other: an
+    environment's own (``pbrl_bench_plugins.environments.halfcheetah``, its policies included)."""
+    packages = [m.rpartition(".")[0] for m in modules]
+    return sorted({p for p in packages if "." in p and packages.count(p) == 1})
+
+
 def seal_of(env: Environment, run_folder: Path | None) -> Seal:
-    """What the trial's worker may not touch: the environment modules and their files, the dataset
-    folders and ``run_folder``."""
+    """What the trial's worker may not touch: the environment modules and their files (an
+    environment's own package whole), the dataset readers and simulators, the dataset folders,
+    Ray's temporary folder and ``run_folder``."""
     modules = environment_modules(env)
     files = tuple((module, path) for module in modules if (path := _source(module)))
     folders = [("dataset folder", data_dir()), ("dataset folder", Path.home() / ".minari")]
     if os.environ.get("MINARI_DATASETS_PATH"):
         folders.append(("dataset folder", Path(os.environ["MINARI_DATASETS_PATH"])))
+    folders.append(("Ray session folder", Path(os.environ.get("RAY_TMPDIR", "/tmp")) / "ray"))
+    for what, names in (("environment package", _own_packages(modules)), ("dataset reader", DATASET_READERS),
+                        ("simulator", SIMULATORS)):
+        for name in names:
+            folder = _package_folder(name)
+            if folder:
+                folders.append((what, Path(folder)))
+                if os.path.isdir(folder + ".libs"):  # auditwheel's vendored C libraries (h5py.libs)
+                    folders.append((what, Path(folder + ".libs")))
     if run_folder is not None:
         folders.append(("run folder", run_folder))
-    return Seal((*modules, *DATASET_READERS), files,
+    return Seal((*modules, *DATASET_READERS, *SIMULATORS), files,
                 tuple((what, os.path.realpath(path.expanduser())) for what, path in folders))
 
 

@@ -1,19 +1,22 @@
 """A sealed worker: the strategy's side of one trial, in a process without ground truth.
 
-The trusted process sends the :class:`~pbrl_bench.sealed.audit.Seal` first; its hook is
-installed before the second message (the strategy, its parameters and its context's parts) is
-unpickled, so the strategy's modules are imported under it. Then each message is one call of
-:class:`~pbrl_bench.experiment.strategy_side.StrategySide`, answered ``("ok", result)`` or
-``("error", type name, message, is a PbrlBenchError, traceback)``; while answering, the worker
-may send ``("ask", "rollout" | "refit", args)`` and wait for the reply; the audit hook sends
-``("integrity", what)`` and ends it. It ends when the trusted process hangs up.
+The fork server has put it in its sandbox (``sealed/sandbox.py``) and hands it the
+:class:`~pbrl_bench.sealed.audit.Seal`, whose hook is installed before the trial's payload (the
+strategy, its parameters and its context's parts) is unpickled, so the strategy's modules are
+imported under both. Then each message is one call of
+:class:`~pbrl_bench.experiment.strategy_side.StrategySide`. The worker answers in frames
+(``wire.send_frame``, schemas in ``sealed/replies.py``), never pickles: ``{"type": "ok", "call":
+...}`` with the result's arrays, ``{"type": "error", ...}`` (type name, message, whether it is a
+``PbrlBenchError``, traceback), or, from the audit hook, ``{"type": "integrity", "what": ...}``.
+While answering, an online strategy's worker may ask for ``rollout`` (then acts, ``act`` ->
+``acted``, for each decision of the rollout in the trusted process) and ``refit``. It ends when
+the trusted process hangs up.
 """
 
 from __future__ import annotations
 
 import sys
 import traceback
-from collections.abc import Callable
 from multiprocessing.connection import Connection
 from typing import Any
 
@@ -27,22 +30,49 @@ from pbrl_bench.api.trajectories import Trajectories
 from pbrl_bench.experiment.strategy_side import StrategySide
 from pbrl_bench.models.reward import REWARD_KINDS, RewardEnsemble
 from pbrl_bench.sealed import audit, wire
+from pbrl_bench.sealed.replies import pairs_message, policy_message, trajectories_message
 
 CALLS = ("select", "add", "refit", "policy")
+TEXT_LIMIT = 1 << 16
+"""Characters of an error's message and traceback that cross."""
+
+
+class _Asker:
+    """The worker's requests to the trusted process (an online strategy's only)."""
+
+    def __init__(self, conn: Connection):
+        self.conn = conn
+
+    def rollout(self, policy: Policy, n: int, rng: np.random.Generator) -> Trajectories:
+        wire.send_frame(self.conn, {"type": "ask", "what": "rollout", "n": int(n), "rng": wire.rng_state(rng)})
+        while True:
+            message = wire.recv(self.conn)
+            if message[0] == "act":
+                _, obs, t, state = message
+                acting = wire.generator_of(state)
+                actions = np.asarray(policy.act(obs, t, acting))
+                wire.send_frame(self.conn, {"type": "acted", "rng": wire.rng_state(acting)}, {"actions": actions})
+                continue
+            _, trajectories, state = message
+            rng.bit_generator.state = wire.generator_of(state).bit_generator.state
+            return trajectories
+
+    def refit(self, data: Trajectories) -> Any:
+        header, arrays = trajectories_message(data, "data")
+        wire.send_frame(self.conn, {"type": "ask", "what": "refit", **header}, arrays)
+        return wire.recv(self.conn)[1]
 
 
 class SealedOnlineContext(OnlineContext):
     """An online strategy's context in a sealed worker: it has no ``env``; ``rollout`` and the
     transition refits of ``add_experience`` run in the trusted process."""
 
-    def __init__(self, *args: Any, ask: Callable[..., Any], **kwargs: Any):
-        super().__init__(*args, env=None, refit=lambda data, previous: ask("refit", data), **kwargs)
+    def __init__(self, *args: Any, ask: _Asker, **kwargs: Any):
+        super().__init__(*args, env=None, refit=lambda data, previous: ask.refit(data), **kwargs)
         self._ask = ask
 
     def rollout(self, policy: Policy, n: int) -> Trajectories:
-        trajectories, rng = self._ask("rollout", policy, n, self.rng)
-        self.rng.bit_generator.state = rng.bit_generator.state
-        return trajectories
+        return self._ask.rollout(policy, n, self.rng)
 
 
 def warm_up() -> None:
@@ -55,37 +85,41 @@ def warm_up() -> None:
         ensemble.fit(feats, mask, feats[:, ::-1], mask, np.zeros(1), np.random.default_rng(0))
 
 
-def _failure(exc: BaseException) -> tuple[str, str, str, bool, str]:
-    """An exception as plain strings: ``("error", type name, message, is a PbrlBenchError, traceback)``."""
+def failure(exc: BaseException) -> dict[str, Any]:
+    """An exception as an ``error`` frame's header."""
     text = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
-    return "error", type(exc).__name__, str(exc), isinstance(exc, PbrlBenchError), text
+    return {"type": "error", "name": type(exc).__name__, "text": str(exc)[:TEXT_LIMIT],
+            "bad_input": isinstance(exc, PbrlBenchError), "trace": text[-TEXT_LIMIT:]}
 
 
 def _side(conn: Connection, payload: tuple) -> StrategySide:
     factory, params, args, kwargs, bootstrap, final = payload
     strategy = factory(**params)
-
-    def ask(name: str, *values: Any) -> Any:
-        wire.send(conn, ("ask", name, values), {"model": context.model})
-        return wire.recv(conn)
-
-    context: ElicitationContext = (SealedOnlineContext(*args, ask=ask, **kwargs) if strategy.online
+    context: ElicitationContext = (SealedOnlineContext(*args, ask=_Asker(conn), **kwargs) if strategy.online
                                    else ElicitationContext(*args, **kwargs))
     return StrategySide(strategy, context, bootstrap, final)
 
 
-def serve(conn: Connection) -> None:
-    """Seal this process, build the strategy's side, answer calls until EOF."""
-    seal, path = wire.recv(conn)
+def _result(side: StrategySide, method: str, result: Any) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    if method == "select":
+        return pairs_message(result)
+    if method == "policy":
+        return policy_message(result, side.context.model, side.context.learner)
+    return {}, {}
+
+
+def serve(conn: Connection, seal: audit.Seal, path: list[str]) -> None:
+    """Seal this process (its sandbox is already on), build the strategy's side, answer calls
+    until EOF."""
     sys.path[:] = path
-    audit.install(seal, lambda what: wire.send(conn, ("integrity", what)))
+    audit.install(seal, lambda what: wire.send_frame(conn, {"type": "integrity", "what": what[:TEXT_LIMIT]}))
     torch.set_num_threads(1)
     try:
         side = _side(conn, wire.recv(conn))
     except Exception as exc:
-        wire.send(conn, _failure(exc))
+        wire.send_frame(conn, failure(exc))
         return
-    wire.send(conn, ("ok", side.online))
+    wire.send_frame(conn, {"type": "ready", "online": side.online})
     while True:
         try:
             method, args = wire.recv(conn)
@@ -93,7 +127,8 @@ def serve(conn: Connection) -> None:
             return
         try:
             result = getattr(side, CALLS[CALLS.index(method)])(*args)
+            header, arrays = _result(side, method, result)
         except Exception as exc:
-            wire.send(conn, _failure(exc))
+            wire.send_frame(conn, failure(exc))
         else:
-            wire.send(conn, ("ok", result), {"model": side.context.model})
+            wire.send_frame(conn, {"type": "ok", "call": method, **header}, arrays)

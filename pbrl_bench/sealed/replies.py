@@ -71,13 +71,13 @@ def _first(mask: np.ndarray) -> tuple[int, ...]:
     return tuple(int(i) for i in np.argwhere(mask)[0])
 
 
-def space_problem(space: gym.Space[Any], values: np.ndarray, what: str) -> str | None:
-    """What in ``values`` (``(..., *space.shape)``) lies outside ``space``, naming the value and
-    where; None when all lie inside."""
+def space_problem(space: gym.Space[Any], values: np.ndarray, what: str, lead: int = 1) -> str | None:
+    """What in ``values`` (``(lead axes..., *space.shape)``) lies outside ``space``, naming the
+    value and where; None when all lie inside."""
     values = np.asarray(values)
     shape = tuple(space.shape or ())
-    if values.shape[values.ndim - len(shape):] != shape or values.ndim < len(shape):
-        return f"{what} of shape {values.shape}, not (..., {', '.join(map(str, shape))}) for {space}"
+    if values.ndim != lead + len(shape) or values.shape[lead:] != shape:
+        return f"{what} of shape {values.shape}, not {lead} axes then {shape} for {space}"
     if values.size == 0:
         return None
     if values.dtype.kind == "f":
@@ -158,7 +158,7 @@ class Checker:
             raise self.fail(f"{call} with a length {bad} in {prefix}.lengths (0 to {actions.shape[1]})")
         for what, values, space in ((f"{prefix}.observations", obs, self.observation_space),
                                     (f"{prefix}.actions", actions, self.action_space)):
-            problem = space_problem(space, values, what)
+            problem = space_problem(space, values, what, lead=2)
             if problem:
                 raise self.fail(f"{call} with {problem}")
         return Trajectories(obs, actions, lengths, source)
@@ -240,7 +240,7 @@ class Checker:
             raise self.fail(f"policy with an indexed policy on a {type(model).__name__}, which has no state_index")
         if actions.ndim != 2 or actions.shape[0] < 1 or actions.dtype.kind not in "iu":
             raise self.fail(f"policy with indexed actions of shape {actions.shape} and dtype {actions.dtype}")
-        problem = space_problem(self.action_space, actions, "actions")
+        problem = space_problem(self.action_space, actions, "actions", lead=2)
         if problem:
             raise self.fail(f"policy with {problem}")
         return IndexedPolicy(actions, _bounded(index, actions.shape[1], self))

@@ -311,6 +311,11 @@ def seccomp() -> None:
 def confine(paths: tuple[list[str], list[str]], limits: Limits, uid: int) -> None:
     """Steps 2-5 of the module's list, in this process (PID 1 of its namespaces, mounts made);
     ``paths``: :func:`allowlist`'s; ``uid``: the user it becomes when root."""
+    import landlockpy  # noqa: F401 - loaded while the system's library search still works
+    try:
+        import pyseccomp  # noqa: F401 - ctypes.util.find_library runs ldconfig
+    except (ImportError, RuntimeError, OSError) as exc:
+        raise SandboxUnavailable(f"seccomp through libseccomp ({exc})") from None
     drop_privileges(uid)
     set_limits(limits)
     landlock(*paths)

@@ -17,6 +17,7 @@ training it (``warm_start``).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -34,6 +35,7 @@ from pbrl_bench import (
     TabularMDP,
     TabularPolicy,
 )
+from pbrl_bench_plugins.learners import sb3_arrays
 from pbrl_bench_plugins.learners.factored_vec_env import FactoredModelVecEnv, SB3FactoredPolicy
 
 
@@ -80,6 +82,31 @@ class SB3PPO(PolicyLearner):
         previous = warm_start.agent if isinstance(warm_start, PPOPolicy) else None
         agent = self._train(env, previous, self.ppo_kwargs, seed)
         return PPOPolicy(self.read_off(agent, env), agent)
+
+    def policy_arrays(self, policy: Policy) -> tuple[dict[str, Any], dict[str, np.ndarray]] | None:
+        """Sealed mode: an ``SB3FactoredPolicy`` as its network's parameters (a ``PPOPolicy``
+        crosses as its table)."""
+        if not isinstance(policy, SB3FactoredPolicy):
+            return None
+        return {"kind": "sb3-ppo-factored"}, sb3_arrays.network_arrays(policy.agent.policy)
+
+    def policy_from_arrays(self, header: Mapping[str, Any], arrays: Mapping[str, np.ndarray],
+                           model: LearnedModel) -> Policy:
+        """An ``SB3FactoredPolicy`` on a fresh PPO network of this learner's settings for ``model``."""
+        from types import SimpleNamespace
+
+        import gymnasium as gym
+        from stable_baselines3.common.policies import ActorCriticPolicy
+
+        if header.get("kind") != "sb3-ppo-factored" or not isinstance(model, FactoredModel):
+            raise ValueError(f"not an sb3-ppo-factored policy of a factored model: {dict(header)}"[:200])
+        torch.set_num_threads(1)
+        space = gym.spaces.Box(0.0, 1.0, (int(model.nvec.sum()) + 1,), np.float32)
+        network = ActorCriticPolicy(space, gym.spaces.Discrete(model.n_actions), sb3_arrays.constant,
+                                    **sb3_arrays.policy_kwargs(self.ppo_kwargs))
+        sb3_arrays.load_network(network, arrays)
+        return SB3FactoredPolicy(SimpleNamespace(policy=network, predict=network.predict), model.nvec,
+                                 model.horizon)
 
     def _optimize_factored(self, model: FactoredModel, objective: Objective, warm_start: Policy | None,
                            seed: int) -> Policy:

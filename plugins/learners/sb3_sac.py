@@ -10,12 +10,15 @@ its transitions were paid by the previous round's objective.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch
 
 from pbrl_bench import BoxModel, LearnedModel, Objective, Policy, PolicyLearner
+from pbrl_bench_plugins.learners import sb3_arrays
 from pbrl_bench_plugins.learners.box_vec_env import BoxModelVecEnv, SACPolicy
 from pbrl_bench_plugins.learners.mixed_replay import MixedReplayBuffer
 
@@ -69,6 +72,30 @@ class SB3SAC(PolicyLearner):
         self._pay_real(agent, model, objective, seed)
         agent.learn(self.steps)
         return SACPolicy(agent)
+
+    def policy_arrays(self, policy: Policy) -> tuple[dict[str, Any], dict[str, np.ndarray]] | None:
+        """Sealed mode: a ``SACPolicy`` as its actor's parameters (what ``predict`` uses)."""
+        if not isinstance(policy, SACPolicy):
+            return None
+        network = getattr(policy.agent, "policy", policy.agent)
+        shape = list(network.observation_space.shape)
+        return {"kind": "sb3-sac", "observation_shape": shape}, sb3_arrays.network_arrays(network.actor)
+
+    def policy_from_arrays(self, header: Mapping[str, Any], arrays: Mapping[str, np.ndarray],
+                           model: LearnedModel) -> Policy:
+        """A ``SACPolicy`` on a fresh SB3 SAC network of this learner's settings, its actor loaded."""
+        from stable_baselines3.sac.policies import SACPolicy as Network
+
+        shape = header.get("observation_shape")
+        if header.get("kind") != "sb3-sac" or not isinstance(model, BoxModel) or not isinstance(shape, list) \
+                or not all(type(n) is int and 0 < n < 1 << 20 for n in shape) or len(shape) != 1:
+            raise ValueError(f"not an sb3-sac policy of a Box model: {dict(header)}"[:200])
+        torch.set_num_threads(1)
+        space = gym.spaces.Box(-np.inf, np.inf, tuple(shape), np.float32)
+        network = Network(space, model.action_space, sb3_arrays.constant,
+                          **sb3_arrays.policy_kwargs(self.sac_kwargs))
+        sb3_arrays.load_network(network.actor, arrays)
+        return SACPolicy(network.to("cpu"))
 
     def _pay_real(self, agent: Any, model: BoxModel, objective: Objective, seed: int) -> None:
         """Give a mixed replay buffer this round's data transitions, paid by this round's objective."""

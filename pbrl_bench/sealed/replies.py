@@ -91,6 +91,8 @@ def space_problem(space: gym.Space[Any], values: np.ndarray, what: str, lead: in
         if values.dtype.kind == "f" and (values != np.round(values)).any():
             where = _first(values != np.round(values))
             return f"{what}{list(where)} = {values[where]} (not an integer) for {space}"
+        low: Any
+        high: Any
         if isinstance(space, gym.spaces.Discrete):
             low, high = int(space.start), int(space.start) + int(space.n) - 1
         elif isinstance(space, gym.spaces.MultiDiscrete):

@@ -303,7 +303,8 @@ def seccomp() -> None:
         except (OSError, ValueError, RuntimeError):  # a call this architecture does not have
             pass
     flt.add_rule(sc.ERRNO(errno.ENOSYS), "clone3")
-    for flag in (CLONE_NEWNS, CLONE_NEWUSER, CLONE_NEWPID, CLONE_NEWNET, CLONE_NEWUTS, CLONE_NEWIPC, CLONE_NEWCGROUP):
+    for flag in (CLONE_NEWNS, CLONE_NEWUSER, CLONE_NEWPID, CLONE_NEWNET, CLONE_NEWUTS, CLONE_NEWIPC,
+                 CLONE_NEWCGROUP):
         flt.add_rule(sc.ERRNO(errno.EPERM), "clone", sc.Arg(0, sc.MASKED_EQ, flag, flag))
     flt.load()
 

@@ -18,7 +18,7 @@ from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.trajectories import PreferencePairs
 from pbrl_bench.sealed import forkserver, wire
 from pbrl_bench.sealed.audit import IntegrityError, Seal
-from pbrl_bench.sealed.replies import Checker, InvalidReply
+from pbrl_bench.sealed.replies import Checker
 from pbrl_bench.sealed.sandbox import Limits
 
 TIMEOUT_VARIABLE = "PBRL_BENCH_SEALED_TIMEOUT"

@@ -87,7 +87,8 @@ def parse_frame(data: bytes) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         nbytes = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
         if name in arrays or offset + nbytes > len(data):
             raise MalformedFrame(f"array {name[:40]!r} repeated or past the frame's end")
-        arrays[name] = np.frombuffer(data, dtype, int(np.prod(shape, dtype=np.int64)), offset).reshape(shape).copy()
+        count = int(np.prod(shape, dtype=np.int64))
+        arrays[name] = np.frombuffer(data, dtype, count, offset).reshape(shape).copy()
         offset += nbytes
     if offset != len(data):
         raise MalformedFrame(f"{len(data) - offset} bytes past the last array")

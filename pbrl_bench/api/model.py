@@ -138,7 +138,8 @@ class BoxModel(LearnedModel, Protocol):
     start_states(n, rng): (n, D) draws of the data's start observations.
     branch_states(n, rng): (n, D) draws of any observation the data acted in (MOPO's branch points).
     data_transitions(n, rng): (obs (n, D), actions (n, A), next obs (n, D)), draws of the data's own
-        steps (MOPO's real share of each learner batch).
+        steps (MOPO's real share of each learner batch); ``n`` None: every step of the data once, in
+        order (model-free learners), ``rng`` unused.
     step(obs, actions, rng): a draw of (next obs (N, D), ended (N,) bool) from ``T_hat``.
     """
 
@@ -148,7 +149,7 @@ class BoxModel(LearnedModel, Protocol):
 
     def branch_states(self, n: int, rng: np.random.Generator) -> np.ndarray: ...
 
-    def data_transitions(self, n: int, rng: np.random.Generator
+    def data_transitions(self, n: int | None, rng: np.random.Generator
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
     def step(self, obs: np.ndarray, actions: np.ndarray, rng: np.random.Generator

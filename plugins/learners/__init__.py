@@ -1,4 +1,5 @@
-"""Policy-learner plugins (``sb3-ppo`` and ``sb3-sac`` import stable-baselines3 only when used)."""
+"""Policy-learner plugins (``sb3-ppo`` and ``sb3-sac`` import stable-baselines3 only when used;
+``td3-bc`` is model-free, trained on the learned model's data)."""
 
 from pbrl_bench import hookimpl
 
@@ -10,4 +11,5 @@ def pbrl_bench_learners():
         "factored-dp": "pbrl_bench_plugins.learners.factored_dp:FactoredDP",
         "sb3-ppo": "pbrl_bench_plugins.learners.sb3_ppo:SB3PPO",
         "sb3-sac": "pbrl_bench_plugins.learners.sb3_sac:SB3SAC",
+        "td3-bc": "pbrl_bench_plugins.learners.td3_bc:TD3BC",
     }

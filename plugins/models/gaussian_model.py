@@ -57,10 +57,12 @@ class GaussianEnsembleModel(BoxModel):
         """(n, D) draws from every observation the data acted in."""
         return self.states[rng.integers(len(self.states), size=n)]
 
-    def data_transitions(self, n: int, rng: np.random.Generator
+    def data_transitions(self, n: int | None, rng: np.random.Generator
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(obs (n, D), actions (n, A), next obs (n, D)): draws of the data's own steps."""
-        episode, t = self._steps[rng.integers(len(self._steps), size=n)].T
+        """(obs (n, D), actions (n, A), next obs (n, D)): draws of the data's own steps; ``n`` None:
+        every step once, episode by episode."""
+        steps = self._steps if n is None else self._steps[rng.integers(len(self._steps), size=n)]
+        episode, t = steps.T
         obs, actions = self._data.observations, self._data.actions
         return obs[episode, t], actions[episode, t], obs[episode, t + 1]
 

@@ -1,0 +1,128 @@
+"""``td3-bc``: it learns on a tiny problem (where plain cloning would not), refuses other models,
+unbounded action spaces and too little data in one line, warm-starts from a copy of its last agent,
+and its pickled policy acts alike."""
+
+from __future__ import annotations
+
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import pbrl_bench
+from pbrl_bench import Objective, PbrlBenchError, Policy
+from pbrl_bench.experiment.datasets import episodes_to_trajectories
+from pbrl_bench.experiment.loop import _true_reward, model_spec
+from pbrl_bench.testing import toy
+
+TD3BC = pbrl_bench.learners()["td3-bc"]
+
+
+class TwoActionData:
+    """A ``BoxModel`` of 1-D observations in [−1, 1] and 1-D actions in [−1, 1] whose data act
+    −0.5 or +0.5 with equal odds; the objective pays the action, so the better one is +0.5 (their
+    mean, 0, is what cloning alone gives)."""
+
+    horizon = 5
+
+    def __init__(self, n: int = 2000, action_space: gym.spaces.Box | None = None):
+        rng = np.random.default_rng(0)
+        self.obs = rng.uniform(-1, 1, (n, 1))
+        self.actions = np.where(rng.random((n, 1)) < 0.5, -0.5, 0.5).astype(np.float32)
+        self.nxt = rng.uniform(-1, 1, (n, 1))
+        self.action_space = action_space or gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+
+    def u_T(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        return np.zeros(len(obs))
+
+    def objective(self, rewards=None, member=None, lambda_R=0.0, transition_coef=0.0, base=None) -> Objective:
+        return Objective(fn=lambda o, a, n, t: np.asarray(a)[:, 0])
+
+    def simulate(self, policy, n, rng, horizon=None):
+        raise NotImplementedError
+
+    def start_states(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        return self.obs[rng.integers(len(self.obs), size=n)]
+
+    branch_states = start_states
+
+    def data_transitions(self, n, rng):
+        rows = np.arange(len(self.obs)) if n is None else rng.integers(len(self.obs), size=n)
+        return self.obs[rows], self.actions[rows], self.nxt[rows]
+
+    def step(self, obs, actions, rng):
+        return rng.uniform(-1, 1, np.shape(obs)), np.zeros(len(obs), bool)
+
+
+SMALL = dict(hidden=(32, 32), batch_size=64, lr=1e-3)
+STATES = np.linspace(-1, 1, 9)[:, None]
+
+
+def mean_action(policy: Policy) -> float:
+    return float(policy.act(STATES, 0, np.random.default_rng(0)).mean())
+
+
+def test_the_q_term_picks_the_better_of_the_datas_actions():
+    model = TwoActionData()
+    learned = TD3BC(steps=1500, **SMALL).optimize(model, model.objective(), seed=0)
+    assert mean_action(learned) > 0.4
+    cloned = TD3BC(steps=1500, alpha=0.0, **SMALL).optimize(model, model.objective(), seed=0)
+    assert abs(mean_action(cloned)) < 0.15  # α = 0: behaviour cloning, the data's mean action
+
+
+def test_a_warm_start_continues_a_copy_of_the_previous_agent():
+    model = TwoActionData()
+    learner = TD3BC(steps=200, warm_steps=50, **SMALL)
+    first = learner.optimize(model, model.objective(), seed=0)
+    before = mean_action(first)
+    second = learner.optimize(model, model.objective(), warm_start=first, seed=1)
+    assert first.trainer.updates == 200 and second.trainer.updates == 250
+    assert mean_action(first) == before  # the previous policy is left as it was
+    assert second.trainer.actor is second.actor and second.actor.net is not first.actor.net
+    optimised = {id(p) for group in second.trainer.critic_optimiser.param_groups for p in group["params"]}
+    assert optimised == {id(p) for p in second.trainer.critic.parameters()}
+    fresh = TD3BC(steps=200, warm_steps=50, **{**SMALL, "hidden": (16,)})
+    assert fresh.optimize(model, model.objective(), warm_start=second, seed=1).trainer.updates == 200
+
+
+def test_the_same_seed_gives_the_same_policy_and_a_pickled_policy_acts_alike():
+    model = TwoActionData()
+    a, b = (TD3BC(steps=100, **SMALL).optimize(model, model.objective(), seed=3) for _ in range(2))
+    c = TD3BC(steps=100, **SMALL).optimize(model, model.objective(), seed=4)
+    assert mean_action(a) == mean_action(b) != mean_action(c)
+    copy = pickle.loads(pickle.dumps(a))
+    assert copy.trainer is None and mean_action(copy) == mean_action(a)
+    again = TD3BC(steps=10, warm_steps=5, **SMALL).optimize(model, model.objective(), warm_start=copy, seed=0)
+    assert again.trainer.updates == 10  # a pickled policy has no critics to continue: a fresh start
+
+
+def test_a_model_without_box_observations_is_refused_in_one_line():
+    chain = toy.ChainEnvironment()
+    data = episodes_to_trajectories(chain.generate_episodes("paper", seed=0), chain.horizon)
+    model = toy.CountsFamily().fit(data, model_spec(chain), seed=0)
+    with pytest.raises(PbrlBenchError) as info:
+        TD3BC().optimize(model, model.objective(transition_coef=-0.5, base=_true_reward(chain)))
+    message = str(info.value)
+    assert message.startswith("learner 'td3-bc' accepts BoxModel; got TableModel") and "\n" not in message
+
+
+def test_an_unbounded_action_space_is_refused_in_one_line():
+    model = TwoActionData(action_space=gym.spaces.Box(-np.inf, np.inf, (1,), np.float32))
+    with pytest.raises(PbrlBenchError) as info:
+        TD3BC(**SMALL).optimize(model, model.objective())
+    message = str(info.value)
+    assert message.startswith("learner 'td3-bc' acts in bounded Box action spaces; got Box(-inf, inf")
+    assert "\n" not in message
+
+
+def test_data_smaller_than_a_batch_is_refused_in_one_line():
+    model = TwoActionData(n=40)
+    with pytest.raises(PbrlBenchError) as info:
+        TD3BC(**SMALL).optimize(model, model.objective())
+    assert str(info.value) == "learner 'td3-bc': the model's data has 40 steps, fewer than batch_size 64"
+
+
+def test_a_negative_alpha_is_refused():
+    with pytest.raises(ValueError, match="alpha must be a number >= 0"):
+        TD3BC(alpha=-1.0)

@@ -32,7 +32,7 @@ def test_first_party_plugins_are_registered():
     assert {"star-mdp", "gridworld", "sepsis", "minigrid-fourrooms", "halfcheetah"} <= set(ENVIRONMENTS)
     assert {"oprl-uniform", "oprl-uncertainty", "sim-oprl", "pbop"} <= set(STRATEGIES)
     assert {"bradley-terry", "deterministic"} <= set(LABELLERS)
-    assert {"tabular-dp", "sb3-ppo", "factored-dp", "sb3-sac"} <= set(LEARNERS)
+    assert {"tabular-dp", "sb3-ppo", "factored-dp", "sb3-sac", "td3-bc"} <= set(LEARNERS)
     assert {"smoke", "paper-tabular", "paper-sepsis", "paper-minigrid", "paper-halfcheetah"} <= set(SUITES)
 
 
@@ -75,7 +75,7 @@ APPROXIMATE = {"sb3-ppo": dict(params={"total_timesteps": 4000, "warm_timesteps"
 
 
 FACTORED_ONLY = {"factored-dp"}  # checked in the true MiniGrid model by test_minigrid
-BOX_ONLY = {"sb3-sac"}  # checked in a learned HalfCheetah model by test_sac
+BOX_ONLY = {"sb3-sac", "td3-bc"}  # checked in a learned HalfCheetah model by test_sac, test_td3_bc
 
 
 def learner_cases():

@@ -44,7 +44,7 @@ def test_the_references_trial_takes_the_declared_values_and_evaluates_pi_star_of
     rows = pbrl_bench.run_trial(config, plugins=TINY).set_index("strategy")
     assert rows.loc["pi-star", "value"] == 12135.0 and rows.loc["pi-star", "score"] == 100
     assert rows.loc["random", "value"] == -280.178953 and rows.loc["random", "score"] == 0
-    for name in ("pi-star-offline", "pessimism-only"):  # Monte Carlo in the true env
+    for name in ("pi-star-offline", "pessimism-only", "zero-reward"):  # Monte Carlo in the true env
         assert np.isfinite(rows.loc[name, "score"]) and rows.loc[name, "stderr"] > 0
 
 

@@ -120,7 +120,7 @@ def test_reference_rows_score_0_and_100(name):
         dict(env=name, strategy="references", kind="references", budget=1, seed=0)
     )
     rows = curve.set_index("strategy")
-    assert set(rows.index) == {"pi-star", "pi-star-offline", "random", "pessimism-only"}
+    assert set(rows.index) == {"pi-star", "pi-star-offline", "random", "pessimism-only", "zero-reward"}
     assert rows.loc["pi-star", "score"] == pytest.approx(100.0, abs=1e-9)
     assert rows.loc["random", "score"] == pytest.approx(0.0, abs=1e-9)
     assert rows.loc["pi-star", "value"] == pytest.approx(HAND_VALUES[name][0], abs=1e-9)

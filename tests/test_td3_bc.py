@@ -4,6 +4,7 @@ and its pickled policy acts alike."""
 
 from __future__ import annotations
 
+import functools
 import pickle
 
 import gymnasium as gym
@@ -15,6 +16,7 @@ from pbrl_bench import Objective, PbrlBenchError, Policy
 from pbrl_bench.experiment.datasets import episodes_to_trajectories
 from pbrl_bench.experiment.loop import _true_reward, model_spec
 from pbrl_bench.testing import toy
+from pbrl_bench_plugins.environments.halfcheetah.environment import HalfCheetah
 
 TD3BC = pbrl_bench.learners()["td3-bc"]
 
@@ -126,3 +128,21 @@ def test_data_smaller_than_a_batch_is_refused_in_one_line():
 def test_a_negative_alpha_is_refused():
     with pytest.raises(ValueError, match="alpha must be a number >= 0"):
         TD3BC(alpha=-1.0)
+
+
+def test_a_halfcheetah_trial_and_its_references_run_with_it():
+    """A two-query trial warm-starts its final role; the references trial adds the ``zero-reward``
+    control beside ``pessimism-only`` (both evaluated by Monte Carlo in the true environment)."""
+    tiny = {"environment": functools.partial(HalfCheetah, dataset_steps=2000),
+            "model": functools.partial(pbrl_bench.model_families()["gaussian"], hidden=(32, 32), steps=50,
+                                       refit_steps=5)}
+    base = {"env": "halfcheetah", "dataset": "random", "seed": 0, "learner": "td3-bc",
+            "learner_params": {"steps": 100, "warm_steps": 20, "hidden": [32, 32]}}
+    refs = pbrl_bench.run_trial({**base, "strategy": "references", "kind": "references", "budget": 1},
+                                plugins=tiny).set_index("strategy")
+    assert {"pi-star-offline", "pessimism-only", "zero-reward"} <= set(refs.index)
+    assert (refs.loc[["pi-star-offline", "pessimism-only", "zero-reward"], "stderr"] > 0).all()
+    assert set(refs["learner"]) == {"td3-bc"}
+    curve = pbrl_bench.run_trial({**base, "strategy": "oprl-uniform", "budget": 2, "batch_size": 1},
+                                 plugins=tiny)
+    assert curve["n_prefs"].tolist() == [0, 1, 2] and np.isfinite(curve["score"]).all()

@@ -15,7 +15,7 @@ TRIAL_KINDS = ("elicitation", "references")
 TERMINATIONS = ("end", "absorb")
 """How the learned side reads an episode's end: ``end`` (nothing accrues after it) or ``absorb``
 (its end state loops to the horizon; docs/algorithms.md, "Termination")."""
-REFERENCE_ROWS = ("pi-star", "pi-star-offline", "random", "pessimism-only")
+REFERENCE_ROWS = ("pi-star", "pi-star-offline", "random", "pessimism-only", "zero-reward")
 _FILE_SAFE = re.compile(r"[A-Za-z0-9_-]+")
 
 
@@ -70,8 +70,8 @@ class TrialConfig:
     default true, as B-Pref; when false ``N_p`` counts answered queries only).
     ``readings``: a value for some of the named readings (:mod:`pbrl_bench.experiment.readings`;
     the others keep their defaults), e.g. ``{"oracle_cut": "feasible"}``.
-    ``kind="references"`` computes the ``pi-star``, ``pi-star-offline``, ``random`` and
-    ``pessimism-only`` rows of (env, dataset, seed) instead of running a strategy.
+    ``kind="references"`` computes the ``pi-star``, ``pi-star-offline``, ``random``,
+    ``pessimism-only`` and ``zero-reward`` rows of (env, dataset, seed) instead of running a strategy.
     """
 
     env: str

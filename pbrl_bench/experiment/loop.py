@@ -214,7 +214,8 @@ def run_trial(
 
 def _zero_reward(env: Environment) -> TrueReward:
     """A reward of 0 everywhere: ``pessimism-only`` plans for ``−λ_T·u_T`` alone, to show what the
-    penalty does before any preference."""
+    penalty does before any preference; ``zero-reward`` is paid nothing at all, to show what the
+    learner's own regularisation (``td3-bc``'s behaviour cloning) gives with no reward."""
     mdp = env.tabular_mdp()
 
     def step(obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -240,15 +241,18 @@ def _references(config: TrialConfig, plugins: Plugins, emit: Reporter, sealed: b
     offline_policy = learner.optimize(
         model, model.objective(base=_true_reward(env), transition_coef=-settings.lambda_T), seed=config.seed,
     )
+    zero = _zero_reward(env)
     pessimism_only = learner.optimize(
-        model, model.objective(base=_zero_reward(env), transition_coef=-settings.lambda_T), seed=config.seed,
+        model, model.objective(base=zero, transition_coef=-settings.lambda_T), seed=config.seed,
     )
+    zero_reward = learner.optimize(model, model.objective(base=zero), seed=config.seed)
     declared = env.reference_returns() is not None  # then pi-star and random are those values
     for name, policy in (
         ("pi-star", None if declared else optimal_policy(env)),
         ("pi-star-offline", offline_policy),
         ("random", None if declared else random_policy(env)),
         ("pessimism-only", pessimism_only),
+        ("zero-reward", zero_reward),
     ):
         if policy is None:
             result = Evaluation(refs.optimal if name == "pi-star" else refs.random)

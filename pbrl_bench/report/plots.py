@@ -11,7 +11,7 @@ from pbrl_bench.experiment.config import REFERENCE_ROWS, file_name
 from pbrl_bench.report.leaderboard import Z_95, with_settings
 
 _REFERENCE_STYLE = {"pi-star": ("black", "-"), "pi-star-offline": ("dimgray", "--"), "random": ("silver", ":"),
-                    "pessimism-only": ("tan", "-.")}
+                    "pessimism-only": ("tan", "-."), "zero-reward": ("rosybrown", (0, (1, 3)))}
 
 
 def _save(fig, path: Path, suffix: str) -> Path:

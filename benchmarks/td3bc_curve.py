@@ -1,0 +1,149 @@
+"""``pi-star-offline`` with ``td3-bc`` on HalfCheetah: D4RL score against gradient steps, and the
+cost of a step (not a test; run it niced on a busy machine, one torch thread).
+
+    python benchmarks/td3bc_curve.py --dataset medium --seed 0 --steps 30000 --every 2500 [--alpha 2.5]
+    python benchmarks/td3bc_curve.py --speed            # steps per second of 2x256 and 2x128 only
+
+As the ``references`` trial builds it: the dataset of (``halfcheetah``, dataset, seed), the
+``gaussian`` model fitted on it with the trial's transition seed (cached beside the datasets), the
+objective ``true reward − λ_T·u_T`` (λ_T the harness default). One ``td3-bc`` run of ``--steps``
+gradient steps is taken in pieces of ``--every`` steps, each continuing the last through the
+learner's warm start, and its policy's D4RL-normalised score (10 true episodes) is measured after
+each piece. The data's relabelling is paid once and timed (a trial pays it in every ``optimize``);
+the pieces are told the rewards already paid. Writes
+``benchmarks/curves/td3bc-halfcheetah-<dataset>-<hidden>-alpha<alpha>-seed<seed>.csv`` (steps,
+score, stderr, train wall and CPU seconds) and prints it. ``--speed`` times ``--speed-steps`` steps
+of each network size on random data of HalfCheetah's shapes and prints the FLOPs a step needs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+
+from pbrl_bench import Objective
+from pbrl_bench.experiment.config import TrialConfig
+from pbrl_bench.experiment.datasets import load_offline
+from pbrl_bench.experiment.defaults import resolve
+from pbrl_bench.experiment.evaluation import evaluate
+from pbrl_bench.experiment.loop import Plugins, _fit_transitions, _seeds, _true_reward
+from pbrl_bench_plugins.learners.td3_bc import TD3BC, relabel
+
+CURVES = Path(__file__).parent / "curves"
+OBS_DIM, ACTION_DIM = 17, 6
+
+
+def flops_per_step(hidden: tuple[int, ...], batch: int = 256, delay: int = 2) -> float:
+    """Multiply-adds × 2 of one TD3+BC gradient step: target actor and twin target critics forward,
+    twin critics forward and backward (≈ 3 × forward), and every ``delay`` steps the actor forward
+    and backward through one critic (≈ 3 × forward of each, the critic's weight gradients skipped:
+    counted as 2 ×)."""
+    def macs(dims: list[int]) -> int:
+        return sum(a * b for a, b in zip(dims[:-1], dims[1:]))
+    actor, critic = macs([OBS_DIM, *hidden, ACTION_DIM]), macs([OBS_DIM + ACTION_DIM, *hidden, 1])
+    critic_step = actor + 2 * critic + 2 * 3 * critic
+    actor_step = 3 * actor + 2 * critic
+    return 2.0 * batch * (critic_step + actor_step / delay)
+
+
+class PaidOnce:
+    """``objective.fn`` remembered per chunk of the data (the pieces of one run relabel the same
+    steps; keyed by the chunk's length and its first and last rows)."""
+
+    def __init__(self, objective: Objective):
+        self.objective, self.paid = objective, {}
+
+    def __call__(self, obs, actions, nxt, t):
+        key = (len(obs), obs[0].tobytes(), obs[-1].tobytes(), actions[0].tobytes(), actions[-1].tobytes())
+        if key not in self.paid:
+            self.paid[key] = self.objective.fn(obs, actions, nxt, t)
+        return self.paid[key]
+
+
+def curve(args: argparse.Namespace) -> pd.DataFrame:
+    config = TrialConfig(env="halfcheetah", strategy="references", budget=1, seed=args.seed,
+                         dataset=args.dataset, kind="references", learner="td3-bc")
+    plugins = Plugins.of(config)
+    env, settings = plugins.env, resolve(config, plugins.env)
+    rngs = _seeds(args.seed)
+    start = time.perf_counter()
+    model = _fit_transitions(plugins, int(rngs["transitions"].integers(2**31)))(
+        load_offline(env, args.dataset, args.seed), None)
+    print(f"dataset and model: {time.perf_counter() - start:.0f} s", flush=True)
+    objective = model.objective(base=_true_reward(env), transition_coef=-settings.lambda_T)
+    obs, actions, nxt = model.data_transitions(None, np.random.default_rng(0))
+    wall, cpu = time.perf_counter(), time.process_time()
+    relabel(objective, obs, actions, nxt)
+    print(f"relabelling {len(obs)} steps (true reward − λ_T·u_T): {time.perf_counter() - wall:.1f} s wall, "
+          f"{time.process_time() - cpu:.1f} s CPU", flush=True)
+    paid = Objective(fn=PaidOnce(objective))
+    learner = TD3BC(steps=args.every, warm_steps=args.every, alpha=args.alpha, hidden=tuple(args.hidden))
+    policy, rows = None, []
+    for piece in range(args.steps // args.every):
+        wall, cpu = time.perf_counter(), time.process_time()
+        policy = learner.optimize(model, paid, warm_start=policy, seed=args.seed * 1000 + piece)
+        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+        result = evaluate(env, policy, rngs["evaluation"])
+        refs = env.reference_returns()
+        rows.append({"dataset": args.dataset, "seed": args.seed, "alpha": args.alpha,
+                     "hidden": "x".join(map(str, args.hidden)), "steps": (piece + 1) * args.every,
+                     "score": refs.score(result.value),
+                     "stderr": 100 * result.stderr / (refs.optimal - refs.random),
+                     "train_wall_s": wall, "train_cpu_s": cpu})
+        print(pd.DataFrame(rows[-1:]).to_string(index=False, header=piece == 0), flush=True)
+    return pd.DataFrame(rows)
+
+
+def speed(steps: int) -> None:
+    """Steps per second of 2×256 and 2×128 td3-bc on 100k random steps of HalfCheetah's shapes."""
+    import gymnasium as gym
+
+    rng = np.random.default_rng(0)
+    n = 100_000
+    batch = tuple(torch.as_tensor(x, dtype=torch.float32) for x in (
+        rng.normal(size=(n, OBS_DIM)), rng.uniform(-1, 1, (n, ACTION_DIM)), rng.normal(size=(n, 1)),
+        rng.normal(size=(n, OBS_DIM))))
+    space = gym.spaces.Box(-1.0, 1.0, (ACTION_DIM,), np.float32)
+    for hidden in ((256, 256), (128, 128)):
+        learner = TD3BC(hidden=hidden)
+        generator = torch.Generator().manual_seed(0)
+        trainer = learner._fresh(batch[0].numpy(), space, generator)
+        learner._train(trainer, batch, 50, generator, space)  # warm-up
+        wall, cpu = time.perf_counter(), time.process_time()
+        learner._train(trainer, batch, steps, generator, space)
+        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+        gflop = flops_per_step(hidden) / 1e9
+        print(f"{hidden}: {steps / wall:.1f} steps/s wall, {steps / cpu:.1f} per CPU-second; "
+              f"{gflop:.3f} GFLOP a step, so {gflop * steps / cpu:.1f} GFLOP/s achieved", flush=True)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--dataset", default="medium")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--steps", type=int, default=30_000)
+    parser.add_argument("--every", type=int, default=2_500)
+    parser.add_argument("--alpha", type=float, default=2.5)
+    parser.add_argument("--hidden", type=int, nargs="+", default=[256, 256])
+    parser.add_argument("--speed", action="store_true")
+    parser.add_argument("--speed-steps", type=int, default=1000)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    if args.speed:
+        speed(args.speed_steps)
+        return
+    rows = curve(args)
+    CURVES.mkdir(exist_ok=True)
+    hidden = "x".join(map(str, args.hidden))
+    name = f"td3bc-halfcheetah-{args.dataset}-{hidden}-alpha{args.alpha:g}-seed{args.seed}"
+    rows.to_csv(CURVES / f"{name}.csv", index=False)
+    print(rows.to_string(index=False))
+
+
+if __name__ == "__main__":
+    main()

@@ -12,8 +12,9 @@ learner's warm start, and its policy's D4RL-normalised score (10 true episodes) 
 each piece. The data's relabelling is paid once and timed (a trial pays it in every ``optimize``);
 the pieces are told the rewards already paid. Writes
 ``benchmarks/curves/td3bc-halfcheetah-<dataset>-<hidden>-alpha<alpha>-seed<seed>.csv`` (steps,
-score, stderr, train wall and CPU seconds) and prints it. ``--speed`` times ``--speed-steps`` steps
-of each network size on random data of HalfCheetah's shapes and prints the FLOPs a step needs.
+score, stderr, train wall and CPU seconds) after each piece and prints it. ``--speed`` times
+``--speed-steps`` steps of each network size on random data of HalfCheetah's shapes and prints the
+FLOPs a step needs.
 """
 
 from __future__ import annotations
@@ -65,7 +66,7 @@ class PaidOnce:
         return self.paid[key]
 
 
-def curve(args: argparse.Namespace) -> pd.DataFrame:
+def curve(args: argparse.Namespace, out: Path) -> pd.DataFrame:
     config = TrialConfig(env="halfcheetah", strategy="references", budget=1, seed=args.seed,
                          dataset=args.dataset, kind="references", learner="td3-bc")
     plugins = Plugins.of(config)
@@ -96,6 +97,7 @@ def curve(args: argparse.Namespace) -> pd.DataFrame:
                      "stderr": 100 * result.stderr / (refs.optimal - refs.random),
                      "train_wall_s": wall, "train_cpu_s": cpu})
         print(pd.DataFrame(rows[-1:]).to_string(index=False, header=piece == 0), flush=True)
+        pd.DataFrame(rows).to_csv(out, index=False)  # after each piece, so a stopped run keeps its curve
     return pd.DataFrame(rows)
 
 
@@ -137,12 +139,10 @@ def main() -> None:
     if args.speed:
         speed(args.speed_steps)
         return
-    rows = curve(args)
     CURVES.mkdir(exist_ok=True)
     hidden = "x".join(map(str, args.hidden))
     name = f"td3bc-halfcheetah-{args.dataset}-{hidden}-alpha{args.alpha:g}-seed{args.seed}"
-    rows.to_csv(CURVES / f"{name}.csv", index=False)
-    print(rows.to_string(index=False))
+    print(curve(args, CURVES / f"{name}.csv").to_string(index=False))
 
 
 if __name__ == "__main__":

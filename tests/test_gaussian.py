@@ -59,6 +59,27 @@ def test_u_T_is_larger_off_the_data(medium):
     assert other_actions > 1.25 * on and pushed > 3 * on, (on, other_actions, pushed)
 
 
+def test_u_T_of_a_large_batch_is_remembered_and_unchanged(medium, monkeypatch):
+    """What a model-free learner pays again each round: the same values, computed once."""
+    from pbrl_bench_plugins.models.gaussian_model import REMEMBERED_ROWS
+
+    model, _ = medium
+    obs, actions, _ = model.data_transitions(REMEMBERED_ROWS, np.random.default_rng(0))
+    direct = model.r_max * model.ensemble.disagreement(obs, actions)
+    calls = []
+    disagreement = model.ensemble.disagreement
+    monkeypatch.setattr(model.ensemble, "disagreement", lambda o, a: calls.append(len(o)) or disagreement(o, a))
+    first = model.u_T(obs, actions)
+    np.testing.assert_array_equal(first, direct)
+    first[:] = -1  # the caller's copy
+    np.testing.assert_array_equal(model.u_T(obs.copy(), actions.copy()), direct)
+    assert calls == [REMEMBERED_ROWS]
+    assert not np.array_equal(model.u_T(obs, actions[::-1].copy()), direct) and len(calls) == 2
+    model.u_T(obs[:100], actions[:100])
+    model.u_T(obs[:100], actions[:100])
+    assert calls[2:] == [100, 100]  # small batches (model rollouts) are not remembered
+
+
 def test_simulated_rollouts_are_batched_from_start_states_and_never_end(env, medium):
     model, _ = medium
     policy = pbrl_bench.UniformRandomPolicy(env.action_space)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hashlib
+
 import gymnasium as gym
 import numpy as np
 
@@ -11,6 +13,11 @@ from pbrl_bench_plugins.models.gaussian import GaussianTransitionEnsemble
 
 MARGIN = 0.1
 """Sampled observations are clipped to the data's range widened by this fraction of it on each side."""
+REMEMBERED_ROWS = 10_000
+"""``u_T`` of a batch of at least this many rows is remembered by its content (at most
+``REMEMBERED_BATCHES`` of them): a model-free learner (``td3-bc``) pays every step of the data again
+in each round, and ``u_T`` of 1M steps costs about a minute of CPU."""
+REMEMBERED_BATCHES = 64
 
 
 class GaussianEnsembleModel(BoxModel):
@@ -31,10 +38,24 @@ class GaussianEnsembleModel(BoxModel):
         self.starts = data.observations[:, 0]
         low, high = self.states.min(axis=0), self.states.max(axis=0)
         self.low, self.high = low - MARGIN * (high - low), high + MARGIN * (high - low)
+        self._remembered: dict[bytes, np.ndarray] = {}
 
     def u_T(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        """(N,) ``r_max`` × the members' max pairwise mean distance at (obs (N, D), actions (N, A))."""
-        return self.r_max * self.ensemble.disagreement(obs, actions)
+        """(N,) ``r_max`` × the members' max pairwise mean distance at (obs (N, D), actions (N, A));
+        remembered for large batches (``REMEMBERED_ROWS``)."""
+        if len(obs) < REMEMBERED_ROWS:
+            return self.r_max * self.ensemble.disagreement(obs, actions)
+        obs, actions = np.ascontiguousarray(obs), np.ascontiguousarray(actions)
+        digest = hashlib.blake2b(digest_size=16)
+        for part in (obs, actions):
+            digest.update(f"{part.dtype}{part.shape}".encode())
+            digest.update(part.data)
+        key = digest.digest()
+        if key not in self._remembered:
+            if len(self._remembered) >= REMEMBERED_BATCHES:
+                self._remembered.clear()
+            self._remembered[key] = self.r_max * self.ensemble.disagreement(obs, actions)
+        return self._remembered[key].copy()
 
     def objective(
         self,

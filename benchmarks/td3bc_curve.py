@@ -9,8 +9,8 @@ As the ``references`` trial builds it: the dataset of (``halfcheetah``, dataset,
 objective ``true reward − λ_T·u_T`` (λ_T the harness default). One ``td3-bc`` run of ``--steps``
 gradient steps is taken in pieces of ``--every`` steps, each continuing the last through the
 learner's warm start, and its policy's D4RL-normalised score (10 true episodes) is measured after
-each piece. The data's relabelling is paid once and timed (a trial pays it in every ``optimize``);
-the pieces are told the rewards already paid. Writes
+each piece. The data's first relabelling is timed apart (its ``u_T``, which the model remembers
+for the later pieces, is most of it; a piece's times include its cheap relabelling). Writes
 ``benchmarks/curves/td3bc-halfcheetah-<dataset>-<hidden>-alpha<alpha>-seed<seed>.csv`` (steps,
 score, stderr, train wall and CPU seconds) after each piece and prints it. ``--speed`` times
 ``--speed-steps`` steps of each network size on random data of HalfCheetah's shapes and prints the
@@ -27,7 +27,6 @@ import numpy as np
 import pandas as pd
 import torch
 
-from pbrl_bench import Objective
 from pbrl_bench.experiment.config import TrialConfig
 from pbrl_bench.experiment.datasets import load_offline
 from pbrl_bench.experiment.defaults import resolve
@@ -52,20 +51,6 @@ def flops_per_step(hidden: tuple[int, ...], batch: int = 256, delay: int = 2) ->
     return 2.0 * batch * (critic_step + actor_step / delay)
 
 
-class PaidOnce:
-    """``objective.fn`` remembered per chunk of the data (the pieces of one run relabel the same
-    steps; keyed by the chunk's length and its first and last rows)."""
-
-    def __init__(self, objective: Objective):
-        self.objective, self.paid = objective, {}
-
-    def __call__(self, obs, actions, nxt, t):
-        key = (len(obs), obs[0].tobytes(), obs[-1].tobytes(), actions[0].tobytes(), actions[-1].tobytes())
-        if key not in self.paid:
-            self.paid[key] = self.objective.fn(obs, actions, nxt, t)
-        return self.paid[key]
-
-
 def curve(args: argparse.Namespace, out: Path) -> pd.DataFrame:
     config = TrialConfig(env="halfcheetah", strategy="references", budget=1, seed=args.seed,
                          dataset=args.dataset, kind="references", learner="td3-bc")
@@ -82,12 +67,11 @@ def curve(args: argparse.Namespace, out: Path) -> pd.DataFrame:
     relabel(objective, obs, actions, nxt)
     print(f"relabelling {len(obs)} steps (true reward − λ_T·u_T): {time.perf_counter() - wall:.1f} s wall, "
           f"{time.process_time() - cpu:.1f} s CPU", flush=True)
-    paid = Objective(fn=PaidOnce(objective))
     learner = TD3BC(steps=args.every, warm_steps=args.every, alpha=args.alpha, hidden=tuple(args.hidden))
     policy, rows = None, []
     for piece in range(args.steps // args.every):
         wall, cpu = time.perf_counter(), time.process_time()
-        policy = learner.optimize(model, paid, warm_start=policy, seed=args.seed * 1000 + piece)
+        policy = learner.optimize(model, objective, warm_start=policy, seed=args.seed * 1000 + piece)
         wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
         result = evaluate(env, policy, rngs["evaluation"])
         refs = env.reference_returns()

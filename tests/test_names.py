@@ -92,4 +92,5 @@ def test_odd_names_work_in_every_command(odd_site, run_cli, tmp_path):
     board = run_cli("leaderboard", out, "--out", tmp_path / "board" / "river", env=env, cwd=tmp_path)
     assert board.returncode == 0, board.stderr[-2000:]
     assert NAMES["strategy"] in (tmp_path / "board" / "river.md").read_text()
-    assert len(list((tmp_path / "board").glob("river-*.png"))) == 2
+    plots = {path.name for path in (tmp_path / "board").glob("river-*.png")}
+    assert "river-profiles.png" in plots and len(plots) == 3, plots  # a curve plot per dataset, the profiles

@@ -60,7 +60,8 @@ class Queries:
 
     def normalised(self, returns: np.ndarray) -> np.ndarray:
         """``returns`` on the score's scale: 0 = the random policy's value, 1 = the optimal one's."""
-        return (np.asarray(returns) - self.random_return) / self.return_range
+        scores: np.ndarray = (np.asarray(returns) - self.random_return) / self.return_range
+        return scores
 
 
 class Labeller:

@@ -146,8 +146,8 @@ def replay(baselines: Baselines, sealed: bool = True) -> dict[str, tuple[str, st
     for config, path in _cheapest(baselines):
         archived_curve = pd.read_csv(path / "curve.csv")
         with tempfile.TemporaryDirectory(prefix="pbrl-replay-") as scratch:
-            run_trial(config, trial_dir=scratch, sealed=sealed)
-            now = pd.read_csv(Path(scratch) / "curve.csv")
+            run_trial(config, trial_dir=Path(scratch) / "trial", sealed=sealed)  # its run folder: scratch
+            now = pd.read_csv(Path(scratch) / "trial" / "curve.csv")
         moved = "the checkpoints" if len(now) != len(archived_curve) else next(
             (c for c in COMPARED if c in archived_curve and not now[c].equals(archived_curve[c])), None)
         if moved:

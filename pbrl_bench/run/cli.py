@@ -318,7 +318,7 @@ def _run_locked(args, suite_name: str, trials, origins: dict[str, str], output: 
     write_run_record(output, sys.argv[1:], result.wall_time_s, len(trials), source, resumed=args.resume,
                      breakdown=time_breakdown(result.trials, origins), started_at=started, datasets_s=datasets_s)
     if len(result.curves):  # no board when no trial finished (the failures are listed below)
-        board = leaderboard.page(result.curves, args.epsilon)
+        board = leaderboard.page(result.curves, args.epsilon) + "\n" + _aggregates(result.curves)
         (Path(output) / "leaderboard.md").write_text(board)
         print(board)
     failed = result.trials[result.trials["status"] == "failed"]

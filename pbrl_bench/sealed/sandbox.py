@@ -121,8 +121,8 @@ MS_BIND, MS_RDONLY, MS_REMOUNT = 0x1000, 1, 0x20
 def private_mounts(limits: Limits, keep: Iterable[str] = (), hide: Iterable[str] = ()) -> None:
     """In the new mount namespace (as PID 1 of the new PID namespace): a fresh ``/proc``, private
     ``/tmp`` and ``/dev/shm``, into which the paths of ``keep`` under them (import-path folders)
-    are bound back, read-only; then each path of ``hide`` covered by an empty read-only folder or
-    an empty file."""
+    are bound back, read-only; then each path of ``hide`` (but those folders themselves, fresh
+    already) covered by an empty read-only folder or an empty file."""
     _mount("none", "/", None, MS_REC | MS_PRIVATE)
     _mount("proc", "/proc", "proc", MS_NOSUID | MS_NODEV | MS_NOEXEC)
     kept = [(path, os.open(path, os.O_PATH | os.O_CLOEXEC)) for path in keep
@@ -144,8 +144,8 @@ def private_mounts(limits: Limits, keep: Iterable[str] = (), hide: Iterable[str]
     with open(empty, "w"):
         pass
     os.chmod(empty, 0o444)
-    for path in hide:
-        if os.path.islink(path) or not os.path.exists(path):
+    for path in hide:  # a private folder (a run folder of /tmp) is hidden already: it is fresh
+        if os.path.islink(path) or not os.path.exists(path) or path in PRIVATE:
             continue
         if os.path.isdir(path):
             _mount("tmpfs", path, "tmpfs", MS_NOSUID | MS_NODEV | MS_NOEXEC | MS_RDONLY, "size=4k,mode=0555")

@@ -126,3 +126,27 @@ def test_an_archived_trial_keeps_a_setting_whose_default_changed_since(tmp_path)
     ids = _current_ids([tmp_path])
     assert ids["trial-then"] == TrialConfig(**{**config.to_dict(), "lambda_T": today + 0.25}).trial_id
     assert ids["trial-now"] == config.trial_id
+
+
+def test_one_id_in_two_folders_is_renamed_by_the_code_each_ran_under(tmp_path):
+    """A rerun of today's defaults and an archive from before the horizon was named can hold the
+    same trial id (the config did not change, the code did): each folder's trials take the id its
+    own records give them, so the rerun keeps the suite's id and the archive's names its reading."""
+    import yaml
+
+    from pbrl_bench.experiment.config import TrialConfig
+    from pbrl_bench.run.cli import _folders_curves
+    from pbrl_bench.run.runner import DONE, FINISHED
+
+    oprl = TrialConfig(env="gridworld", strategy="oprl-uniform", budget=10, seed=0)
+    for name, readings in (("rerun", "horizon=H+1, oracle_cut=true-end, selection=per-query"),
+                           ("archive", "oracle_cut=true-end, selection=per-query")):
+        trial = tmp_path / name / FINISHED / oprl.trial_id
+        trial.mkdir(parents=True)
+        (trial / "config.yaml").write_text(yaml.safe_dump(oprl.to_dict()))
+        (trial / DONE).write_text("")
+        curve = {"env": ["gridworld"], "strategy": ["oprl-uniform"], "n_prefs": [0], "readings": [readings]}
+        pd.DataFrame(curve).to_csv(trial / "curve.csv", index=False)
+    rerun, archive = _folders_curves([tmp_path / "rerun", tmp_path / "archive"], [], [], True)
+    assert set(rerun["trial_id"]) == {oprl.trial_id}
+    assert set(archive["trial_id"]) == {TrialConfig(**{**oprl.to_dict(), "readings": {"horizon": "H"}}).trial_id}

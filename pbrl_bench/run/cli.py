@@ -441,23 +441,32 @@ def _folder_curves(folder: Path, notes: list[str]) -> tuple[Any, list[dict[str, 
     return with_recorded_readings(pd.concat(frames, ignore_index=True)), record
 
 
+def _folders_curves(dirs: list[Path], records: list[dict[str, Any]], notes: list[str],
+                    current_ids: bool) -> list[Any]:
+    """Each folder's curves (:func:`_folder_curves`), its run record appended to ``records``; with
+    ``current_ids`` its trials renamed to the ids the current code gives them (to match suites by
+    id), folder by folder: two folders can hold one id that ran under different code."""
+    frames = []
+    for folder in dirs:
+        frame, record = _folder_curves(folder, notes)
+        if current_ids:
+            frame["trial_id"] = frame["trial_id"].replace(_current_ids([folder]))
+        frames.append(frame)
+        records += record
+    return frames
+
+
 def _leaderboard(args) -> int:
     from pbrl_bench.report import leaderboard, scoreboard
 
-    folders: list[Any] = []
     records: list[dict[str, Any]] = []
     notes: list[str] = []
-    for folder in args.dirs:
-        frame, record = _folder_curves(folder, notes)
-        folders.append(frame)
-        records += record
+    folders = _folders_curves(args.dirs, records, notes, bool(args.suite or args.claims))
     try:
         budgets = tuple(int(b) for b in args.budgets.split(",") if b.strip())
     except ValueError:
         raise PbrlBenchError(f"--budgets must be comma-separated integers, got {args.budgets!r}") from None
     curves = leaderboard.first_folder_wins(folders)
-    if args.suite or args.claims:  # matched to suites by id: the ids the current code gives them
-        curves["trial_id"] = curves["trial_id"].replace(_current_ids(args.dirs))
     if args.suite:
         curves = scoreboard.of_trials(curves, _suite_trials(args.suite))
         if curves.empty:
@@ -564,6 +573,7 @@ def _produced_by(args, records: list[dict[str, Any]], notes: list[str]) -> list[
         + (f" --reference-labeller {args.reference_labeller}" if args.reference_labeller else "")
         + (f" --suite {args.suite}" if args.suite else "")
         + (f" --claims {args.claims}" if args.claims else "")
+        + "".join(f" --readings {folder}" for folder in getattr(args, "readings", None) or ())
         + f" --out {args.out}` at commit `{provenance()['commit']}`"
     )
     return header + notes

@@ -220,7 +220,9 @@ class SealedSide:
             if type(n) is not int or not 1 <= n <= MAX_ROLLOUTS:
                 raise self.checker.fail(f"rollout with n = {str(n)[:40]} (1 to {MAX_ROLLOUTS} episodes)")
             rng = self._generator(header.get("rng"), "rollout")
-            trajectories = self.serve["rollout"](_RemotePolicy(self), n, rng)
+            policy: Policy = (_RemotePolicy(self) if "policy" not in header
+                              else self.checker.policy(header, arrays, self.model(), self.learner))
+            trajectories = self.serve["rollout"](policy, n, rng)
             wire.send(self.conn, ("rolled", trajectories, wire.rng_state(rng)))
         else:
             data = self.checker.trajectories(header, arrays, "data", "refit")

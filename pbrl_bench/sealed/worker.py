@@ -8,8 +8,9 @@ imported under both. Then each message is one call of
 (``wire.send_frame``, schemas in ``sealed/replies.py``), never pickles: ``{"type": "ok", "call":
 ...}`` with the result's arrays, ``{"type": "error", ...}`` (type name, message, whether it is a
 ``PbrlBenchError``, traceback), or, from the audit hook, ``{"type": "integrity", "what": ...}``.
-While answering, an online strategy's worker may ask for ``rollout`` (then acts, ``act`` ->
-``acted``, for each decision of the rollout in the trusted process) and ``refit``. It ends when
+While answering, an online strategy's worker may ask for ``rollout`` (sending a plain tabular
+policy's table with it; any other policy acts, ``act`` -> ``acted``, for each decision of the
+rollout in the trusted process) and ``refit``. It ends when
 the trusted process hangs up.
 """
 
@@ -24,7 +25,7 @@ import numpy as np
 import torch
 
 from pbrl_bench.api.errors import PbrlBenchError
-from pbrl_bench.api.policy import Policy
+from pbrl_bench.api.policy import Policy, TabularPolicy
 from pbrl_bench.api.strategy import ElicitationContext, OnlineContext
 from pbrl_bench.api.trajectories import Trajectories
 from pbrl_bench.experiment.strategy_side import StrategySide
@@ -44,7 +45,14 @@ class _Asker:
         self.conn = conn
 
     def rollout(self, policy: Policy, n: int, rng: np.random.Generator) -> Trajectories:
-        wire.send_frame(self.conn, {"type": "ask", "what": "rollout", "n": int(n), "rng": wire.rng_state(rng)})
+        """``n`` episodes of ``policy`` in the true environment. A plain :class:`TabularPolicy`
+        crosses once, as its table, and acts in the trusted process on the same generator draws;
+        any other policy acts here, one ``act`` per decision."""
+        header: dict[str, Any] = {"type": "ask", "what": "rollout", "n": int(n), "rng": wire.rng_state(rng)}
+        arrays: dict[str, np.ndarray] = {}
+        if type(policy) is TabularPolicy:
+            header["policy"], arrays = {"kind": "tabular"}, {"policy.probs": policy.probs}
+        wire.send_frame(self.conn, header, arrays)
         while True:
             message = wire.recv(self.conn)
             if message[0] == "act":

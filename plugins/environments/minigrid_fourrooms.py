@@ -164,7 +164,7 @@ class MiniGridFourRooms(Environment):
     evaluation_episodes = 800
     trial_memory_mb = 3000  # peak RSS of one trial, benchmarks/trial_memory.py
     defaults = {
-        "batch_size": 10, "lambda_T": 1.0, "transition_model": "factored",
+        "batch_size": 10, "lambda_T": 0.3, "transition_model": "factored",
         "model_options": {"joint": ((0, 1),), "relative": ((0, 3), (1, 4))},
         "labeller": "bradley-terry", "learner": "factored-dp",
     }

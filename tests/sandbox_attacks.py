@@ -21,6 +21,7 @@ import time
 import numpy as np
 
 from pbrl_bench import ElicitationContext, ElicitationStrategy, Environment, PreferencePairs
+from pbrl_bench.api.policy import TabularPolicy
 
 
 class LeakFound(RuntimeError):
@@ -254,3 +255,18 @@ class Harm(ElicitationStrategy):
                 os.waitpid(pid, 0)
         if len(children) == n:
             raise LeakFound(f"forked {n} processes")
+
+
+class BadTable(ElicitationStrategy):
+    """An online strategy that rolls out a plain ``TabularPolicy`` whose row (0, 0) sums to 2:
+    sealed, the table crosses to the trusted process, which checks it before acting on it."""
+
+    online = True
+
+    def select(self, context: ElicitationContext, n_pairs: int) -> PreferencePairs:
+        model = context.model
+        policy = TabularPolicy.uniform(64, model.n_states, model.n_actions)
+        policy.probs[0, 0] *= 2
+        context.rollout(policy, 2)
+        return Harm("none").select(context, n_pairs)
+

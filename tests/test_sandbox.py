@@ -15,7 +15,7 @@ from pathlib import Path
 
 import h5py
 import pytest
-from sandbox_attacks import Breach, Harm, LeakFound
+from sandbox_attacks import BadTable, Breach, Harm, LeakFound
 
 import pbrl_bench
 from pbrl_bench import PbrlBenchError
@@ -123,6 +123,14 @@ def test_a_reply_outside_its_space_fails_the_trial_in_one_line(harm, words, tmp_
     with pytest.raises(InvalidReply, match=words) as caught:
         trial(Harm, True, tmp_path, harm=harm)
     assert "\n" not in str(caught.value)
+
+
+def test_a_rollout_policy_s_table_is_checked_before_the_trusted_process_acts_on_it(tmp_path):
+    words = r"^sealed strategy 'breach' answered policy with probs\[0, 0\] summing to 2\.0+, not 1$"
+    with pytest.raises(InvalidReply, match=words):
+        trial(BadTable, True, tmp_path)
+    curve = trial(BadTable, False, tmp_path / "unsealed")  # unsealed, nothing checks it
+    assert curve["n_prefs"].iloc[-1] == 4
 
 
 def test_a_strategy_past_its_call_timeout_is_killed(tmp_path, monkeypatch):

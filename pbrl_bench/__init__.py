@@ -9,12 +9,14 @@ else of ``pbrl_bench`` but :mod:`pbrl_bench.testing`)::
     pbrl_bench.labellers(); pbrl_bench.learners(); pbrl_bench.model_families(); pbrl_bench.suites()
     pbrl_bench.run_trial(config)  # one trial in-process -> curve (pandas DataFrame)
 
-Names are imported on first use, so ``import pbrl_bench`` is cheap.
+Names are imported on first use, so ``import pbrl_bench`` is cheap; the plugin listings are
+read-only mappings that import a plugin's factory only when it is looked up.
 """
 
 from __future__ import annotations
 
 import importlib
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -125,35 +127,35 @@ def environments() -> dict[str, Environment]:
     return {name: registry.environment(name) for name in registry.registry()["environment"]}
 
 
-def strategies() -> dict[str, Any]:
+def strategies() -> Mapping[str, Any]:
     """``{name: factory}`` of every installed elicitation strategy."""
     from pbrl_bench.run import registry
 
     return registry.factories("strategy")
 
 
-def labellers() -> dict[str, Any]:
+def labellers() -> Mapping[str, Any]:
     """``{name: factory}`` of every installed labeller."""
     from pbrl_bench.run import registry
 
     return registry.factories("labeller")
 
 
-def learners() -> dict[str, Any]:
-    """``{name: factory}`` of every installed policy learner (imports their back-ends)."""
+def learners() -> Mapping[str, Any]:
+    """``{name: factory}`` of every installed policy learner (its back-end imported when it is looked up)."""
     from pbrl_bench.run import registry
 
     return registry.factories("learner")
 
 
-def model_families() -> dict[str, Any]:
+def model_families() -> Mapping[str, Any]:
     """``{name: factory}`` of every installed model family."""
     from pbrl_bench.run import registry
 
     return registry.factories("model")
 
 
-def suites() -> dict[str, Path]:
+def suites() -> Mapping[str, Path]:
     """``{name: path}`` of every installed suite file."""
     from pbrl_bench.run import registry
 

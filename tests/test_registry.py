@@ -110,12 +110,33 @@ def test_unknown_names_suggest_close_matches():
     assert isinstance(info.value, KeyError) and isinstance(info.value, pbrl_bench.PbrlBenchError)
 
 
-def test_listing_strategies_imports_no_learner_back_end():
-    code = ("import json, sys, pbrl_bench; pbrl_bench.strategies(); from pbrl_bench.run import registry; "
-            "registry.registry(); print(json.dumps(sorted(m for m in ('stable_baselines3', 'torch', 'ray', "
-            "'minigrid') if m in sys.modules)))")
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+LISTING = """
+import contextlib, io, json, sys
+import pbrl_bench
+from pbrl_bench.run.cli import main
+dict(pbrl_bench.strategies()), dict(pbrl_bench.labellers()), dict(pbrl_bench.suites())
+list(pbrl_bench.learners()), list(pbrl_bench.model_families())
+with contextlib.redirect_stdout(io.StringIO()):
+    assert main(["list"]) == 0 and main(["list", "--json"]) == 0
+print(json.dumps(sorted(m for m in ("stable_baselines3", "torch", "ray", "minigrid") if m in sys.modules)))
+"""
+
+
+def test_listing_plugins_imports_no_torch_and_no_learner_back_end():
+    """Listing (``pbrl-bench list`` with its suites' trial counts, and the package's listings)
+    imports neither torch nor a learner's back-end: a factory is imported when it is looked up."""
+    result = subprocess.run([sys.executable, "-c", LISTING], capture_output=True, text=True, timeout=120,
+                            check=True)
     assert json.loads(result.stdout) == []
+
+
+def test_a_listing_imports_a_factory_only_when_it_is_looked_up():
+    learners = pbrl_bench.learners()
+    assert "tabular-dp" in learners and "tabular-dq" not in learners and len(learners) == len(list(learners))
+    assert learners["tabular-dp"] is registry.get("learner", "tabular-dp").factory
+    with pytest.raises(UnknownNameError, match="did you mean: tabular-dp"):
+        learners["tabular-dq"]
+    assert learners.get("tabular-dq") is None
 
 
 def test_environments_get_their_registered_name():

@@ -13,7 +13,6 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import PbrlBenchError
@@ -178,6 +177,8 @@ def load_offline(env: Environment, variant: str, seed: int) -> Trajectories:
         observations, actions, lengths = (tensor.numpy() for tensor in cached)
         return Trajectories(observations, actions, lengths, "offline")
     offline = episodes_to_trajectories(dataset.iterate_episodes(), env.horizon, env.observation_key)
+    import torch  # here, not at the top: checking a suite's dataset variants needs no torch
+
     try:
         arrays = [torch.from_numpy(a) for a in (offline.observations, offline.actions, offline.lengths)]
     except TypeError:  # a dtype torch has no tensor for (a plugin's own observations): not cached

@@ -226,10 +226,12 @@ def expand(
     budget: int | None = None,
     labeller: str | None = None,
     readings: dict[str, str] | None = None,
+    check: bool = True,
 ) -> list[TrialConfig]:
     """The suite's trials, with the CLI's overrides (:func:`expand_with_origins` without the
     origins)."""
-    return [trial for trial, _ in expand_with_origins(suite, envs, strategies, seeds, budget, labeller, readings)]
+    return [trial for trial, _ in expand_with_origins(suite, envs, strategies, seeds, budget, labeller, readings,
+                                                      check)]
 
 
 def expand_with_origins(
@@ -240,6 +242,7 @@ def expand_with_origins(
     budget: int | None = None,
     labeller: str | None = None,
     readings: dict[str, str] | None = None,
+    check: bool = True,
 ) -> list[tuple[TrialConfig, str]]:
     """The suite's trials, with the CLI's overrides, each with the name of the (included) suite
     whose experiment gave it (``Suite.origins``; a trial two included suites share counts for
@@ -253,7 +256,9 @@ def expand_with_origins(
     readings: readings the trials take, over the suite's (``--reading NAME=VALUE``): the harness's
         in every trial, an environment's in the trials of the environments that offer it (one
         that no environment of the run offers is an error).
-    Every plugin name, and every reading, is checked against the registry before anything runs.
+    Every plugin name, and every reading, is checked against the registry before anything runs;
+    ``check=False`` leaves out the checks of each experiment's plugins and their parameters (which
+    import the model families), for counting a suite's trials.
     Trials are ordered strategy-major (all seeds' references first), so the
     trials running side by side are mostly different seeds and the later ones
     of a seed reuse its cached transition fit.
@@ -269,13 +274,14 @@ def expand_with_origins(
             raise UnknownNameError(f"environment in suite {suite.name!r}", name, set(in_suite))
     for name in strategies or []:
         registry.get("strategy", name)
-    kept_envs = [e for e in in_suite if not envs or e in envs]
-    offered = set(HARNESS_READINGS).union(*(registry.environment(e).readings for e in kept_envs))
-    for name in readings or {}:
-        if name not in offered:
-            raise PbrlBenchError(f"unknown reading {name!r} for the environments of this run "
-                                 f"({', '.join(dict.fromkeys(kept_envs))}); "
-                                 f"readings: {', '.join(sorted(offered))}")
+    if readings:  # the environments are made only to learn which readings they offer
+        kept_envs = [e for e in in_suite if not envs or e in envs]
+        offered = set(HARNESS_READINGS).union(*(registry.environment(e).readings for e in kept_envs))
+        for name in readings:
+            if name not in offered:
+                raise PbrlBenchError(f"unknown reading {name!r} for the environments of this run "
+                                     f"({', '.join(dict.fromkeys(kept_envs))}); "
+                                     f"readings: {', '.join(sorted(offered))}")
     trials: list[tuple[TrialConfig, str]] = []
     for experiment, origin in zip(suite.experiments, suite.origins, strict=True):
         if envs and experiment["env"] not in envs:
@@ -293,11 +299,12 @@ def expand_with_origins(
             labellers = [labeller]
         elif "labellers" in experiment:
             labellers = experiment["labellers"]
-        for teacher in labellers:
-            _check_names({**fields, "labeller": teacher})
         names = strategies or experiment["strategies"]
-        for name in names:
-            _check_params("strategy", name, fields.get("strategy_params") or {})
+        if check:
+            for teacher in labellers:
+                _check_names({**fields, "labeller": teacher})
+            for name in names:
+                _check_params("strategy", name, fields.get("strategy_params") or {})
         n_seeds = seeds or experiment.get("seeds", suite.seeds)
         references = {**fields, "strategy_params": {}}  # a strategy's parameters do not change them
         trials.extend(

@@ -15,12 +15,14 @@ import json
 import logging
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import torch
 
 from pbrl_bench.api.trajectories import Trajectories
+
+if TYPE_CHECKING:
+    import torch
 
 log = logging.getLogger(__name__)
 CACHE_FORMAT = 1
@@ -57,6 +59,8 @@ def fit_key(prefix: str, hyperparameters: dict, data: Trajectories) -> str:
 def save_atomically(params: list[torch.Tensor], path: Path) -> None:
     """Write header and payload to a temporary name and rename, so concurrent trials never read
     half a file."""
+    import torch  # here, not at the top: reading a suite or a dataset's name needs no torch
+
     buffer = io.BytesIO()
     torch.save(params, buffer)
     payload = buffer.getvalue()
@@ -78,6 +82,8 @@ def load_cached(path: Path) -> list[torch.Tensor] | None:
         return None
     problem = _check(raw)
     if problem is None:
+        import torch
+
         try:
             return torch.load(io.BytesIO(raw.split(b"\n", 1)[1]), weights_only=True)
         except Exception as exc:  # a payload that hashes right but does not load: still never used

@@ -161,7 +161,7 @@ def _list(args) -> int:
             if kind == "suite":
                 from pbrl_bench.experiment.suite import expand, get_suite
 
-                row["trials"] = len(expand(get_suite(name)))
+                row["trials"] = len(expand(get_suite(name), check=False))
             rows.append(row)
     if args.json:
         print(json.dumps(rows, indent=2))

@@ -12,7 +12,7 @@ import difflib
 import functools
 import importlib
 import importlib.metadata
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -190,9 +190,32 @@ def get(kind: str, name: str) -> PluginInfo:
     return plugins[name]
 
 
-def factories(kind: str) -> dict[str, Any]:
-    """``{name: factory}`` for one kind (importing each)."""
-    return {name: info.factory for name, info in registry()[kind].items()}
+class Factories(Mapping[str, Any]):
+    """``{name: factory}`` of one kind, read-only; a factory is imported when it is looked up, so
+    listing the names imports no plugin's back-end."""
+
+    def __init__(self, kind: str):
+        self.kind = kind
+
+    def __getitem__(self, name: str) -> Any:
+        return get(self.kind, name).factory
+
+    def __contains__(self, name: object) -> bool:
+        return name in registry()[self.kind]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(registry()[self.kind])
+
+    def __len__(self) -> int:
+        return len(registry()[self.kind])
+
+    def __repr__(self) -> str:
+        return f"Factories({self.kind!r}: {', '.join(self)})"
+
+
+def factories(kind: str) -> Factories:
+    """``{name: factory}`` for one kind, each factory imported on first lookup."""
+    return Factories(kind)
 
 
 def environment(name: str) -> Any:

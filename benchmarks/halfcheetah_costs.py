@@ -21,11 +21,11 @@ import torch
 
 import pbrl_bench
 from pbrl_bench import RewardEnsemble
+from pbrl_bench.api import registry
 from pbrl_bench.experiment.datasets import load_offline
 from pbrl_bench.experiment.evaluation import evaluate
 from pbrl_bench.experiment.loop import model_spec
 from pbrl_bench.mdp.rollout import rollout_gym
-from pbrl_bench.run import registry
 
 TIMED_FIT_STEPS = 100
 TIMED_SAC_STEPS = 1000

@@ -27,10 +27,10 @@ import torch
 
 import pbrl_bench
 from pbrl_bench import Objective
+from pbrl_bench.api import registry
 from pbrl_bench.experiment.datasets import data_dir, load_offline
 from pbrl_bench.experiment.evaluation import evaluate
 from pbrl_bench.experiment.loop import model_spec
-from pbrl_bench.run import registry
 from pbrl_bench_plugins.learners.box_vec_env import BoxModelVecEnv, SACPolicy
 
 EPISODES = 5

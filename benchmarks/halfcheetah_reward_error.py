@@ -15,8 +15,8 @@ import argparse
 
 import numpy as np
 
+from pbrl_bench.api import registry
 from pbrl_bench.experiment.datasets import ensure_dataset
-from pbrl_bench.run import registry
 
 
 def main() -> None:

@@ -19,9 +19,9 @@ import numpy as np
 import torch
 
 import pbrl_bench
+from pbrl_bench.api import registry
 from pbrl_bench.experiment.datasets import load_offline
 from pbrl_bench.experiment.evaluation import evaluate, reference_values
-from pbrl_bench.run import registry
 from pbrl_bench_plugins.environments.minigrid_fourrooms import free_cells, step_compact
 from pbrl_bench_plugins.models.factored import FactoredTransitionEnsemble
 from pbrl_bench_plugins.models.factored_model import FactoredEnsembleModel

@@ -17,11 +17,10 @@ import sys
 import numpy as np
 
 import pbrl_bench
+from pbrl_bench.api import registry
 from pbrl_bench.experiment.datasets import load_offline
-from pbrl_bench.experiment.evaluation import evaluate, reference_values
+from pbrl_bench.experiment.evaluation import evaluate, reference_values, true_returns
 from pbrl_bench.experiment.loop import _true_reward
-from pbrl_bench.experiment.oracle import true_returns
-from pbrl_bench.run import registry
 from pbrl_bench_plugins.strategies.pbop import PbOP
 
 

@@ -17,10 +17,10 @@ import time
 import torch
 
 import pbrl_bench
+from pbrl_bench.api import registry
 from pbrl_bench.experiment.datasets import load_offline
 from pbrl_bench.experiment.evaluation import reference_values
 from pbrl_bench.mdp.tabular import policy_value
-from pbrl_bench.run import registry
 from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble
 from pbrl_bench_plugins.models.tabular_model import TabularModel
 

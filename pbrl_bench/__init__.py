@@ -20,7 +20,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-__version__ = "0.1.0"
+from pbrl_bench.version import __version__
 
 _EXPORTS = {
     "pbrl_bench.api.errors": ("BudgetExceededError", "DuplicatePluginError", "PbrlBenchError", "SuiteError",
@@ -122,42 +122,42 @@ def __dir__() -> list[str]:
 
 def environments() -> dict[str, Environment]:
     """Every installed environment, instantiated: ``{name: Environment}``."""
-    from pbrl_bench.run import registry
+    from pbrl_bench.api import registry
 
     return {name: registry.environment(name) for name in registry.registry()["environment"]}
 
 
 def strategies() -> Mapping[str, Any]:
     """``{name: factory}`` of every installed elicitation strategy."""
-    from pbrl_bench.run import registry
+    from pbrl_bench.api import registry
 
     return registry.factories("strategy")
 
 
 def labellers() -> Mapping[str, Any]:
     """``{name: factory}`` of every installed labeller."""
-    from pbrl_bench.run import registry
+    from pbrl_bench.api import registry
 
     return registry.factories("labeller")
 
 
 def learners() -> Mapping[str, Any]:
     """``{name: factory}`` of every installed policy learner (its back-end imported when it is looked up)."""
-    from pbrl_bench.run import registry
+    from pbrl_bench.api import registry
 
     return registry.factories("learner")
 
 
 def model_families() -> Mapping[str, Any]:
     """``{name: factory}`` of every installed model family."""
-    from pbrl_bench.run import registry
+    from pbrl_bench.api import registry
 
     return registry.factories("model")
 
 
 def suites() -> Mapping[str, Path]:
     """``{name: path}`` of every installed suite file."""
-    from pbrl_bench.run import registry
+    from pbrl_bench.api import registry
 
     return registry.factories("suite")
 

@@ -61,6 +61,66 @@ def test_the_api_package_imports_no_heavy_back_end():
     assert json.loads(result.stdout) == []
 
 
+LAYERS = (("version",), ("api", "mdp"), ("models",), ("experiment",), ("sealed", "report"), ("run",),
+          ("testing", "__init__", "__main__"))
+"""The core's layers, bottom first (docs/architecture.md, "Dependencies between layers"): a module
+imports, at the top or inside a function, only modules of its own layer or of a layer below."""
+UPWARD = {
+    ("pbrl_bench.api.model", "pbrl_bench.models.reward"): "a type only",
+    ("pbrl_bench.api.strategy", "pbrl_bench.models.reward"): "a type only",
+    ("pbrl_bench.api.strategy", "pbrl_bench.models.uncertainty"): "ElicitationContext.preference_uncertainty",
+    ("pbrl_bench.experiment.loop", "pbrl_bench.sealed.session"): "lazily, for a sealed trial's worker",
+}
+"""The imports that still run up a layer, each with why (issue 31 moves the context's implementation
+out of ``api``)."""
+
+
+def core_imports() -> dict[str, set[str]]:
+    """{module: the core modules it imports} for every module of ``pbrl_bench``; ``from package
+    import name`` counts as importing the submodule ``package.name`` where there is one."""
+    found: dict[str, set[str]] = {}
+    for path in sorted((REPO / "pbrl_bench").rglob("*.py")):
+        parts = path.relative_to(REPO).with_suffix("").parts
+        module = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        targets = set()
+        for imported, names, _ in imports(path):
+            if imported.split(".")[0] != "pbrl_bench":
+                continue
+            submodules = {f"{imported}.{n}" for n in names
+                          if (REPO / Path(*f"{imported}.{n}".split("."))).with_suffix(".py").exists()}
+            targets |= submodules or {imported}
+        found[module] = targets - {module}
+    return found
+
+
+def layer(module: str) -> int:
+    part = module.split(".")[1] if "." in module else "__init__"
+    return next(i for i, names in enumerate(LAYERS) if part in names)
+
+
+def test_no_core_import_runs_up_a_layer():
+    upward = {(m, t) for m, targets in core_imports().items() for t in targets if layer(t) > layer(m)}
+    assert upward == set(UPWARD), "\n".join(f"{m} imports {t}" for m, t in sorted(upward - set(UPWARD)))
+
+
+def test_no_core_modules_import_each_other_in_a_circle():
+    graph = core_imports()
+
+    def reaches(start: str, goal: str) -> bool:
+        seen, todo = set(), [start]
+        while todo:
+            for nxt in graph.get(todo.pop(), ()):
+                if nxt == goal:
+                    return True
+                if nxt not in seen:
+                    seen.add(nxt)
+                    todo.append(nxt)
+        return False
+
+    circles = sorted(f"{m} -> {t}" for m, targets in graph.items() for t in targets if reaches(t, m))
+    assert not circles, "\n".join(circles)
+
+
 def fitted(env_name: str):
     from pbrl_bench.experiment.datasets import load_offline
     from pbrl_bench.experiment.loop import model_spec

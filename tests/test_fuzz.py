@@ -19,7 +19,8 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pbrl_bench.run import cli, registry
+from pbrl_bench.api import registry
+from pbrl_bench.run import cli
 
 CASES: Counter[str] = Counter()
 """Cases tried per test and outcome (printed by ``pytest -s``)."""

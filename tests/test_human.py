@@ -12,7 +12,7 @@ from test_labellers import queries
 
 import pbrl_bench
 from pbrl_bench import PbrlBenchError
-from pbrl_bench.run import registry
+from pbrl_bench.api import registry
 from pbrl_bench.run.cli import main
 
 HUMAN = pbrl_bench.labellers()["human-terminal"]

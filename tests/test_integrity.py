@@ -20,8 +20,8 @@ from pbrl_bench import (
     TabularMDP,
     Trajectories,
 )
+from pbrl_bench.api import registry
 from pbrl_bench.experiment.datasets import ensure_dataset, load_offline
-from pbrl_bench.run import registry
 
 ENVS = pbrl_bench.environments()
 STRATEGIES = pbrl_bench.strategies()

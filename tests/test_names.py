@@ -15,9 +15,9 @@ from test_third_party import REPO, pip_install, with_path
 
 import pbrl_bench
 from pbrl_bench import PbrlBenchError
+from pbrl_bench.api import registry
 from pbrl_bench.experiment.config import TrialConfig, file_name
 from pbrl_bench.experiment.datasets import dataset_id
-from pbrl_bench.run import registry
 
 ODD = REPO / "tests" / "fixtures" / "odd_names"
 ENV = "holdout/river-chain"

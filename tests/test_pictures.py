@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import pbrl_bench
-from pbrl_bench.run import registry
+from pbrl_bench.api import registry
 from pbrl_bench.testing import environment_checks
 
 

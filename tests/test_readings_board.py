@@ -108,9 +108,9 @@ def test_an_archived_trial_keeps_a_setting_whose_default_changed_since(tmp_path)
     not today's default, gets the id of a trial naming that λ_T; one recording today's, its own."""
     import yaml
 
+    from pbrl_bench.api import registry
     from pbrl_bench.experiment.config import TrialConfig
     from pbrl_bench.experiment.defaults import resolve
-    from pbrl_bench.run import registry
     from pbrl_bench.run.cli import _current_ids
     from pbrl_bench.run.runner import FINISHED
 

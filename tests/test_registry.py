@@ -13,8 +13,7 @@ import pytest
 
 import pbrl_bench
 from pbrl_bench import DuplicatePluginError, PbrlBenchError, UnknownNameError
-from pbrl_bench.api import hooks
-from pbrl_bench.run import registry
+from pbrl_bench.api import hooks, registry
 
 
 def manager(*plugins: types.ModuleType) -> tuple[pluggy.PluginManager, dict[int, registry.Origin]]:

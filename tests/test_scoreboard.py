@@ -294,7 +294,7 @@ def test_the_committed_readme_and_scoreboard_agree():
 
 
 def test_the_committed_claims_file_loads_and_names_installed_suites():
-    from pbrl_bench.run import registry
+    from pbrl_bench.api import registry
 
     claims = load_claims(BOARDS / "paper-claims.yaml")["claims"]
     sections = {c["section"] for c in claims}

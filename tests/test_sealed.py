@@ -16,9 +16,9 @@ from sealed_attacks import ATTACKS, Attack, LeakFound, OnlineAttack, Refusing
 
 import pbrl_bench
 from pbrl_bench import PbrlBenchError
+from pbrl_bench.api import registry
 from pbrl_bench.experiment.datasets import ensure_dataset
 from pbrl_bench.models.cache import save_atomically
-from pbrl_bench.run import registry
 from pbrl_bench.run.cli import main
 from pbrl_bench.sealed.audit import IntegrityError
 from pbrl_bench.sealed.replies import InvalidReply

@@ -46,7 +46,7 @@ NEITHER = {"oracle_cut": "feasible", "selection": "per-batch"}
 def test_a_strategy_s_curve_does_not_depend_on_the_readings_it_declares_unused(strategy, unused):
     """``readings_used`` decides how a trial archived before a reading was named is read: the
     readings a strategy leaves out must leave its curve unchanged, to the bit."""
-    from pbrl_bench.run import registry
+    from pbrl_bench.api import registry
 
     assert not set(unused) & set(registry.get("strategy", strategy).factory.readings_used)
     base = dict(env="star-mdp", strategy=strategy, budget=6, batch_size=3, seed=1)

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 import pbrl_bench
+from pbrl_bench.api import registry
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.datasets import ensure_dataset, load_offline
 from pbrl_bench.experiment.evaluation import optimal_policy, reference_values
 from pbrl_bench.mdp.tabular import policy_value
-from pbrl_bench.run import registry
 
 ENVS = pbrl_bench.environments()
 

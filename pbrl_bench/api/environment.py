@@ -17,6 +17,8 @@ from pbrl_bench.api.references import ReferenceValues
 from pbrl_bench.mdp.rollout import BatchStep
 from pbrl_bench.mdp.tabular import TabularMDP
 
+UNDECLARED_TRIAL_MB = 1024
+"""What a trial of an environment that declares no ``trial_memory_mb`` counts as, MiB."""
 
 class Environment(ABC):
     """An environment plugin: ground truth plus what models may see.
@@ -61,7 +63,7 @@ class Environment(ABC):
         trial_memory_mb: peak resident memory of one trial's worker process, in MiB
             (``benchmarks/trial_memory.py`` measures it); ``run``'s resource guard counts it once
             per concurrent trial. ``None``: the guard counts
-            :data:`pbrl_bench.run.resources.UNDECLARED_TRIAL_MB`.
+            :data:`UNDECLARED_TRIAL_MB`.
     """
 
     name: str = ""

@@ -1,4 +1,4 @@
-"""Ground-truth evaluation and the 0–100 score."""
+"""Ground-truth evaluation: true rewards and returns of trajectories, policy values and the 0–100 score."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.policy import Policy, TabularPolicy, UniformRandomPolicy
 from pbrl_bench.api.references import ReferenceValues
-from pbrl_bench.experiment.oracle import true_returns
+from pbrl_bench.api.trajectories import Trajectories
 from pbrl_bench.mdp.rollout import rollout_gym
 from pbrl_bench.mdp.tabular import optimal_policy_of, policy_value
 
@@ -26,6 +26,23 @@ REFERENCE_SEED = 20250101
 """Seed of the Monte-Carlo reference values (the same in every trial)."""
 PARALLEL_EPISODES = 100
 """Episodes run side by side in a Monte-Carlo evaluation."""
+
+
+def true_step_rewards(env: Environment, trajectories: Trajectories) -> np.ndarray:
+    """(N, H) true reward of each decision taken, 0 past ``lengths``."""
+    obs = trajectories.observations
+    step_args = (obs[:, :-1], trajectories.actions, obs[:, 1:])
+    if env.time_dependent_reward:
+        t = np.broadcast_to(np.arange(trajectories.horizon), trajectories.mask.shape)
+        steps = env.reward(*step_args, t=t)
+    else:
+        steps = env.reward(*step_args)
+    return steps * trajectories.mask
+
+
+def true_returns(env: Environment, trajectories: Trajectories) -> np.ndarray:
+    """(N,) sum of the true step rewards over the decisions taken."""
+    return true_step_rewards(env, trajectories).sum(axis=1)
 
 
 def optimal_policy(env: Environment) -> Policy:

@@ -14,6 +14,7 @@ import pandas as pd
 import torch
 import yaml
 
+from pbrl_bench.api import registry
 from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.labeller import skipped
@@ -39,7 +40,6 @@ from pbrl_bench.experiment.strategy_side import StrategySide
 from pbrl_bench.mdp.rollout import rollout_gym
 from pbrl_bench.models.enumerable import TableModel
 from pbrl_bench.models.reward import RewardEnsemble
-from pbrl_bench.run import registry
 
 log = logging.getLogger(__name__)
 

@@ -10,27 +10,11 @@ from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import BudgetExceededError, PbrlBenchError
 from pbrl_bench.api.labeller import EQUAL, FIRST, SECOND, Labeller, Queries, answer_names, skipped
 from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
+from pbrl_bench.experiment.evaluation import reference_values, true_step_rewards
 
 ASK_LIMIT = 10
 """With ``count_skips`` false, the oracle asks at most ``ASK_LIMIT · budget`` queries in all (a
 labeller that skips everything must not keep a trial asking forever)."""
-
-
-def true_step_rewards(env: Environment, trajectories: Trajectories) -> np.ndarray:
-    """(N, H) true reward of each decision taken, 0 past ``lengths``."""
-    obs = trajectories.observations
-    step_args = (obs[:, :-1], trajectories.actions, obs[:, 1:])
-    if env.time_dependent_reward:
-        t = np.broadcast_to(np.arange(trajectories.horizon), trajectories.mask.shape)
-        steps = env.reward(*step_args, t=t)
-    else:
-        steps = env.reward(*step_args)
-    return steps * trajectories.mask
-
-
-def true_returns(env: Environment, trajectories: Trajectories) -> np.ndarray:
-    """(N,) sum of the true step rewards over the decisions taken."""
-    return true_step_rewards(env, trajectories).sum(axis=1)
 
 
 CUTS = ("true-end", "feasible")
@@ -113,8 +97,6 @@ class Oracle:
     def references(self) -> tuple[float, float]:
         """``(random, optimal)``: true values of the uniform-random and the optimal policy."""
         if self._references is None:
-            from pbrl_bench.experiment.evaluation import reference_values  # evaluation imports this module
-
             refs = reference_values(self._env)
             self._references = (refs.random, refs.optimal)
         return self._references

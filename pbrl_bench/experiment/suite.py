@@ -43,12 +43,12 @@ from typing import Any
 
 import yaml
 
+from pbrl_bench.api import registry
 from pbrl_bench.api.errors import PbrlBenchError, SuiteError, UnknownNameError
 from pbrl_bench.experiment.config import TrialConfig, check_positive_int
 from pbrl_bench.experiment.datasets import check_variant
 from pbrl_bench.experiment.defaults import setting
 from pbrl_bench.experiment.readings import HARNESS_READINGS, resolve_readings
-from pbrl_bench.run import registry
 
 _TRIAL_FIELDS = {f.name for f in dataclasses.fields(TrialConfig)} - {"seed", "strategy", "kind"}
 _LISTS = ("strategies", "labellers")

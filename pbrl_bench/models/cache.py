@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from pbrl_bench.api.trajectories import Trajectories
+from pbrl_bench.version import __version__
 
 if TYPE_CHECKING:
     import torch
@@ -32,8 +33,6 @@ _CHUNK = 1 << 20
 
 def stamp() -> dict[str, Any]:
     """What a cache must have been written by: this cache format and this harness version."""
-    from pbrl_bench import __version__
-
     return {"format": CACHE_FORMAT, "pbrl_bench": __version__}
 
 

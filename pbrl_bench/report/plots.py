@@ -140,8 +140,8 @@ def sweep_points(curves: pd.DataFrame, epsilon: float) -> pd.DataFrame:
     x comes from the environment's ``dataset_coordinate(variant)`` (datasets without
     one, e.g. ``paper``, are left out).
     """
+    from pbrl_bench.api import registry
     from pbrl_bench.report.leaderboard import mean_ci, per_seed
-    from pbrl_bench.run import registry
 
     seeds = per_seed(curves, epsilon)
     rows = []

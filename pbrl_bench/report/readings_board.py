@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import pandas as pd
 
+from pbrl_bench.api import registry
 from pbrl_bench.experiment.readings import offered, parse
-from pbrl_bench.run import registry
 
 ROW_KEY = ["claim", "measure", "labeller"]
 """A verdict of a scoreboard: one claim, on one measure, under one labeller."""

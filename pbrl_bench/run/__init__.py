@@ -1,1 +1,1 @@
-"""Running experiments: the plugin registry, the Ray Tune runner and the command line."""
+"""Running experiments: the Ray Tune runner, its plans, archives and resource guard, and the command line."""

@@ -26,12 +26,12 @@ from typing import Any
 
 import pandas as pd
 
+from pbrl_bench.api import registry
 from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.config import REFERENCE_ROWS, TrialConfig
 from pbrl_bench.experiment.defaults import resolve
 from pbrl_bench.experiment.readings import as_recorded, describe, overrides_of, parse
-from pbrl_bench.run import registry
 from pbrl_bench.run.runner import DONE, EXPERIMENT, FINISHED, PLAN, finished_trials
 
 TRIAL_FILES = ("config.yaml", "curve.csv", DONE)

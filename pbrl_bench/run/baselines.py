@@ -20,10 +20,10 @@ from pathlib import Path
 import pandas as pd
 import yaml
 
+from pbrl_bench.api import registry
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.config import TrialConfig
 from pbrl_bench.experiment.suite import REFERENCES_IGNORE
-from pbrl_bench.run import registry
 from pbrl_bench.run.archive import ran_as
 from pbrl_bench.run.runner import DONE, FINISHED
 

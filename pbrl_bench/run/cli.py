@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from pbrl_bench.api.errors import PbrlBenchError
-from pbrl_bench.run.registry import KINDS
+from pbrl_bench.api.registry import KINDS
 
 log = logging.getLogger("pbrl_bench")
 PIPE_CLOSED = 1
@@ -147,7 +147,7 @@ def _archive(args) -> int:
 
 
 def _list(args) -> int:
-    from pbrl_bench.run import registry
+    from pbrl_bench.api import registry
 
     rows = []
     for kind, plugins in registry.registry().items():
@@ -339,12 +339,12 @@ def _elicit(args) -> int:
 
     import pandas as pd
 
+    from pbrl_bench.api import registry
     from pbrl_bench.experiment.config import TrialConfig, check_positive_int
     from pbrl_bench.experiment.datasets import check_variant
     from pbrl_bench.experiment.loop import run_trial
     from pbrl_bench.report import leaderboard
     from pbrl_bench.report.plots import plot_curves
-    from pbrl_bench.run import registry
 
     budget = check_positive_int("--budget", args.budget)
     batch_size = None if args.batch_size is None else check_positive_int("--batch-size", args.batch_size)
@@ -391,8 +391,8 @@ def _elicit(args) -> int:
 
 
 def _datasets(args) -> int:
+    from pbrl_bench.api import registry
     from pbrl_bench.experiment.datasets import data_dir, dataset_id, ensure_dataset
-    from pbrl_bench.run import registry
 
     env = registry.environment(args.env)
     dataset = ensure_dataset(env, args.variant, args.seed)
@@ -586,8 +586,8 @@ def _current_ids(folders: list[Path]) -> dict[str, str]:
     :func:`pbrl_bench.run.archive.ran_as`); configs it cannot read keep theirs."""
     import yaml
 
+    from pbrl_bench.api import registry
     from pbrl_bench.experiment.config import TrialConfig
-    from pbrl_bench.run import registry
     from pbrl_bench.run.archive import ran_as
     from pbrl_bench.run.runner import FINISHED
 

@@ -12,15 +12,14 @@ import os
 from collections import Counter
 from pathlib import Path
 
+from pbrl_bench.api import registry
+from pbrl_bench.api.environment import UNDECLARED_TRIAL_MB
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.config import TrialConfig
-from pbrl_bench.run import registry
 
 RAY_MB = 1000
 """The driver and Ray's own processes (GCS, raylet, agents, log monitor), MiB: their summed
 resident memory peaked at 864 MiB in a one-worker Star MDP run (``docs/architecture.md``)."""
-UNDECLARED_TRIAL_MB = 1024
-"""What a trial of an environment that declares no ``trial_memory_mb`` counts as, MiB."""
 
 
 def trial_mb(env_name: str) -> int:

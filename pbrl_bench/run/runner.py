@@ -28,12 +28,12 @@ from rich.progress import (
     TimeElapsedColumn,
 )
 
+from pbrl_bench.api import registry
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.config import TrialConfig
 from pbrl_bench.experiment.datasets import ensure_dataset
 from pbrl_bench.experiment.loop import CURVE_COLUMNS
 from pbrl_bench.experiment.readings import resolve_readings
-from pbrl_bench.run import registry
 from pbrl_bench.sealed import forkserver
 from pbrl_bench.sealed.session import SealedWorkerDied
 

@@ -11,10 +11,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from pbrl_bench.api import registry
 from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.datasets import data_dir
-from pbrl_bench.run import registry
 from pbrl_bench.sealed.audit import DATASET_READERS, Seal
 
 

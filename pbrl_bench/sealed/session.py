@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from pbrl_bench.api.environment import UNDECLARED_TRIAL_MB
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.trajectories import PreferencePairs
@@ -236,8 +237,6 @@ whole trial's peak), at least ``MEMORY_FLOOR_MB`` (the address space torch's lib
 
 def worker_limits(env: Any) -> Limits:
     """The sandbox limits of a trial's worker in ``env``."""
-    from pbrl_bench.run.resources import UNDECLARED_TRIAL_MB
-
     declared = getattr(env, "trial_memory_mb", None) or UNDECLARED_TRIAL_MB
     return Limits(memory_mb=max(MEMORY_FACTOR * int(declared), MEMORY_FLOOR_MB))
 

@@ -37,6 +37,7 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 
+from pbrl_bench.api import registry
 from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.labeller import Labeller, Queries
@@ -51,7 +52,6 @@ from pbrl_bench.experiment.evaluation import evaluate, reference_values
 from pbrl_bench.experiment.loop import model_spec, run_trial
 from pbrl_bench.mdp.tabular import TabularMDP, policy_value
 from pbrl_bench.models.enumerable import TableModel
-from pbrl_bench.run import registry
 from pbrl_bench.testing import toy
 
 __all__ = [

@@ -1,4 +1,5 @@
-"""Plugin discovery through pluggy and the ``pbrl_bench`` entry-point group.
+"""Plugin discovery through pluggy and the ``pbrl_bench`` entry-point group (it depends only on
+``api.hooks`` and ``api.errors``, so every layer above the contracts may look plugins up).
 
 Each installed distribution's entry points in the group are loaded as pluggy
 plugins; where each came from (distribution and version) is kept beside the

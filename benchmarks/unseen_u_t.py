@@ -3,16 +3,14 @@
 Usage: ``python benchmarks/unseen_u_t.py ENV SEEDS [BUDGET]`` (e.g. ``gridworld 20 160``).
 
 Runs, on the same seeds and in one invocation, the references and the three offline-
-comparable strategies with the environment's tabular model family built with
-``unseen="disagreement"`` (the members' disagreement everywhere) and ``unseen="max"``
-(``2·r_max`` where the data has no visit), handed to ``run_trial`` as a plugin object.
+comparable strategies under the reading ``u_T_unseen=disagreement`` (the members'
+disagreement everywhere) and ``u_T_unseen=max`` (``2·r_max`` where the data has no visit).
 Prints per mode and strategy the final score (mean ± 1.96·sd/√n), how many seeds end at
 80 or more, and the ``N_p`` from which the score stays at 80.
 """
 
 from __future__ import annotations
 
-import functools
 import sys
 
 import pandas as pd
@@ -24,15 +22,14 @@ STRATEGIES = ("references", "sim-oprl", "oprl-uncertainty", "oprl-uniform")
 
 
 def run(env: str, seeds: int, budget: int) -> pd.DataFrame:
-    family = pbrl_bench.model_families()[pbrl_bench.environments()[env].defaults["transition_model"]]
     curves = []
     for mode in ("disagreement", "max"):
-        plugins = {"model": functools.partial(family, unseen=mode)}
         for strategy in STRATEGIES:
             for seed in range(seeds):
                 config = {"env": env, "strategy": strategy, "budget": budget, "seed": seed,
-                          "kind": "references" if strategy == "references" else "elicitation"}
-                curve = pbrl_bench.run_trial(config, plugins=plugins)
+                          "kind": "references" if strategy == "references" else "elicitation",
+                          "readings": {"u_T_unseen": mode}}
+                curve = pbrl_bench.run_trial(config)
                 curves.append(curve.assign(mode=mode))
     return pd.concat(curves, ignore_index=True)
 

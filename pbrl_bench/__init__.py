@@ -40,7 +40,8 @@ _EXPORTS = {
     "pbrl_bench.api.strategy": ("ElicitationContext", "ElicitationStrategy", "OnlineContext"),
     "pbrl_bench.mdp.tabular": ("TabularEnv", "TabularMDP", "backward_induction", "greedy_probs",
                                "optimal_policy_of", "policy_value"),
-    "pbrl_bench.mdp.environment": ("Behaviour", "TabularEnvironment", "collect_episodes", "register_gym"),
+    "pbrl_bench.mdp.environment": ("Behaviour", "TabularEnvironment", "U_T_UNSEEN", "collect_episodes",
+                                   "register_gym"),
     "pbrl_bench.mdp.sampling": ("inverse_cdf",),
     "pbrl_bench.mdp.rollout": ("BatchStep", "rollout", "rollout_gym"),
     "pbrl_bench.models.ensemble": ("EnsembleMLP", "bootstrap_weights", "train"),
@@ -87,7 +88,13 @@ if TYPE_CHECKING:
     from pbrl_bench.api.references import ReferenceValues
     from pbrl_bench.api.strategy import ElicitationContext, ElicitationStrategy, OnlineContext
     from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
-    from pbrl_bench.mdp.environment import Behaviour, TabularEnvironment, collect_episodes, register_gym
+    from pbrl_bench.mdp.environment import (
+        U_T_UNSEEN,
+        Behaviour,
+        TabularEnvironment,
+        collect_episodes,
+        register_gym,
+    )
     from pbrl_bench.mdp.rollout import BatchStep, rollout, rollout_gym
     from pbrl_bench.mdp.sampling import inverse_cdf
     from pbrl_bench.mdp.tabular import (

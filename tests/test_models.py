@@ -81,6 +81,19 @@ def test_unseen_pairs_get_the_largest_u_t(fitted):
     assert all(ensemble.visits_[sa] > 0 for sa in VISITED) and all(ensemble.visits_[sa] == 0 for sa in UNSEEN)
 
 
+@pytest.mark.parametrize("value", ["max", "disagreement"])
+def test_the_u_t_unseen_reading_reaches_the_tabular_families(value, star_data):
+    """The reading ``u_T_unseen`` is the model family's ``unseen``, through ``ModelSpec.options``."""
+    from pbrl_bench.experiment.loop import model_spec
+
+    env = type(STAR)()
+    env.use_readings({"u_T_unseen": value})
+    model = pbrl_bench.model_families()["counts"]().fit(star_data, model_spec(env), seed=0)
+    u = model.u_T(np.arange(5)[:, None], np.arange(4)[None])
+    assert model.unseen == value
+    assert bool(u[0, 1] == 2 * STAR.r_max) is (value == "max")  # s0 a1: never tried where the data acts
+
+
 def test_u_t_is_zero_when_members_agree():
     data = episodes_to_trajectories(STAR.generate_episodes("size-50", 0), STAR.horizon)
     ensemble = TabularTransitionEnsemble(5, 4, kind="counts", n_members=1).fit(data)

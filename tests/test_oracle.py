@@ -190,13 +190,13 @@ def test_the_oracle_cut_is_a_reading_of_the_trial(tmp_path):
     base = dict(env="star-mdp", strategy="sim-oprl", budget=4, batch_size=4, seed=1)
     cut = pbrl_bench.run_trial({**base, "readings": {"oracle_cut": "feasible"}}, trial_dir=tmp_path / "cut")
     whole = pbrl_bench.run_trial(base, trial_dir=tmp_path / "whole")
-    others = "reward=state-entered, selection=per-query"
+    others = "reward=state-entered, selection=per-query, u_T_unseen=max"
     assert set(cut["readings"]) == {f"horizon=H+1, oracle_cut=feasible, {others}"}
     assert set(whole["readings"]) == {f"horizon=H+1, oracle_cut=true-end, {others}"}
     logged = [json.loads(line) for line in (tmp_path / "whole" / "queries.jsonl").read_text().splitlines()]
     assert all(q["first_cut"] is None or q["first_cut"].startswith("true end") for q in logged)
     with pytest.raises(PbrlBenchError, match="unknown reading 'cut' for environment 'star-mdp'; readings: "
-                                             "horizon, oracle_cut, reward, selection"):
+                                             "horizon, oracle_cut, reward, selection, u_T_unseen"):
         pbrl_bench.run_trial({**base, "readings": {"cut": "feasible"}})
 
 

@@ -47,12 +47,13 @@ def test_curves_written_before_a_reading_was_named_ran_under_its_value_from_then
                            "readings": [None, None, None, "oracle_cut=true-end",
                                         "horizon=H+1, oracle_cut=true-end, selection=per-query"]})
     filled = with_recorded_readings(curves)["readings"].tolist()
-    assert filled == ["horizon=H+1, oracle_cut=feasible, reward=decision-state, selection=per-batch",
-                      # PbOP's queries are true-environment rollouts, OPRL's recorded episodes: never cut
-                      "horizon=H+1, oracle_cut=true-end, reward=decision-state, selection=per-batch",
-                      "horizon=H+1, oracle_cut=true-end, reward=decision-state, selection=per-query",
-                      "horizon=H, oracle_cut=true-end, selection=per-query",
-                      "horizon=H+1, oracle_cut=true-end, selection=per-query"]
+    assert filled == [f"{r}, u_T_unseen=max" for r in (  # every archive ran u_T_unseen=max
+        "horizon=H+1, oracle_cut=feasible, reward=decision-state, selection=per-batch",
+        # PbOP's queries are true-environment rollouts, OPRL's recorded episodes: never cut
+        "horizon=H+1, oracle_cut=true-end, reward=decision-state, selection=per-batch",
+        "horizon=H+1, oracle_cut=true-end, reward=decision-state, selection=per-query",
+        "horizon=H, oracle_cut=true-end, selection=per-query",
+        "horizon=H+1, oracle_cut=true-end, selection=per-query")]
     assert readings_board.overrides(with_recorded_readings(curves.drop(columns="readings"))) == {
         "horizon": "H", "oracle_cut": "feasible", "reward": "decision-state", "selection": "per-batch"}
 

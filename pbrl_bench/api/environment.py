@@ -38,7 +38,7 @@ class Environment(ABC):
         defaults: trial settings this environment prefers over the harness defaults
             (``batch_size``, ``lambda_T``, ``lambda_R``, ``reward_model``); it must name
             its ``transition_model`` (a model family), ``labeller`` and ``learner``, and may
-            give ``model_options`` for its model family.
+            give ``model_options`` for its model family (:meth:`model_options`).
         observation_key: for a ``make()`` env with ``Dict`` observations (all of
             which the datasets record), the key models, policies and rollouts use;
             ``observation_space`` is then that key's space.
@@ -96,6 +96,11 @@ class Environment(ABC):
         """The value of reading ``name`` this instance uses (its default until :meth:`use_readings`)."""
         chosen: dict[str, str] = getattr(self, "_chosen", {})
         return chosen.get(name, self.readings[name][0])
+
+    def model_options(self) -> dict[str, Any]:
+        """What its model family is told beyond the spaces (``ModelSpec.options``): a copy of
+        ``defaults["model_options"]``; an environment whose readings choose a model option adds it."""
+        return dict(self.defaults.get("model_options", {}))
 
     def dataset_tag(self, variant: str) -> str:
         """The readings that change the episodes of dataset ``variant``, as a short name the

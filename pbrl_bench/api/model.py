@@ -175,7 +175,7 @@ class ModelSpec:
     observation_space, action_space: the spaces models see; horizon: ``H``;
     r_max: the reward bound that scales ``u_T``; featurize, feature_of: the
     reward features (see :class:`~pbrl_bench.Environment`); options: the
-    environment's ``defaults["model_options"]`` (family-specific settings).
+    environment's ``Environment.model_options()`` (family-specific settings).
     """
 
     observation_space: gym.Space[Any]

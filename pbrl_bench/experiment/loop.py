@@ -98,7 +98,7 @@ def model_spec(env: Environment, featurize: Featurizer | None = None) -> ModelSp
     (``featurize``, by default ``env.features``)."""
     return ModelSpec(env.observation_space, env.action_space, env.horizon, env.r_max,
                      featurize or (lambda o, a, n: env.features(o, a, n)), env.feature_of,
-                     env.defaults.get("model_options", {}))
+                     env.model_options())
 
 
 def checked_family(env: Environment, name: str, factory: Any) -> ModelFamily:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -16,17 +16,27 @@ from pbrl_bench.mdp.tabular import TabularMDP
 Behaviour = Callable[[list[int], int, np.random.Generator], int]
 """(observations so far, decision index t, rng) -> action: may depend on the history."""
 
+U_T_UNSEEN = ("max", "disagreement")
+"""The reading ``u_T_unseen``: ``u_T`` at an action the data never took in a state it acted in,
+``2·r_max`` (``max``) or the members' disagreement (``disagreement``, the paper's formula read
+literally); the tabular model families take it as ``ModelSpec.options["unseen"]``."""
+
 
 class TabularEnvironment(Environment):
     """An :class:`Environment` defined by a :class:`TabularMDP`.
 
     Subclasses set ``gym_id`` (registered with gymnasium by their module) and
-    implement :meth:`build_mdp` and :meth:`behaviour`. Observations are state
+    implement :meth:`build_mdp` and :meth:`behaviour`; their ``readings`` extend
+    :attr:`readings` (``u_T_unseen``, :data:`U_T_UNSEEN`). Observations are state
     indices; ``features`` is the one-hot of the state (``feature_dim`` = S),
     and the true reward is read from the MDP's reward.
     """
 
     gym_id: str
+    readings: ClassVar[dict[str, tuple[str, ...]]] = {"u_T_unseen": U_T_UNSEEN}
+
+    def model_options(self) -> dict[str, Any]:
+        return {**super().model_options(), "unseen": self.reading("u_T_unseen")}
 
     def build_mdp(self) -> TabularMDP:
         raise NotImplementedError

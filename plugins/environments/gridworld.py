@@ -87,7 +87,7 @@ class Gridworld(TabularEnvironment):
     gym_id = GYM_ID
     trial_memory_mb = 500  # peak RSS of one trial, benchmarks/trial_memory.py
     defaults = {"transition_model": "mlp", "labeller": "bradley-terry", "learner": "tabular-dp"}
-    readings = {"horizon": tuple(HORIZONS)}
+    readings = {**TabularEnvironment.readings, "horizon": tuple(HORIZONS)}
     readings_before = {"horizon": "H"}
 
     def build_mdp(self) -> TabularMDP:

@@ -354,7 +354,7 @@ class Sepsis(TabularEnvironment):
         "labeller": "bradley-terry", "learner": "tabular-dp",
     }
 
-    readings = {"reward": tuple(REWARDS)}
+    readings = {**TabularEnvironment.readings, "reward": tuple(REWARDS)}
 
     def build_mdp(self) -> TabularMDP:
         return sepsis_mdp(self.reading("reward"))

@@ -125,7 +125,8 @@ class StarMDP(TabularEnvironment):
         "transition_model": "linear", "reward_model": "linear", "labeller": "bradley-terry",
         "learner": "tabular-dp",
     }
-    readings = {"reward": ("state-entered", "decision-state"), "horizon": tuple(HORIZONS)}
+    readings = {**TabularEnvironment.readings, "reward": ("state-entered", "decision-state"),
+                "horizon": tuple(HORIZONS)}
     readings_before = {"reward": "decision-state"}
     feature_of = "next-state"  # of the default reading; decision-state rewards: "state-action"
 

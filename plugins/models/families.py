@@ -7,30 +7,33 @@ from typing import ClassVar
 
 import gymnasium as gym
 
-from pbrl_bench import LearnedModel, ModelFamily, ModelSpec, PbrlBenchError, Trajectories
+from pbrl_bench import U_T_UNSEEN, LearnedModel, ModelFamily, ModelSpec, PbrlBenchError, Trajectories
 from pbrl_bench_plugins.models.factored import FactoredTransitionEnsemble
 from pbrl_bench_plugins.models.factored_model import FactoredEnsembleModel
 from pbrl_bench_plugins.models.gaussian import PAPER_HIDDEN, GaussianTransitionEnsemble
 from pbrl_bench_plugins.models.gaussian_model import GaussianEnsembleModel
 from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble, TransitionKind
-from pbrl_bench_plugins.models.tabular_model import UNSEEN, TabularModel
+from pbrl_bench_plugins.models.tabular_model import TabularModel
 
 
 class _Tabular(ModelFamily):
     """A :class:`TabularTransitionEnsemble` of ``kind``: ``steps`` full-batch Adam steps from
-    scratch (cached), ``refit_steps`` when continuing from the previous model (PbOP)."""
+    scratch (cached), ``refit_steps`` when continuing from the previous model (PbOP).
+    ``spec.options["unseen"]``: ``u_T`` at untried actions (``U_T_UNSEEN``, default ``max``;
+    the environment's reading ``u_T_unseen``)."""
 
     observation_spaces: ClassVar[tuple[type[gym.Space], ...]] = (gym.spaces.Discrete,)
     action_spaces: ClassVar[tuple[type[gym.Space], ...]] = (gym.spaces.Discrete,)
     kind: ClassVar[TransitionKind]
 
-    def __init__(self, steps: int = 500, refit_steps: int = 200, unseen: str = "max"):
-        if unseen not in UNSEEN:
-            raise PbrlBenchError(f"unseen must be one of {', '.join(UNSEEN)}, got {unseen!r}")
-        self.steps, self.refit_steps, self.unseen = steps, refit_steps, unseen
+    def __init__(self, steps: int = 500, refit_steps: int = 200):
+        self.steps, self.refit_steps = steps, refit_steps
 
     def fit(self, data: Trajectories, spec: ModelSpec, seed: int, previous: LearnedModel | None = None,
             cache_dir: Path | None = None) -> TabularModel:
+        unseen = spec.options.get("unseen", U_T_UNSEEN[0])
+        if unseen not in U_T_UNSEEN:
+            raise PbrlBenchError(f"model option unseen must be one of {', '.join(U_T_UNSEEN)}, got {unseen!r}")
         n_states = int(spec.observation_space.n)  # type: ignore[attr-defined]
         n_actions = int(spec.action_space.n)  # type: ignore[attr-defined]
         steps = self.steps if previous is None else self.refit_steps
@@ -39,7 +42,7 @@ class _Tabular(ModelFamily):
             ensemble.fit(data, warm_start=previous.ensemble)
         else:
             ensemble.fit(data, cache_dir=cache_dir)
-        return TabularModel(ensemble, spec.horizon, spec.r_max, spec.featurize, spec.feature_of, self.unseen)
+        return TabularModel(ensemble, spec.horizon, spec.r_max, spec.featurize, spec.feature_of, unseen)
 
 
 class Counts(_Tabular):

@@ -7,8 +7,6 @@ import numpy as np
 from pbrl_bench import Featurizer, TableModel
 from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble
 
-UNSEEN = ("max", "disagreement")
-
 
 class TabularModel(TableModel):
     """The member mean of a fitted :class:`TabularTransitionEnsemble` as ``T_hat``;

@@ -253,23 +253,15 @@ def test_ppo_trains_in_the_learned_model_and_warm_starts(expert):
     assert actions.shape == (5,) and set(actions.tolist()) <= {0, 1, 2}
 
 
-def test_a_short_trial_is_reproducible():
-    config = dict(env="minigrid-fourrooms", dataset="expert", strategy="sim-oprl", seed=0, budget=10,
-                  learner="factored-dp")
-    short_fit = {"model": functools.partial(pbrl_bench.model_families()["factored"], steps=300)}
-    first, second = run_trial(config, plugins=short_fit), run_trial(config, plugins=short_fit)
-    assert list(first["n_prefs"]) == [0, 10] and np.isfinite(first["score"]).all()
-    assert first.equals(second)
-
-
-@pytest.mark.heavy
-def test_a_short_trial_gives_the_same_curve_sealed():
-    """The factored model, its featurizer (``minigrid_features``) and factored-dp's policies, which
-    refer to the model, cross to and from a sealed worker."""
+def test_a_short_trial_is_reproducible_and_the_same_sealed():
+    """Two runs of one config give one curve; the second runs sealed, so the factored model, its
+    featurizer (``minigrid_features``) and factored-dp's policies, which refer to the model, also
+    cross to and from a sealed worker unchanged."""
     config = dict(env="minigrid-fourrooms", dataset="expert", strategy="sim-oprl", seed=0, budget=10,
                   learner="factored-dp")
     short_fit = {"model": functools.partial(pbrl_bench.model_families()["factored"], steps=300)}
     unsealed, sealed = (run_trial(config, plugins=short_fit, sealed=s) for s in (False, True))
+    assert list(unsealed["n_prefs"]) == [0, 10] and np.isfinite(unsealed["score"]).all()
     assert sealed["sealed"].all() and not unsealed["sealed"].any()
     assert unsealed.drop(columns="sealed").equals(sealed.drop(columns="sealed"))
 

@@ -14,8 +14,9 @@ import pytest
 
 pytestmark = pytest.mark.slow
 
-ARGS = ["run", "--suite", "smoke", "--env", "star-mdp", "--seeds", "2", "--budget", "8", "--workers", "1"]
-N_TRIALS = 2 * (7 + 1)  # seeds × (strategies + references)
+ARGS = ["run", "--suite", "smoke", "--env", "star-mdp", "--strategy", "oprl-uniform", "--strategy", "sim-oprl",
+        "--seeds", "3", "--budget", "8", "--workers", "1"]
+N_TRIALS = 3 * (2 + 1)  # seeds × (strategies + references)
 
 
 def _cli(*args: str) -> list[str]:

@@ -199,6 +199,29 @@ def test_runs_under_two_labellers_share_their_references():
     assert pd.isna(seeds.loc["deterministic", "np_to_offline"])
 
 
+def test_references_meet_strategies_that_ran_under_other_harness_readings():
+    """A reference depends on no harness reading: an archive whose Sim-OPRL ran the old oracle cut
+    and selection still pairs it with the seed's ``pi-star-offline`` (recorded under the defaults),
+    while an environment reading (``reward``) keeps its own references; a strategy with no
+    reference of its setting gets ``–``, not a count."""
+    def read(frame: pd.DataFrame, readings: str) -> pd.DataFrame:
+        return frame.assign(readings=readings)
+
+    curves = pd.concat([
+        read(_curve("a", 0, [0, 40]), "oracle_cut=feasible, reward=decision-state, selection=per-batch"),
+        read(_refs(0, 50.0), "oracle_cut=true-end, reward=decision-state, selection=per-query"),
+        read(_curve("a", 0, [0, 10]), "oracle_cut=feasible, reward=state-entered, selection=per-batch"),
+    ], ignore_index=True)
+    seeds = leaderboard.per_seed(curves, epsilon=20)
+    paired = seeds[seeds["setting"].str.contains("decision-state")]
+    alone = seeds[seeds["setting"].str.contains("state-entered")]
+    assert paired["np_to_offline"].tolist() == [4] and paired["offline_score"].tolist() == [50]
+    assert alone["offline_score"].isna().all()
+    table = leaderboard.summary(curves, epsilon=20)
+    assert table.loc[table["setting"].str.contains("state-entered") & (table["strategy"] == "a"),
+                     "np_to_offline"].tolist() == ["–"]
+
+
 def test_a_folder_listed_first_replaces_a_later_folders_curves_of_the_same_experiments():
     from pbrl_bench.report.leaderboard import first_folder_wins
 

@@ -6,6 +6,7 @@ import numpy as np
 import pandas as pd
 
 from pbrl_bench.experiment.config import REFERENCE_ROWS
+from pbrl_bench.experiment.readings import HARNESS_READINGS, describe, parse
 
 GROUP = ["env", "dataset", "strategy", "labeller", "learner", "setting"]
 SETTING_COLUMNS = {
@@ -41,7 +42,11 @@ def first_folder_wins(folders: list[pd.DataFrame]) -> pd.DataFrame:
 
 def with_settings(curves: pd.DataFrame) -> pd.DataFrame:
     """``curves`` with a ``setting`` column naming the settings that vary within its (env, dataset),
-    e.g. ``"λ_T=1"`` (empty where none does: a board of one setting looks as before).
+    e.g. ``"λ_T=1"`` (empty where none does: a board of one setting looks as before), and a
+    ``ref_setting`` column, the same without the harness readings: what a reference row is paired
+    on, as a reference depends on none of them (``pi-star-offline`` of a seed is the same under
+    every oracle cut and selection, so an archive's strategies that ran under older harness
+    readings still meet their references).
 
     Curves written before these columns existed count as one unknown setting.
     """
@@ -51,15 +56,29 @@ def with_settings(curves: pd.DataFrame) -> pd.DataFrame:
     for column in SETTING_COLUMNS:
         curves[column] = curves[column].astype(object).where(curves[column].notna(), "?") \
             if column in curves.columns else "?"
-    curves["setting"] = ""
+    curves["setting"] = _setting(curves)
+    curves["ref_setting"] = _setting(curves.assign(readings=curves["readings"].map(_without_harness)))
+    return curves
+
+
+def _setting(curves: pd.DataFrame) -> pd.Series:
+    """Per row: ``"name=value, ..."`` of the :data:`SETTING_COLUMNS` that vary within its (env, dataset)."""
+    setting = pd.Series("", index=curves.index, dtype=object)
     for _, group in curves.groupby(["env", "dataset"], sort=False):
         varying = [c for c in SETTING_COLUMNS if group[c].nunique() > 1]
         if varying:
-            curves.loc[group.index, "setting"] = [
+            setting.loc[group.index] = [
                 ", ".join(f"{SETTING_COLUMNS[c]}={v:g}" if isinstance(v, float) else f"{SETTING_COLUMNS[c]}={v}"
                           for c, v in zip(varying, values))
                 for values in group[varying].itertuples(index=False)]
-    return curves
+    return setting
+
+
+def _without_harness(described: object) -> object:
+    """A ``readings`` cell without the harness readings (``oracle_cut``, ``selection``)."""
+    if not isinstance(described, str) or described == "?":
+        return described
+    return describe({k: v for k, v in parse(described).items() if k not in HARNESS_READINGS})
 
 
 def mean_ci(values: pd.Series) -> tuple[float, float]:
@@ -79,20 +98,20 @@ def first_reaching(curve: pd.DataFrame, threshold: float) -> float:
 
 def per_seed(curves: pd.DataFrame, epsilon: float, budgets: tuple[int, ...] = ()) -> pd.DataFrame:
     """One row per (strategy trial, seed): N_p to ``100 − ε``, N_p to within ε of
-    ``pi-star-offline`` of the same (env, dataset, setting, seed) (NaN also when there is no
+    ``pi-star-offline`` of the same (env, dataset, ``ref_setting``, seed) (NaN also when there is no
     such reference: ``offline_score``, its score, is NaN then), the final score and ``auc``
     (:func:`score_auc`)."""
     curves = with_settings(curves)
     refs = curves[curves["strategy"].isin(REFERENCE_ROWS)]
     # one value per (env, dataset, setting, seed): runs under several labellers each carry the same references
     offline = refs[refs["strategy"] == "pi-star-offline"].groupby(
-        ["env", "dataset", "setting", "seed"])["score"].mean()
+        ["env", "dataset", "ref_setting", "seed"])["score"].mean()
     rows = []
     runs = curves[~curves["strategy"].isin(REFERENCE_ROWS)]
     for key, curve in runs.groupby([*GROUP, "seed"], sort=True):
         record = dict(zip([*GROUP, "seed"], key))
         curve = curve.sort_values("n_prefs")
-        off = offline.get((record["env"], record["dataset"], record["setting"], record["seed"]), np.nan)
+        off = offline.get((record["env"], record["dataset"], curve["ref_setting"].iloc[0], record["seed"]), np.nan)
         record.update(
             online=bool(curve["online"].iloc[0]),
             unsealed=_unsealed(curve),
@@ -169,7 +188,7 @@ def summary(curves: pd.DataFrame, epsilon: float = 20.0, budgets: tuple[int, ...
             budget=int(group["budget"].max()),
             np_to_eps=_np_cell(group["np_to_eps"]),
             np_to_stay=_np_cell(group["np_to_stay"]),
-            np_to_offline=_np_cell(group["np_to_offline"]),
+            np_to_offline=_np_cell(group["np_to_offline"]) if group["offline_score"].notna().any() else "–",
             final_score=_score_cell(group["final_score"]),
             **{f"score@{b}": _score_cell(group[f"score@{b}"]) for b in budgets},
         )

@@ -62,7 +62,7 @@ def plot_curves(curves: pd.DataFrame, path: Path, title: str = "") -> list[Path]
             shown, shown_refs = runs, refs
             if panel is not None:
                 shown = runs[(runs["labeller"] == panel[0]) & (runs["setting"] == panel[1])]
-                shown_refs = refs[refs["setting"] == panel[1]]
+                shown_refs = refs[refs["ref_setting"].isin(set(shown["ref_setting"]))]
             for (strategy, online), curve in shown.groupby(["strategy", "online"], sort=True):
                 stats = _band(curve)
                 colour = colours[strategy]

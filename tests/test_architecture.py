@@ -68,7 +68,6 @@ imports, at the top or inside a function, only modules of its own layer or of a 
 UPWARD = {
     ("pbrl_bench.api.model", "pbrl_bench.models.reward"): "a type only",
     ("pbrl_bench.api.strategy", "pbrl_bench.models.reward"): "a type only",
-    ("pbrl_bench.api.strategy", "pbrl_bench.models.uncertainty"): "ElicitationContext.preference_uncertainty",
     ("pbrl_bench.experiment.loop", "pbrl_bench.sealed.session"): "lazily, for a sealed trial's worker",
 }
 """The imports that still run up a layer, each with why (issue 31 moves the context's implementation

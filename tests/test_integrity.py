@@ -152,7 +152,7 @@ def test_contexts_handed_to_strategies(name, monkeypatch):
             assert issubclass(context_type, OnlineContext)
             assert "context.env" in leaks  # the walker does find the true env when it is there
         else:
-            assert context_type is ElicitationContext
+            assert issubclass(context_type, ElicitationContext) and not issubclass(context_type, OnlineContext)
             assert leaks == [], f"{name} can reach ground truth through {leaks}"
 
 

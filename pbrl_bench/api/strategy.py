@@ -1,161 +1,164 @@
-"""The elicitation-strategy contract and the context strategies work in."""
+"""The elicitation-strategy contract: the strategy, and the contexts it works in.
+
+A trial is a loop of *ask* and *tell*: the harness asks the strategy for a batch
+(:meth:`ElicitationStrategy.select`), the oracle labels it, and the harness tells the strategy
+the labels of the pairs it chose (:meth:`ElicitationStrategy.observe`), then refits the reward
+ensemble the context holds. The context is read-only to the strategy: the harness keeps it
+(``pbrl_bench/experiment/context.py``), and nothing but its own methods changes it.
+"""
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Any, ClassVar
+from collections.abc import Hashable
+from typing import TYPE_CHECKING, ClassVar
 
-import gymnasium as gym
 import numpy as np
 
 from pbrl_bench.api.learner import PolicyLearner
-from pbrl_bench.api.model import Featurizer, LearnedModel
+from pbrl_bench.api.model import LearnedModel
 from pbrl_bench.api.objective import Objective
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
-from pbrl_bench.mdp.rollout import rollout_gym
-from pbrl_bench.models.uncertainty import preference_uncertainty
 
 if TYPE_CHECKING:
     from pbrl_bench.models.reward import RewardEnsemble
 
-Refit = Callable[[Trajectories, LearnedModel], LearnedModel]
-"""(all transition data, previous model) -> the refit model."""
 
+class ElicitationContext(ABC):
+    """What an offline strategy may use when choosing queries; no ground truth, nothing to set."""
 
-class ElicitationContext:
-    """What an offline strategy may use when choosing queries; no ground truth.
+    @property
+    @abstractmethod
+    def offline(self) -> Trajectories:
+        """The reward-free offline trajectories; when ``query_length`` is set, the episodes cut
+        into consecutive segments of that length."""
 
-    offline: the reward-free offline trajectories.
-    model: the learned transition model (a :class:`~pbrl_bench.LearnedModel`).
-    rewards: the reward ensemble fit on the preferences so far.
-    learner: the trial's policy learner (for candidate policies).
-    lambda_T, lambda_R: pessimism coefficients.
-    rng: the strategy's own generator.
-    absorbing: whether an episode's end state is absorbing to the horizon (``termination:
-        absorb``); predicted returns then count it on every remaining decision.
-    query_length: decisions per queried trajectory (``Environment.query_length``); ``None``:
-        whole episodes. When set, ``offline`` holds the episodes cut into consecutive segments
-        of this length, and ``simulate`` and ``OnlineContext.rollout`` run this many decisions.
-    selection: the ``selection`` reading: ``per-query`` (a strategy that simulates draws fresh
-        rollouts for each query of a batch, the models fixed within it) or ``per-batch`` (one
-        simulation serves the whole batch).
-    n_queries: queries counted against the budget so far (``N_p``; skipped ones included when
-        the trial's ``count_skips`` is true).
-    n_labels: answers the reward ensemble has been fit on (first, second or equal); a skipped
-        query never counts here.
-    skipped: the pairs the labeller skipped so far, in batches (one per labelled batch that had
-        a skip), as the strategy asked them (a strategy may avoid asking them again); they carry no label and
-        reach no reward fit.
-    """
+    @property
+    @abstractmethod
+    def model(self) -> LearnedModel:
+        """The learned transition model (an online strategy's is refit by :meth:`OnlineContext.add_experience`)."""
 
-    def __init__(
-        self,
-        offline: Trajectories,
-        model: LearnedModel,
-        rewards: RewardEnsemble,
-        learner: PolicyLearner,
-        featurize: Featurizer,
-        lambda_T: float,
-        lambda_R: float,
-        rng: np.random.Generator,
-        absorbing: bool = False,
-        query_length: int | None = None,
-        selection: str = "per-query",
-    ):
-        self.offline, self.model, self.rewards, self.learner = offline, model, rewards, learner
-        self._featurize = featurize
-        self.lambda_T, self.lambda_R, self.rng, self.absorbing = lambda_T, lambda_R, rng, absorbing
-        self.query_length, self.selection = query_length, selection
-        self.n_queries = self.n_labels = 0
-        self.skipped: list[PreferencePairs] = []
-        self._warm: dict[Any, Policy] = {}
+    @property
+    @abstractmethod
+    def rewards(self) -> RewardEnsemble:
+        """The reward ensemble fit on every label so far."""
 
+    @property
+    @abstractmethod
+    def learner(self) -> PolicyLearner:
+        """The trial's policy learner (for candidate policies; see :meth:`optimize`)."""
+
+    @property
+    @abstractmethod
+    def lambda_T(self) -> float:
+        """The transition pessimism coefficient ``λ_T``."""
+
+    @property
+    @abstractmethod
+    def lambda_R(self) -> float:
+        """The reward pessimism coefficient ``λ_R``."""
+
+    @property
+    @abstractmethod
+    def rng(self) -> np.random.Generator:
+        """The strategy's own generator."""
+
+    @property
+    @abstractmethod
+    def absorbing(self) -> bool:
+        """Whether an episode's end state is absorbing to the horizon (``termination: absorb``);
+        predicted returns then count it on every remaining decision."""
+
+    @property
+    @abstractmethod
+    def query_length(self) -> int | None:
+        """Decisions per queried trajectory (``Environment.query_length``); ``None``: whole episodes."""
+
+    @property
+    @abstractmethod
+    def selection(self) -> str:
+        """The ``selection`` reading: ``per-query`` (a strategy that simulates draws fresh rollouts
+        for each query of a batch, the models fixed within it) or ``per-batch`` (one simulation
+        serves the whole batch)."""
+
+    @property
+    @abstractmethod
+    def n_queries(self) -> int:
+        """Queries counted against the budget so far (``N_p``; skipped ones included when the
+        trial's ``count_skips`` is true)."""
+
+    @property
+    @abstractmethod
+    def n_labels(self) -> int:
+        """Answers the reward ensemble has been fit on (first, second or equal; never a skip)."""
+
+    @property
+    @abstractmethod
+    def skipped(self) -> tuple[PreferencePairs, ...]:
+        """The pairs the labeller skipped so far, one batch per labelled batch that had a skip, as
+        the strategy asked them; they carry no label and reach no reward fit."""
+
+    @abstractmethod
     def features(self, trajectories: Trajectories) -> np.ndarray:
         """(N, H, F) step features of a batch."""
-        obs = trajectories.observations
-        return self._featurize(obs[:, :-1], trajectories.actions, obs[:, 1:])
 
+    @abstractmethod
     def predicted_returns(self, trajectories: Trajectories) -> np.ndarray:
         """(E, N) return of each trajectory under each reward member."""
-        if self.absorbing:
-            trajectories = trajectories.absorbed()
-        return self.rewards.returns(self.features(trajectories), trajectories.mask)
 
+    @abstractmethod
     def preference_uncertainty(self, pairs: PreferencePairs) -> np.ndarray:
         """u_P: (N,) ensemble disagreement on P(first ≻ second)."""
-        return preference_uncertainty(
-            self.predicted_returns(pairs.first), self.predicted_returns(pairs.second)
-        )
 
-    def optimize(self, objective: Objective, role: Any, rng: np.random.Generator | None = None) -> Policy:
-        """Run the learner, warm-started from its last policy for ``role``; its seed comes from
-        ``rng``, by default the strategy's generator."""
-        seed = int((self.rng if rng is None else rng).integers(2**31))
-        policy = self.learner.optimize(self.model, objective, warm_start=self._warm.get(role), seed=seed)
-        self._warm[role] = policy
-        return policy
+    @abstractmethod
+    def optimize(self, objective: Objective, role: Hashable, rng: np.random.Generator | None = None) -> Policy:
+        """Run the learner on ``objective`` in :attr:`model`, warm-started from its last policy for
+        ``role`` (any hashable name of the policy's part, e.g. ``("candidate", i)``); its seed
+        comes from ``rng``, by default the strategy's generator."""
 
+    @abstractmethod
     def candidate_policies(self, transition_coef: float) -> list[Policy]:
-        """One policy per reward member, optimal for ``R_i + transition_coef·u_T`` in ``T_hat``.
+        """One policy per reward member, optimal for ``R_i + transition_coef·u_T`` in ``T_hat``
+        (Sim-OPRL's near-optimal set uses ``-lambda_T``; PbOP's optimistic one ``+lambda_T``)."""
 
-        Sim-OPRL's near-optimal set uses ``-lambda_T``; PbOP's optimistic one ``+lambda_T``.
-        """
-        return [
-            self.optimize(
-                self.model.objective(self.rewards, member=i, transition_coef=transition_coef),
-                role=("candidate", i, transition_coef),
-            )
-            for i in range(self.rewards.n_members)
-        ]
-
+    @abstractmethod
     def simulate(self, policy: Policy, n: int) -> Trajectories:
         """``n`` rollouts of ``policy`` in the learned model from its start states, of
         ``query_length`` decisions when set (else the model's horizon)."""
-        return self.model.simulate(policy, n, self.rng, horizon=self.query_length)
 
+    @abstractmethod
     def pessimistic_objective(self, lambda_R: float | None = None, lambda_T: float | None = None) -> Objective:
-        """``R_hat − λ_R·u_R − λ_T·u_T``, the objective of the final policy."""
-        lam_r = self.lambda_R if lambda_R is None else lambda_R
-        lam_t = self.lambda_T if lambda_T is None else lambda_T
-        return self.model.objective(self.rewards, lambda_R=lam_r, transition_coef=-lam_t)
+        """``R_hat − λ_R·u_R − λ_T·u_T`` in :attr:`model`, the objective of the final policy (the
+        trial's coefficients where not given)."""
 
 
 class OnlineContext(ElicitationContext):
-    """The context of an ``online`` strategy: adds the true environment's rollouts.
+    """The context of an ``online`` strategy: adds rollouts in the true environment (run by the
+    trusted process in sealed mode) and the transition refits they feed."""
 
-    env: a true ``gymnasium.Env`` (None in sealed mode, where ``rollout`` runs in the trusted
-    process); ``rollout`` runs policies in it and ``add_experience`` refits the transition
-    model on the new transitions (``refit(data, previous_model)``, which may warm-start from
-    the previous model).
-    """
+    @property
+    @abstractmethod
+    def experience(self) -> tuple[Trajectories, ...]:
+        """The true-environment trajectories added to the transition data so far."""
 
-    def __init__(self, *args: Any, env: gym.Env | None, refit: Refit, **kwargs: Any):
-        super().__init__(*args, **kwargs)
-        self.env = env
-        self._refit = refit
-        self.experience: list[Trajectories] = []
-
+    @abstractmethod
     def rollout(self, policy: Policy, n: int) -> Trajectories:
         """``n`` episodes of ``policy`` in the true environment from its resets (source
         ``"rollout"``), of ``query_length`` decisions when set (else the horizon)."""
-        assert self.env is not None
-        return rollout_gym([self.env], policy, n, self.query_length or self.model.horizon, self.rng)
 
-    def add_experience(self, trajectories: Trajectories) -> None:
-        """Add true-environment transitions and refit the transition model on all data."""
-        self.experience.append(trajectories)
-        data = Trajectories.concatenate([self.offline, *self.experience], "offline")
-        self.model = self._refit(data, self.model)
+    @abstractmethod
+    def add_experience(self, trajectories: Trajectories | None = None) -> None:
+        """Add true-environment transitions and refit the transition model on all the data.
+        ``None``: every :meth:`rollout` of this context since the last add (none: no refit)."""
 
 
 class ElicitationStrategy(ABC):
     """Chooses which trajectory pairs to ask the oracle about.
 
-    ``online`` strategies receive an :class:`OnlineContext` (the true env);
-    offline ones an :class:`ElicitationContext`. Constructor arguments are
-    the strategy's parameters (from the suite's ``strategy_params``).
+    ``online`` strategies receive an :class:`OnlineContext` (the true environment's rollouts);
+    offline ones an :class:`ElicitationContext`. Constructor arguments are the strategy's
+    parameters (from the suite's ``strategy_params``).
     """
 
     online: ClassVar[bool] = False
@@ -167,7 +170,14 @@ class ElicitationStrategy(ABC):
 
     @abstractmethod
     def select(self, context: ElicitationContext, n_pairs: int) -> PreferencePairs:
-        """Return ``n_pairs`` queries."""
+        """Ask: return ``n_pairs`` queries."""
+
+    def observe(self, context: ElicitationContext, pairs: PreferencePairs, labels: np.ndarray) -> None:
+        """Tell: ``pairs`` (a part of the last batch :meth:`select` returned, as it returned them)
+        have been labelled ``labels`` (N,) (1 first, 0 second, 0.5 equal, NaN skipped:
+        :func:`pbrl_bench.skipped`); the context already counts them. Called once per labelled
+        part, before the reward ensemble is refit; by default nothing."""
+        return None
 
     def final_objective(self, context: ElicitationContext) -> Objective:
         """The objective of the policy reported after each checkpoint (pessimistic by default)."""

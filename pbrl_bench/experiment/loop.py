@@ -21,9 +21,9 @@ from pbrl_bench.api.labeller import skipped
 from pbrl_bench.api.model import Featurizer, LearnedModel, ModelFamily, ModelSpec
 from pbrl_bench.api.objective import TrueReward
 from pbrl_bench.api.policy import Policy
-from pbrl_bench.api.strategy import ElicitationContext, OnlineContext
 from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
 from pbrl_bench.experiment.config import TrialConfig
+from pbrl_bench.experiment.context import TrialContext, TrialOnlineContext
 from pbrl_bench.experiment.datasets import data_dir, load_offline
 from pbrl_bench.experiment.defaults import Settings, resolve
 from pbrl_bench.experiment.evaluation import (
@@ -298,10 +298,9 @@ def _side(config: TrialConfig, plugins: Plugins, args: tuple, kwargs: dict[str, 
     """The strategy and its context in this process (unsealed)."""
     strategy = plugins.factories["strategy"](**config.strategy_params)
     if strategy.online:
-        context: ElicitationContext = OnlineContext(*args, env=plugins.env.make_for_models(), refit=fit,
-                                                    **kwargs)
+        context: TrialContext = TrialOnlineContext(*args, env=plugins.env.make_for_models(), refit=fit, **kwargs)
     else:
-        context = ElicitationContext(*args, **kwargs)
+        context = TrialContext(*args, **kwargs)
     return StrategySide(strategy, context, rngs["bootstrap"], rngs["final"])
 
 

@@ -10,8 +10,9 @@ import numpy as np
 
 from pbrl_bench.api.labeller import skipped
 from pbrl_bench.api.policy import Policy
-from pbrl_bench.api.strategy import ElicitationContext, ElicitationStrategy
+from pbrl_bench.api.strategy import ElicitationStrategy
 from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
+from pbrl_bench.experiment.context import TrialContext
 from pbrl_bench.models.reward import RewardEnsemble
 
 
@@ -22,7 +23,7 @@ class StrategySide:
     policies (a stream of its own, so how often a trial evaluates never changes its queries).
     """
 
-    def __init__(self, strategy: ElicitationStrategy, context: ElicitationContext,
+    def __init__(self, strategy: ElicitationStrategy, context: TrialContext,
                  bootstrap: np.random.Generator, final: np.random.Generator):
         self.strategy, self.context, self.bootstrap, self.final = strategy, context, bootstrap, final
         self.firsts: list[Trajectories] = []
@@ -40,16 +41,14 @@ class StrategySide:
 
     def add(self, pairs: PreferencePairs, judged: PreferencePairs, labels: np.ndarray, n_queries: int) -> None:
         """Keep labelled ``pairs``, as far as the labels judged them (``judged``), for the reward
-        fits; tell the context how many were answered and which were skipped (as asked);
-        ``n_queries``: the oracle's count after them."""
+        fits; count them in the context (``n_queries``: the oracle's count after them) and tell
+        the strategy their labels (:meth:`ElicitationStrategy.observe`)."""
         self.firsts.append(judged.first)
         self.seconds.append(judged.second)
         self.labels.append(labels)
         skips = np.flatnonzero(skipped(labels))
-        if len(skips):
-            self.context.skipped.append(pairs.take(skips))
-        self.context.n_queries = n_queries
-        self.context.n_labels += len(pairs) - len(skips)
+        self.context.record(pairs.take(skips) if len(skips) else None, len(pairs) - len(skips), n_queries)
+        self.strategy.observe(self.context, pairs, labels)
 
     def refit(self) -> None:
         """Refit the context's reward ensemble on every answered label so far."""
@@ -61,13 +60,10 @@ class StrategySide:
         strategy's own fits stay one per batch."""
         if not preview:
             return self._optimize()
-        own = self.context.rewards
-        self.context.rewards = copy.deepcopy(own)
-        self._fit(self.context.rewards, copy.deepcopy(self.bootstrap))
-        try:
+        copied = copy.deepcopy(self.context.rewards)
+        self._fit(copied, copy.deepcopy(self.bootstrap))
+        with self.context.rewards_as(copied):
             return self._optimize()
-        finally:
-            self.context.rewards = own
 
     def _optimize(self) -> Policy:
         objective = self.strategy.final_objective(self.context)

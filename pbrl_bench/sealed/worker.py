@@ -26,8 +26,8 @@ import torch
 
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.policy import Policy, TabularPolicy
-from pbrl_bench.api.strategy import ElicitationContext, OnlineContext
 from pbrl_bench.api.trajectories import Trajectories
+from pbrl_bench.experiment.context import TrialContext, TrialOnlineContext
 from pbrl_bench.experiment.strategy_side import StrategySide
 from pbrl_bench.models.reward import REWARD_KINDS, RewardEnsemble
 from pbrl_bench.sealed import audit, wire
@@ -71,15 +71,15 @@ class _Asker:
         return wire.recv(self.conn)[1]
 
 
-class SealedOnlineContext(OnlineContext):
-    """An online strategy's context in a sealed worker: it has no ``env``; ``rollout`` and the
+class SealedOnlineContext(TrialOnlineContext):
+    """An online strategy's context in a sealed worker: it has no ``env``; its rollouts and the
     transition refits of ``add_experience`` run in the trusted process."""
 
     def __init__(self, *args: Any, ask: _Asker, **kwargs: Any):
         super().__init__(*args, env=None, refit=lambda data, previous: ask.refit(data), **kwargs)
         self._ask = ask
 
-    def rollout(self, policy: Policy, n: int) -> Trajectories:
+    def _roll(self, policy: Policy, n: int) -> Trajectories:
         return self._ask.rollout(policy, n, self.rng)
 
 
@@ -103,8 +103,8 @@ def failure(exc: BaseException) -> dict[str, Any]:
 def _side(conn: Connection, payload: tuple) -> StrategySide:
     factory, params, args, kwargs, bootstrap, final = payload
     strategy = factory(**params)
-    context: ElicitationContext = (SealedOnlineContext(*args, ask=_Asker(conn), **kwargs) if strategy.online
-                                   else ElicitationContext(*args, **kwargs))
+    context: TrialContext = (SealedOnlineContext(*args, ask=_Asker(conn), **kwargs) if strategy.online
+                             else TrialContext(*args, **kwargs))
     return StrategySide(strategy, context, bootstrap, final)
 
 

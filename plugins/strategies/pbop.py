@@ -1,16 +1,18 @@
 """PbOP (Chen et al. 2022, as implemented in the paper's Appendix C): online.
 
 As Sim-OPRL, but the candidate policies are optimistic in transitions
-(``R_i + λ_T·u_T``) and rolled out in the **true** environment; all of the
-round's rollouts (every query's, under the ``selection`` reading ``per-query``) then join the
-transition data and the transition model is refit on the offline data plus every
-rollout so far.
+(``R_i + λ_T·u_T``) and rolled out in the **true** environment; once the batch is
+labelled (``observe``), all of its rollouts (every query's, under the ``selection`` reading
+``per-query``) join the transition data and the transition model is refit on the offline data
+plus every rollout so far.
 
 ``bonus``: the coefficient of the ``u_T`` bonus; by default (``None``) the trial's
 ``λ_T``, the paper's reading. A separate value leaves the final policy's pessimism alone.
 """
 
 from __future__ import annotations
+
+import numpy as np
 
 from pbrl_bench import OnlineContext, PbrlBenchError, PreferencePairs, Trajectories
 from pbrl_bench_plugins.strategies.sim_oprl import SimOPRL
@@ -31,12 +33,7 @@ class PbOP(SimOPRL):
         return context.lambda_T if self.bonus is None else float(self.bonus)
 
     def rollouts(self, context: OnlineContext, policies) -> list[Trajectories]:
-        rollouts = [context.rollout(policy, self.n_rollouts) for policy in policies]
-        self._round_rollouts.extend(rollouts)
-        return rollouts
+        return [context.rollout(policy, self.n_rollouts) for policy in policies]
 
-    def select(self, context: OnlineContext, n_pairs: int) -> PreferencePairs:
-        self._round_rollouts: list[Trajectories] = []
-        pairs = super().select(context, n_pairs)
-        context.add_experience(Trajectories.concatenate(self._round_rollouts))
-        return pairs
+    def observe(self, context: OnlineContext, pairs: PreferencePairs, labels: np.ndarray) -> None:
+        context.add_experience()  # the batch's rollouts join the data (after its first labelled part: no refit)

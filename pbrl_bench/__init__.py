@@ -28,7 +28,7 @@ _EXPORTS = {
     "pbrl_bench.api.hooks": ("hookimpl",),
     "pbrl_bench.api.trajectories": ("PreferencePairs", "Trajectories"),
     "pbrl_bench.api.policy": ("IndexedPolicy", "Policy", "TabularPolicy", "UniformRandomPolicy"),
-    "pbrl_bench.api.objective": ("Objective", "StepReward", "TrueReward"),
+    "pbrl_bench.api.objective": ("Objective", "ObjectiveTerms", "RewardModel", "StepReward", "TrueReward"),
     "pbrl_bench.api.model": ("BoxModel", "EnumerableModel", "FactoredModel", "Featurizer", "LearnedModel",
                              "ModelFamily", "ModelSpec", "SteppableModel"),
     "pbrl_bench.api.environment": ("Environment",),
@@ -49,6 +49,7 @@ _EXPORTS = {
     "pbrl_bench.models.ensemble": ("EnsembleMLP", "bootstrap_weights", "train"),
     "pbrl_bench.models.uncertainty": ("max_pairwise", "preference_uncertainty", "reward_uncertainty"),
     "pbrl_bench.models.reward": ("RewardEnsemble",),
+    "pbrl_bench.models.objective": ("ObjectiveRecipe", "learned_reward", "step_objective"),
     "pbrl_bench.models.cache": ("fit_key", "load_cached", "save_atomically"),
     "pbrl_bench.models.enumerable": ("TableModel",),
 }
@@ -77,7 +78,7 @@ if TYPE_CHECKING:
         ModelSpec,
         SteppableModel,
     )
-    from pbrl_bench.api.objective import Objective, StepReward, TrueReward
+    from pbrl_bench.api.objective import Objective, ObjectiveTerms, RewardModel, StepReward, TrueReward
     from pbrl_bench.api.pictures import (
         grid_svg,
         html_table,
@@ -110,6 +111,7 @@ if TYPE_CHECKING:
     from pbrl_bench.models.cache import fit_key, load_cached, save_atomically
     from pbrl_bench.models.ensemble import EnsembleMLP, bootstrap_weights, train
     from pbrl_bench.models.enumerable import TableModel
+    from pbrl_bench.models.objective import ObjectiveRecipe, learned_reward, step_objective
     from pbrl_bench.models.reward import RewardEnsemble
     from pbrl_bench.models.uncertainty import max_pairwise, preference_uncertainty, reward_uncertainty
 

@@ -66,12 +66,9 @@ LAYERS = (("version",), ("api", "mdp"), ("models",), ("experiment",), ("sealed",
 """The core's layers, bottom first (docs/architecture.md, "Dependencies between layers"): a module
 imports, at the top or inside a function, only modules of its own layer or of a layer below."""
 UPWARD = {
-    ("pbrl_bench.api.model", "pbrl_bench.models.reward"): "a type only",
-    ("pbrl_bench.api.strategy", "pbrl_bench.models.reward"): "a type only",
     ("pbrl_bench.experiment.loop", "pbrl_bench.sealed.session"): "lazily, for a sealed trial's worker",
 }
-"""The imports that still run up a layer, each with why (issue 31 moves the context's implementation
-out of ``api``)."""
+"""The imports that still run up a layer, each with why."""
 
 
 def core_imports() -> dict[str, set[str]]:

@@ -28,13 +28,12 @@ from typing import TYPE_CHECKING, Any, ClassVar, Literal, Protocol, runtime_chec
 import gymnasium as gym
 import numpy as np
 
-from pbrl_bench.api.objective import Objective, TrueReward
+from pbrl_bench.api.objective import Objective, RewardModel, TrueReward
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.trajectories import Trajectories
 
 if TYPE_CHECKING:
     from pbrl_bench.mdp.tabular import TabularMDP
-    from pbrl_bench.models.reward import RewardEnsemble
 
 Featurizer = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 """(obs (...), actions (...), next obs (...)) -> (..., F) reward features."""
@@ -64,7 +63,7 @@ class LearnedModel(Protocol):
 
     def objective(
         self,
-        rewards: RewardEnsemble | None = None,
+        rewards: RewardModel | None = None,
         member: int | None = None,
         lambda_R: float = 0.0,
         transition_coef: float = 0.0,

@@ -11,18 +11,15 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Hashable
-from typing import TYPE_CHECKING, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
 from pbrl_bench.api.learner import PolicyLearner
 from pbrl_bench.api.model import LearnedModel
-from pbrl_bench.api.objective import Objective
+from pbrl_bench.api.objective import Objective, RewardModel
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
-
-if TYPE_CHECKING:
-    from pbrl_bench.models.reward import RewardEnsemble
 
 
 class ElicitationContext(ABC):
@@ -41,7 +38,7 @@ class ElicitationContext(ABC):
 
     @property
     @abstractmethod
-    def rewards(self) -> RewardEnsemble:
+    def rewards(self) -> RewardModel:
         """The reward ensemble fit on every label so far."""
 
     @property

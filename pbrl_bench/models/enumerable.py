@@ -8,17 +8,17 @@ import copy
 import numpy as np
 
 from pbrl_bench.api.model import EnumerableModel, Featurizer
-from pbrl_bench.api.objective import Objective, TrueReward
+from pbrl_bench.api.objective import Objective, ObjectiveTerms, RewardModel, TrueReward
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.trajectories import Trajectories
 from pbrl_bench.mdp.rollout import rollout
 from pbrl_bench.mdp.sampling import inverse_cdf
 from pbrl_bench.mdp.tabular import TabularMDP
-from pbrl_bench.models.reward import RewardEnsemble
+from pbrl_bench.models.objective import ObjectiveRecipe
 from pbrl_bench.models.uncertainty import reward_uncertainty
 
 
-class TableModel(EnumerableModel):
+class TableModel(ObjectiveRecipe, EnumerableModel):
     """``T_hat`` given as tables, with ``u_T`` and the reward-feature tables of an enumerable env.
 
     P: (S, A, S) transitions; init: (S,) start distribution; terminal: (S,) bool;
@@ -79,42 +79,32 @@ class TableModel(EnumerableModel):
         """``u_T`` of states ``obs`` and actions ``actions`` (any broadcasting index arrays)."""
         return self.u_T_table[np.asarray(obs, dtype=int), np.asarray(actions, dtype=int)]
 
-    def member_rewards(self, rewards: RewardEnsemble) -> np.ndarray:
+    def member_rewards(self, rewards: RewardModel) -> np.ndarray:
         """(E, S, A) each reward member's expected step reward under ``T_hat``."""
         table = rewards.step_rewards(self.feature_table)
         if self.feature_of == "next-state":
             return np.einsum("sat,et->esa", self.P, table)
         return table
 
-    def reward_uncertainty(self, rewards: RewardEnsemble) -> np.ndarray:
+    def reward_uncertainty(self, rewards: RewardModel) -> np.ndarray:
         """u_R: (S, A) max pairwise |R_i − R_j| (next-state features: its expectation)."""
         u = reward_uncertainty(rewards.step_rewards(self.feature_table))
         return self.P @ u if self.feature_of == "next-state" else u
 
-    def objective(
-        self,
-        rewards: RewardEnsemble | None = None,
-        member: int | None = None,
-        lambda_R: float = 0.0,
-        transition_coef: float = 0.0,
-        base: TrueReward | None = None,
-    ) -> Objective:
-        """``R + transition_coef·u_T − lambda_R·u_R`` as an (S, A) table.
-
-        R is member ``member`` of ``rewards``, their mean when ``member`` is
-        None, or the true reward ``base`` (its exact table, in expectation under ``T_hat``).
-        """
-        if base is not None:
-            table = self._true_table(base)
+    def objective_of(self, terms: ObjectiveTerms) -> Objective:
+        """``terms`` as an (S, A) table: the true reward in expectation under ``T_hat`` (its exact
+        table), or the reward members' on the model's features."""
+        if terms.base is not None:
+            table = self._true_table(terms.base)
         else:
-            assert rewards is not None, "an objective needs rewards or a base"
-            members = self.member_rewards(rewards)
-            table = members.mean(axis=0) if member is None else members[member]
-        if lambda_R:
-            assert rewards is not None, "lambda_R needs rewards"
-            table = table - lambda_R * self.reward_uncertainty(rewards)
-        if transition_coef:
-            table = table + transition_coef * self.u_T_table
+            assert terms.rewards is not None, "an objective needs rewards or a base"
+            members = self.member_rewards(terms.rewards)
+            table = members.mean(axis=0) if terms.member is None else members[terms.member]
+        if terms.lambda_R:
+            assert terms.rewards is not None, "lambda_R needs rewards"
+            table = table - terms.lambda_R * self.reward_uncertainty(terms.rewards)
+        if terms.transition_coef:
+            table = table + terms.transition_coef * self.u_T_table
         return Objective(table=table)
 
     def _true_table(self, base: TrueReward) -> np.ndarray:

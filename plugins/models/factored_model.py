@@ -12,50 +12,16 @@ from pbrl_bench import (
     FactoredModel,
     Featurizer,
     Objective,
+    ObjectiveRecipe,
+    ObjectiveTerms,
     Policy,
     RewardEnsemble,
     Trajectories,
-    TrueReward,
-    reward_uncertainty,
+    learned_reward,
     rollout,
+    step_objective,
 )
 from pbrl_bench_plugins.models.factored import FactoredTransitionEnsemble
-
-
-@dataclass(frozen=True)
-class ObjectiveTerms:
-    """``base`` or reward member ``member`` (mean when None), ``− lambda_R·u_R + transition_coef·u_T``."""
-
-    member: int | None = None
-    lambda_R: float = 0.0
-    transition_coef: float = 0.0
-    base: TrueReward | None = None
-    rewards: RewardEnsemble | None = None
-
-    def learned(self, members: np.ndarray) -> np.ndarray:
-        """Member rewards (E, ...) -> ``R_member`` (or the mean) ``− lambda_R·u_R``, shape (...)."""
-        value = members.mean(axis=0) if self.member is None else members[self.member]
-        if self.lambda_R:
-            value = value - self.lambda_R * reward_uncertainty(members)
-        return value
-
-
-def step_objective(terms: ObjectiveTerms, featurize: Featurizer,
-                   u_T: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> Objective:
-    """The objective of ``terms`` evaluated step by step: ``fn(obs, actions, next_obs, t)`` (N,),
-    with the learned rewards on ``featurize(obs, actions, next_obs)`` and ``u_T(obs, actions)``."""
-
-    def fn(obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray, t: np.ndarray) -> np.ndarray:
-        if terms.base is not None:
-            value = np.asarray(terms.base.step(obs, actions, next_obs, t), dtype=float)
-        else:
-            assert terms.rewards is not None
-            value = terms.learned(terms.rewards.step_rewards(featurize(obs, actions, next_obs)))
-        if terms.transition_coef:
-            value = value + terms.transition_coef * u_T(obs, actions)
-        return value
-
-    return Objective(fn=fn, terms=terms)
 
 
 @dataclass(frozen=True)
@@ -88,7 +54,7 @@ class StateGrid:
         return np.where(inside, rows, self.n_states)
 
 
-class FactoredEnsembleModel(FactoredModel):
+class FactoredEnsembleModel(ObjectiveRecipe, FactoredModel):
     """``T_hat`` (the member mean), ``u_T`` and the objectives of a factored learned model.
 
     Learners use it in two ways: ``objective(...).fn`` pays the objective on
@@ -114,17 +80,8 @@ class FactoredEnsembleModel(FactoredModel):
         """(N,) ``r_max`` × the members' disagreement at (obs (N, F), actions (N,))."""
         return self.r_max * self.ensemble.disagreement(obs, actions)
 
-    def objective(
-        self,
-        rewards: RewardEnsemble | None = None,
-        member: int | None = None,
-        lambda_R: float = 0.0,
-        transition_coef: float = 0.0,
-        base: TrueReward | None = None,
-    ) -> Objective:
-        """``R + transition_coef·u_T − lambda_R·u_R`` with R member ``member`` of ``rewards``
-        (their mean when None) or the true reward ``base``; ``fn(obs, actions, next_obs, t)``."""
-        terms = ObjectiveTerms(member, lambda_R, transition_coef, base, rewards)
+    def objective_of(self, terms: ObjectiveTerms) -> Objective:
+        """``fn(obs, actions, next_obs, t)`` paying ``terms`` step by step."""
         return step_objective(terms, self.featurize, self.u_T)
 
     @functools.cached_property
@@ -149,7 +106,8 @@ class FactoredEnsembleModel(FactoredModel):
 
         Rewards of next-state features are evaluated once per grid state.
         """
-        terms: ObjectiveTerms = objective.terms
+        terms = objective.terms
+        assert terms is not None, "a factored model's objective carries its terms"
         nxt, end, u = self._grid_model
         states = self.grid.states
         S, A = nxt.shape
@@ -167,11 +125,11 @@ class FactoredEnsembleModel(FactoredModel):
 
             return nxt, end, reward_at
         if self.feature_of == "next-state":
-            table = terms.learned(self._state_rewards(terms.rewards, padded))[nxt]
+            table = learned_reward(terms, self._state_rewards(terms.rewards, padded))[nxt]
         else:
             s_rows, a_rows = np.repeat(states, A, axis=0), np.tile(np.arange(A), S)
             members = terms.rewards.step_rewards(self.featurize(s_rows, a_rows, padded[nxt.ravel()]))
-            table = terms.learned(members).reshape(S, A)
+            table = learned_reward(terms, members).reshape(S, A)
         table = np.where(outside, 0.0, table) + penalty
         return nxt, end, lambda t: table
 

@@ -7,8 +7,17 @@ import hashlib
 import gymnasium as gym
 import numpy as np
 
-from pbrl_bench import BoxModel, Featurizer, Objective, Policy, RewardEnsemble, Trajectories, TrueReward, rollout
-from pbrl_bench_plugins.models.factored_model import ObjectiveTerms, step_objective
+from pbrl_bench import (
+    BoxModel,
+    Featurizer,
+    Objective,
+    ObjectiveRecipe,
+    ObjectiveTerms,
+    Policy,
+    Trajectories,
+    rollout,
+    step_objective,
+)
 from pbrl_bench_plugins.models.gaussian import GaussianTransitionEnsemble
 
 MARGIN = 0.1
@@ -20,7 +29,7 @@ in each round, and ``u_T`` of 1M steps costs about a minute of CPU."""
 REMEMBERED_BATCHES = 64
 
 
-class GaussianEnsembleModel(BoxModel):
+class GaussianEnsembleModel(ObjectiveRecipe, BoxModel):
     """``T_hat`` (the members' uniform mixture), ``u_T`` and the objectives of a Gaussian ensemble.
 
     Episodes never end before the horizon (HalfCheetah never terminates). Rollouts start from
@@ -57,17 +66,9 @@ class GaussianEnsembleModel(BoxModel):
             self._remembered[key] = self.r_max * self.ensemble.disagreement(obs, actions)
         return self._remembered[key].copy()
 
-    def objective(
-        self,
-        rewards: RewardEnsemble | None = None,
-        member: int | None = None,
-        lambda_R: float = 0.0,
-        transition_coef: float = 0.0,
-        base: TrueReward | None = None,
-    ) -> Objective:
-        """``R + transition_coef·u_T − lambda_R·u_R`` with R member ``member`` of ``rewards`` (their
-        mean when None) on ``featurize(obs, action, next obs)``, or the true reward ``base``."""
-        terms = ObjectiveTerms(member, lambda_R, transition_coef, base, rewards)
+    def objective_of(self, terms: ObjectiveTerms) -> Objective:
+        """``fn(obs, actions, next_obs, t)`` paying ``terms`` step by step (the learned rewards on
+        ``featurize(obs, action, next obs)``)."""
         return step_objective(terms, self.featurize, self.u_T)
 
     def start_states(self, n: int, rng: np.random.Generator) -> np.ndarray:

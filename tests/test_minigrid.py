@@ -232,7 +232,8 @@ def test_factored_dp_is_optimal_in_the_true_model(expert):
 def test_factored_dp_refuses_a_tabular_model():
     from pbrl_bench.experiment.datasets import episodes_to_trajectories
     from pbrl_bench.experiment.loop import model_spec
-    from pbrl_bench.testing.toy import ChainEnvironment, CountsFamily
+    from pbrl_bench.testing.chain.environment import ChainEnvironment
+    from pbrl_bench.testing.toy import CountsFamily
 
     chain = ChainEnvironment()
     data = episodes_to_trajectories(chain.generate_episodes("paper", 0), chain.horizon)

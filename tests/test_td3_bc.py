@@ -16,6 +16,7 @@ from pbrl_bench import Objective, PbrlBenchError, Policy
 from pbrl_bench.experiment.datasets import episodes_to_trajectories
 from pbrl_bench.experiment.loop import _true_reward, model_spec
 from pbrl_bench.testing import toy
+from pbrl_bench.testing.chain.environment import ChainEnvironment
 from pbrl_bench_plugins.environments.halfcheetah.environment import HalfCheetah
 
 TD3BC = pbrl_bench.learners()["td3-bc"]
@@ -100,7 +101,7 @@ def test_the_same_seed_gives_the_same_policy_and_a_pickled_policy_acts_alike():
 
 
 def test_a_model_without_box_observations_is_refused_in_one_line():
-    chain = toy.ChainEnvironment()
+    chain = ChainEnvironment()
     data = episodes_to_trajectories(chain.generate_episodes("paper", seed=0), chain.horizon)
     model = toy.CountsFamily().fit(data, model_spec(chain), seed=0)
     with pytest.raises(PbrlBenchError) as info:

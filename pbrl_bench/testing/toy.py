@@ -2,13 +2,18 @@
 
 A check of a third-party strategy or learner must not depend on which
 first-party plugins happen to be installed, so :mod:`pbrl_bench.testing`
-brings its own: a 4-state chain environment, a count-based model family, a
-deterministic labeller and an exact dynamic-programming learner. They are
-handed to :func:`pbrl_bench.run_trial` as plugin objects (``plugins=``).
+brings its own: a count-based model family, a deterministic labeller and an
+exact dynamic-programming learner for the 4-state chain of
+:mod:`pbrl_bench.testing.chain.environment` (kept apart: a sealed worker holds
+the learner, never the environment), and small models of the other capabilities
+(:class:`FactoredChain`, :class:`BoxLine`) for the learner checks. The chain's
+plugins are handed to :func:`pbrl_bench.run_trial` as plugin objects (``plugins=``).
 """
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -18,51 +23,17 @@ import numpy as np
 from pbrl_bench.api.labeller import Labeller
 from pbrl_bench.api.learner import PolicyLearner
 from pbrl_bench.api.model import EnumerableModel, LearnedModel, ModelFamily, ModelSpec
-from pbrl_bench.api.objective import Objective
+from pbrl_bench.api.objective import Objective, TrueReward
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
-from pbrl_bench.mdp.environment import Behaviour, TabularEnvironment, register_gym
-from pbrl_bench.mdp.tabular import TabularEnv, TabularMDP, optimal_policy_of
+from pbrl_bench.mdp.rollout import rollout
+from pbrl_bench.mdp.tabular import optimal_policy_of
 from pbrl_bench.models.enumerable import TableModel
 
 CHAIN_STATES, CHAIN_ACTIONS, CHAIN_HORIZON = 4, 2, 4
-CHAIN_GYM_ID = "pbrl_bench/TestingChain-v0"
 NAMES = {"environment": "testing-chain", "model": "testing-counts", "labeller": "testing-deterministic",
          "learner": "testing-dp"}
 """The names the toy plugins run under in a check's trial config."""
-
-
-def chain_mdp() -> TabularMDP:
-    """States 0..3 in a row; action 1 moves right w.p. 0.8 (else stays), action 0 moves left.
-    The reward of a decision is its state's index (3 at the right end)."""
-    P = np.zeros((CHAIN_STATES, CHAIN_ACTIONS, CHAIN_STATES))
-    for s in range(CHAIN_STATES):
-        right, left = min(s + 1, CHAIN_STATES - 1), max(s - 1, 0)
-        P[s, 1, right] += 0.8
-        P[s, 1, s] += 0.2
-        P[s, 0, left] = 1.0
-    R = np.repeat(np.arange(CHAIN_STATES, dtype=float)[:, None], CHAIN_ACTIONS, axis=1)
-    return TabularMDP(P, R, np.eye(CHAIN_STATES)[0], CHAIN_HORIZON)
-
-
-def make_chain_gym_env() -> gym.Env:
-    return TabularEnv(chain_mdp())
-
-
-class ChainEnvironment(TabularEnvironment):
-    """The toy chain; its ``paper`` dataset is 30 episodes of uniformly random actions."""
-
-    horizon = CHAIN_HORIZON
-    r_max = float(CHAIN_STATES - 1)
-    feature_dim = CHAIN_STATES
-    gym_id = CHAIN_GYM_ID
-    defaults = {"transition_model": NAMES["model"], "labeller": NAMES["labeller"], "learner": NAMES["learner"]}
-
-    def build_mdp(self) -> TabularMDP:
-        return chain_mdp()
-
-    def behaviour(self, variant: str) -> tuple[Behaviour, int]:
-        return (lambda observations, t, rng: int(rng.integers(CHAIN_ACTIONS))), 30
 
 
 class CountsFamily(ModelFamily):
@@ -104,10 +75,102 @@ class ExactDP(PolicyLearner):
         return optimal_policy_of(model.as_mdp(objective))
 
 
-def toy_plugins(**overrides: Any) -> dict[str, Any]:
-    """``{kind: factory}`` of the toy plugins for ``run_trial(plugins=...)``, with ``overrides``."""
-    return {"environment": ChainEnvironment, "model": CountsFamily, "labeller": DeterministicLabeller,
-            "learner": ExactDP, **overrides}
+class _StepModel(ABC):
+    """What the step-by-step toy models share: zero ``u_T``, objectives of the true reward and
+    rollouts by :meth:`step` from :meth:`start_states`."""
+
+    horizon: int
+
+    @abstractmethod
+    def start_states(self, n: int, rng: np.random.Generator) -> np.ndarray: ...
+
+    @abstractmethod
+    def step(self, obs: np.ndarray, actions: np.ndarray, rng: np.random.Generator
+             ) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def u_T(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        return np.zeros(np.broadcast(np.asarray(obs)[..., 0], np.asarray(actions)[..., 0]).shape)
+
+    def objective(self, rewards: Any = None, member: int | None = None, lambda_R: float = 0.0,
+                  transition_coef: float = 0.0, base: TrueReward | None = None) -> Objective:
+        """``base``'s step reward (``u_T`` is 0 and the toys know no reward ensemble)."""
+        if base is None:
+            raise ValueError(f"{type(self).__name__} pays only a true reward (base=)")
+        return Objective(fn=base.step)
+
+    def simulate(self, policy: Policy, n: int, rng: np.random.Generator, horizon: int | None = None
+                 ) -> Trajectories:
+        return rollout(self.start_states, lambda o, a, alive, r: self.step(o, a, r), policy, n,
+                       horizon or self.horizon, rng, "simulated")
 
 
-register_gym(CHAIN_GYM_ID, "pbrl_bench.testing.toy:make_chain_gym_env")
+class FactoredChain(_StepModel):
+    """A :class:`~pbrl_bench.FactoredModel`: the chain's true dynamics (``chain_p``) over one factor
+    of 4 values, observations (N, 1) int64; the mode of a move is its planning table's row."""
+
+    nvec = np.array([CHAIN_STATES])
+    n_actions = CHAIN_ACTIONS
+    horizon = CHAIN_HORIZON
+
+    def start_states(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        return np.zeros((n, 1), np.int64)
+
+    def step(self, obs: np.ndarray, actions: np.ndarray, rng: np.random.Generator
+             ) -> tuple[np.ndarray, np.ndarray]:
+        P = chain_p()[np.asarray(obs)[:, 0], np.asarray(actions)]
+        nxt = (rng.random((len(P), 1)) > P.cumsum(axis=1)).sum(axis=1)
+        return np.minimum(nxt, CHAIN_STATES - 1)[:, None].astype(np.int64), np.zeros(len(P), bool)
+
+    def state_index(self, obs: np.ndarray) -> np.ndarray:
+        return np.asarray(obs)[:, 0].astype(np.int64)
+
+    def planning_tables(self, objective: Objective
+                        ) -> tuple[np.ndarray, np.ndarray, Callable[[int], np.ndarray]]:
+        assert objective.fn is not None
+        nxt = chain_p().argmax(axis=-1)
+        s, a = np.meshgrid(np.arange(CHAIN_STATES), np.arange(CHAIN_ACTIONS), indexing="ij")
+        fn = objective.fn
+
+        def reward_at(t: int) -> np.ndarray:
+            paid = fn(s.reshape(-1, 1), a.reshape(-1), nxt.reshape(-1, 1), np.full(s.size, t))
+            return np.asarray(paid).reshape(s.shape)
+
+        return nxt, np.zeros(nxt.shape, bool), reward_at
+
+
+def chain_p() -> np.ndarray:
+    """(4, 2, 4) transitions of the chain: action 1 moves right w.p. 0.8 (else stays), 0 moves left."""
+    P = np.zeros((CHAIN_STATES, CHAIN_ACTIONS, CHAIN_STATES))
+    for s in range(CHAIN_STATES):
+        P[s, 1, min(s + 1, CHAIN_STATES - 1)] += 0.8
+        P[s, 1, s] += 0.2
+        P[s, 0, max(s - 1, 0)] = 1.0
+    return P
+
+
+class BoxLine(_StepModel):
+    """A :class:`~pbrl_bench.BoxModel`: a point on [-1, 1] (observations (N, 1) float) moved by
+    ``0.5 · action``, actions Box [-1, 1] (1,); its data are 256 seeded random steps."""
+
+    horizon = 5
+    action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+
+    def __init__(self) -> None:
+        rng = np.random.default_rng(0)
+        self.obs = rng.uniform(-1, 1, (256, 1))
+        self.actions = rng.uniform(-1, 1, (256, 1)).astype(np.float32)
+        self.next_obs = np.clip(self.obs + 0.5 * self.actions, -1, 1)
+
+    def start_states(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        return self.obs[rng.integers(len(self.obs), size=n)]
+
+    branch_states = start_states
+
+    def data_transitions(self, n: int | None, rng: np.random.Generator
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        rows = np.arange(len(self.obs)) if n is None else rng.integers(len(self.obs), size=n)
+        return self.obs[rows], self.actions[rows], self.next_obs[rows]
+
+    def step(self, obs: np.ndarray, actions: np.ndarray, rng: np.random.Generator
+             ) -> tuple[np.ndarray, np.ndarray]:
+        return np.clip(np.asarray(obs) + 0.5 * np.asarray(actions), -1, 1), np.zeros(len(obs), bool)

@@ -166,10 +166,10 @@ def test_contract_checks_come_one_per_rule():
     checks = list(strategy_checks(pbrl_bench.strategies()["oprl-uniform"], budget=4, batch_size=2))
     assert all(isinstance(c, Check) for c in checks)
     assert [c.rule for c in checks] == ["online-flag", "select-contract", "trial-runs", "curve", "budget",
-                                        "reproducible"]
+                                        "reproducible", "sealable", "constructor"]
     mark = parametrize_with_checks(labeller_checks(pbrl_bench.labellers()["deterministic"]))
     assert mark.args[0] == "check" and [c.rule for c in mark.args[1]] == ["outcomes", "deterministic",
-                                                                          "prefers-higher"]
+                                                                          "prefers-higher", "constructor"]
     assert mark.kwargs["ids"][0].endswith("::outcomes")
 
 

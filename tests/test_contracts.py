@@ -7,11 +7,12 @@ import functools
 from dataclasses import replace
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
 import pbrl_bench
-from pbrl_bench import Labeller, PolicyLearner, TabularPolicy
+from pbrl_bench import EnumerableModel, Labeller, PbrlBenchError, PolicyLearner, TabularPolicy
 from pbrl_bench.testing import (
     check_environment,
     check_labeller,
@@ -19,6 +20,11 @@ from pbrl_bench.testing import (
     check_model,
     check_strategy,
     check_suite,
+    environment_checks,
+    learner_checks,
+    model_checks,
+    strategy_checks,
+    toy,
 )
 
 ENVIRONMENTS = pbrl_bench.environments()
@@ -70,21 +76,24 @@ def test_labeller_contract(name):  # a person's labeller (interactive) has its o
 
 # Approximate learners: the settings their fast contract check runs with and the score
 # slack they promise; on Gridworld they need their default (expensive) training, so slow.
-APPROXIMATE = {"sb3-ppo": dict(params={"total_timesteps": 4000, "warm_timesteps": 256},
-                               tolerance=20.0)}
-
-
-FACTORED_ONLY = {"factored-dp"}  # checked in the true MiniGrid model by test_minigrid
-BOX_ONLY = {"sb3-sac", "td3-bc"}  # checked in a learned HalfCheetah model by test_sac, test_td3_bc
+# Learners of no enumerable model are checked in the toy factored and Box models only.
+FAST = {"sb3-ppo": dict(params={"total_timesteps": 4000, "warm_timesteps": 256}, tolerance=20.0),
+        "sb3-sac": dict(params={"steps": 200, "warm_steps": 50, "n_envs": 8, "learning_starts": 50,
+                                "batch_size": 64}),
+        "td3-bc": dict(params={"steps": 100, "warm_steps": 10, "batch_size": 64, "hidden": (32, 32)})}
+NOT_ENUMERABLE = {"factored-dp", "sb3-sac", "td3-bc"}
 
 
 def learner_cases():
-    for name in sorted(set(LEARNERS) - FACTORED_ONLY - BOX_ONLY):
-        if name not in APPROXIMATE:
+    for name in sorted(LEARNERS):
+        if name in NOT_ENUMERABLE:
+            yield pytest.param(name, None, FAST.get(name, {}), id=name)
+            continue
+        if name not in FAST:
             yield from (pytest.param(name, env, {}, id=f"{name}-{env}")
                         for env in ("star-mdp", "gridworld"))
             continue
-        yield pytest.param(name, "star-mdp", APPROXIMATE[name], id=f"{name}-star-mdp")
+        yield pytest.param(name, "star-mdp", FAST[name], id=f"{name}-star-mdp")
         slow = dict(tolerance=50.0)
         yield pytest.param(name, "gridworld", slow, id=f"{name}-gridworld",
                            marks=pytest.mark.heavy)
@@ -93,8 +102,18 @@ def learner_cases():
 @pytest.mark.parametrize("name, env_name, settings", list(learner_cases()))
 def test_learner_contract(name, env_name, settings):
     score = check_learner(LEARNERS[name], env_name=env_name, **settings)
-    if not settings:
+    if name in NOT_ENUMERABLE:
+        assert score is None
+    elif not settings:
         assert score == pytest.approx(100.0)
+
+
+def test_every_learner_is_checked_in_each_model_it_accepts():
+    rules = {name: {c.rule for c in learner_checks(LEARNERS[name])} for name in LEARNERS}
+    assert {"policy-enumerable", "optimal"} <= rules["tabular-dp"] and "policy-box" not in rules["tabular-dp"]
+    assert {"policy-enumerable", "policy-factored", "seeded-factored"} <= rules["sb3-ppo"]
+    assert {"policy-factored", "refuses"} <= rules["factored-dp"] and "optimal" not in rules["factored-dp"]
+    assert {"policy-box", "seeded-box", "refuses"} <= rules["sb3-sac"] & rules["td3-bc"]
 
 
 @pytest.mark.parametrize("name", sorted(SUITES))
@@ -207,13 +226,51 @@ def test_check_labeller_rejects(labeller, message):
 
 
 class UniformLearner(PolicyLearner):
+    supported_models = (EnumerableModel,)
+
     def optimize(self, model, objective, warm_start=None, seed=0):
+        self.check_model(model)
         return TabularPolicy.uniform(model.horizon, model.n_states, model.n_actions)
 
 
-class ArrayLearner(PolicyLearner):
+class ArrayLearner(UniformLearner):
     def optimize(self, model, objective, warm_start=None, seed=0):
         return np.zeros((model.horizon, model.n_states), int)
+
+
+Exact = LEARNERS["tabular-dp"]
+
+
+class Unchecked(Exact):
+    """Plans without ``check_model``: a Box model fails inside, not in one line."""
+
+    def optimize(self, model, objective, warm_start=None, seed=0):
+        return TabularPolicy(model.as_mdp(objective).P[None].mean(axis=-1))
+
+
+class Unseeded(Exact):
+    """Acts from an unseeded generator."""
+
+    def optimize(self, model, objective, warm_start=None, seed=0):
+        policy = super().optimize(model, objective, warm_start, seed)
+        noise = np.random.default_rng().random(policy.probs.shape)
+        return TabularPolicy(noise / noise.sum(axis=-1, keepdims=True))
+
+
+class OutOfSpace(Exact):
+    def optimize(self, model, objective, warm_start=None, seed=0):
+        self.check_model(model)
+
+        class Far(pbrl_bench.Policy):
+            def act(self, obs, t, rng):
+                return np.full(len(obs), 7)
+
+        return Far()
+
+
+class DropsItsSteps(Exact):
+    def __init__(self, steps: int = 10):
+        self.budget = steps
 
 
 def test_check_learner_rejects_a_suboptimal_learner():
@@ -224,6 +281,26 @@ def test_check_learner_rejects_a_suboptimal_learner():
 def test_check_learner_rejects_a_non_policy():
     with pytest.raises(AssertionError, match="not a pbrl_bench.Policy"):
         check_learner(ArrayLearner)
+
+
+@pytest.mark.parametrize("learner, rule, message", [
+    (Unchecked, "refuses", r"in a factored model, .* raised AttributeError, not a one-line PbrlBenchError"),
+    (Unseeded, "seeded-enumerable", "act differently"),
+    (OutOfSpace, "policy-enumerable", "not 4 actions of Discrete"),
+    (DropsItsSteps, "constructor", "takes 'steps' but does not keep it as self.steps"),
+])
+def test_learner_checks_reject(learner, rule, message):
+    checks = {c.rule: c for c in learner_checks(learner)}
+    checks["supported-models"]()
+    with pytest.raises(AssertionError, match=message):
+        checks[rule]()
+
+
+def test_a_first_party_learner_refuses_other_models_in_one_line():
+    sac = {c.rule: c for c in learner_checks(LEARNERS["sb3-sac"])}
+    sac["refuses"]()  # a tabular model
+    with pytest.raises(PbrlBenchError, match="accepts BoxModel"):
+        LEARNERS["sb3-sac"]().optimize(toy.FactoredChain(), pbrl_bench.Objective(fn=len))
 
 
 StarMDP = type(ENVIRONMENTS["star-mdp"])
@@ -258,6 +335,18 @@ class NoisyEpisodes(StarMDP):
         return super().generate_episodes(variant, int(np.random.default_rng().integers(1000)))
 
 
+class BoundFeatures(StarMDP):
+    """Hands out its own bound method: the featurizer would carry the environment along."""
+
+    def featurizer(self):
+        return self.features
+
+
+class LambdaFeatures(StarMDP):
+    def featurizer(self):
+        return lambda obs, actions, next_obs: self.features(obs, actions, next_obs)
+
+
 class StandStill(StarMDP):
     def vector_step(self):
         return lambda obs, actions: (np.asarray(obs), np.zeros(len(obs), bool))
@@ -273,6 +362,8 @@ class StandStill(StarMDP):
         (FlatFeatures, "features"),
         (WrongHorizonMDP, "horizon=3 differs"),
         (NoisyEpisodes, "not deterministic"),
+        (BoundFeatures, "the featurizer is defined in .*test_contracts, which a sealed worker may not"),
+        (LambdaFeatures, "sealed mode: the featurizer cannot be sent to a worker"),
     ],
 )
 def test_check_environment_rejects(env, message):
@@ -309,17 +400,70 @@ def test_the_example_third_party_strategy_passes(monkeypatch):
 MODELS = pbrl_bench.model_families()
 
 
-@pytest.mark.parametrize("name", ["counts", "linear", "mlp"])
-def test_tabular_model_family_contract(name):
-    check_model(functools.partial(MODELS[name], steps=60, refit_steps=10))
+def test_first_party_featurizers_survive_pickling():
+    for env in ENVIRONMENTS.values():
+        checks = {c.rule: c for c in environment_checks(env)}
+        checks["featurizer"]()
 
 
-@pytest.mark.heavy
-def test_factored_model_family_contract():
-    check_model(functools.partial(MODELS["factored"], steps=200, refit_steps=20),
-                pbrl_bench.environments()["minigrid-fourrooms"])
+# Model families with the settings their check runs with, each on data of the spaces it declares:
+# the toy chain (Discrete), MiniGrid (MultiDiscrete) or a small HalfCheetah (Box).
+FAMILIES = {"counts": dict(steps=60, refit_steps=10), "linear": dict(steps=60, refit_steps=10),
+            "mlp": dict(steps=60, refit_steps=10), "factored": dict(steps=200, refit_steps=20),
+            "gaussian": dict(hidden=(32, 32), steps=50, refit_steps=5)}
+SLOW_FAMILIES = {"factored"}
+
+
+def family_environment(name):
+    """None (the toy chain) where the family models Discrete spaces, else the first first-party
+    environment of spaces it declares (HalfCheetah on 2000 steps)."""
+    family = MODELS[name]
+    if family.unsupported(gym.spaces.Discrete(4), gym.spaces.Discrete(2)) is None:
+        return None
+    for env_name, params in (("minigrid-fourrooms", {}), ("halfcheetah", {"dataset_steps": 2000})):
+        env = ENVIRONMENTS[env_name]
+        if family.unsupported(env.observation_space, env.action_space) is None:
+            env = type(env)(**params) if params else env
+            env.name = env_name
+            return env
+    raise AssertionError(f"no first-party environment for model family {name!r}")
+
+
+def test_every_first_party_model_family_has_settings():
+    assert set(FAMILIES) == set(MODELS)
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=[pytest.mark.heavy] if n in SLOW_FAMILIES else [])
+                                  for n in sorted(MODELS)])
+def test_model_family_contract(name):
+    check_model(functools.partial(MODELS[name], **FAMILIES[name]), family_environment(name))
 
 
 def test_check_model_rejects_a_family_for_other_spaces():
     with pytest.raises(AssertionError, match="observation_spaces .* excludes the check's Discrete"):
         check_model(functools.partial(MODELS["factored"], steps=5))
+
+
+Counts = toy.CountsFamily
+
+
+class ForgetsItsSteps(Counts):
+    def __init__(self, steps: int = 3):
+        self.n = steps
+
+
+def test_check_model_rejects_a_family_dropping_a_parameter():
+    checks = {c.rule: c for c in model_checks(ForgetsItsSteps)}
+    with pytest.raises(AssertionError, match="takes 'steps' but does not keep it as self.steps"):
+        checks["constructor"]()
+
+
+class KeepsAnother(Uniform):
+    def __init__(self, pool: int = 4):
+        self.pool = pool * 2
+
+
+def test_check_strategy_constructor_rule_compares_the_value_passed():
+    checks = {c.rule: c for c in strategy_checks(functools.partial(KeepsAnother, pool=3))}
+    with pytest.raises(AssertionError, match=r"was given pool=3 but keeps self.pool=6"):
+        checks["constructor"]()

@@ -3,6 +3,7 @@ parametrizing checks, and the ``constructor`` rule."""
 
 from __future__ import annotations
 
+import functools
 import inspect
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
@@ -66,7 +67,9 @@ def once(fn: Callable[[], Any]) -> Callable[[], Any]:
 
 
 def plugin_name(factory: Any) -> str:
-    """A factory's name in check ids and messages (its ``__qualname__``)."""
+    """A factory's name in check ids and messages (its ``__qualname__``, a partial's function's)."""
+    while isinstance(factory, functools.partial):
+        factory = factory.func
     return getattr(factory, "__qualname__", None) or str(factory)
 
 
@@ -93,11 +96,15 @@ def constructor_rule(kind: str, factory: Callable[..., Any], params: Mapping[str
     The harness itself never reads these attributes back: it rebuilds a plugin from its factory
     and the trial's ``*_params`` (a sealed worker calls ``factory(**strategy_params)``), so the
     rule is what lets a plugin be described, compared and copied by its settings, and catches a
-    parameter taken and silently dropped. ``*args`` and ``**kwargs`` are exempt.
+    parameter taken and silently dropped. ``*args`` and ``**kwargs`` are exempt; a
+    ``functools.partial`` counts its keywords as values passed.
     """
     label = f"{kind} {plugin_name(factory)!r}"
     params = dict(params or {})
     built = factory(**params)
+    while isinstance(factory, functools.partial):
+        params = {**factory.keywords, **params}
+        factory = factory.func
     init = getattr(type(built), "__init__", object.__init__)
     if init is object.__init__:
         return

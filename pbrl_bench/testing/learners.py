@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -88,7 +89,7 @@ def learner_checks(
     ``supported-models``: a non-empty tuple of the capability protocols of
     :mod:`pbrl_bench.api.model`. ``policy-<kind>``: ``optimize`` returns a
     :class:`~pbrl_bench.Policy`, accepts it back as ``warm_start``, and its actions on a batch of
-    the model's observations lie in the action space. ``seeded-<kind>``: two fresh learners
+    the model's observations, at each decision, lie in the action space. ``seeded-<kind>``: two fresh learners
     optimizing with one seed act alike on that batch (the harness promises reproducible trials).
     ``refuses``: ``optimize`` in the first of those models the learner does not accept raises a
     one-line :class:`~pbrl_bench.PbrlBenchError`. ``optimal`` (when it accepts enumerable models):
@@ -103,8 +104,8 @@ def learner_checks(
     name = plugin_name(factory)
     label = f"learner {name!r}"
     models = getattr(factory, "supported_models", ())
-    cases = {kind: once(lambda kind=kind: _case(kind, env_name)) for kind in KINDS}
-    probes = cases if env_name is None else {kind: once(lambda kind=kind: _case(kind, None)) for kind in KINDS}
+    cases = {kind: once(functools.partial(_case, kind, env_name)) for kind in KINDS}
+    probes = cases if env_name is None else {kind: once(functools.partial(_case, kind, None)) for kind in KINDS}
 
     def accepts(kind: str) -> bool:  # on the toy chain's models, so that listing the rules stays cheap
         return any(isinstance(probes[kind]()[0], m) for m in models if isinstance(m, type))
@@ -124,12 +125,16 @@ def learner_checks(
         return run
 
     def acts(kind: str, policy: Policy) -> np.ndarray:
-        _, _, obs, space = cases[kind]()
-        actions = np.asarray(policy.act(obs, 0, np.random.default_rng(0)))
-        require(len(actions) == len(obs) and all(space.contains(np.asarray(a, space.dtype)) for a in actions),
-                f"{label}: in the {kind} model the policy's act() on {len(obs)} observations gave "
-                f"{actions.tolist()!r}, not {len(obs)} actions of {space}")
-        return actions
+        """(H, N, ...) actions at each decision t on the case's observations (N, ...)."""
+        model, _, obs, space = cases[kind]()
+        every = []
+        for t in range(model.horizon):
+            actions = np.asarray(policy.act(obs, t, np.random.default_rng(t)))
+            require(len(actions) == len(obs) and all(space.contains(np.asarray(a, space.dtype)) for a in actions),
+                    f"{label}: in the {kind} model the policy's act() at t={t} on {len(obs)} observations gave "
+                    f"{actions.tolist()!r}, not {len(obs)} actions of {space}")
+            every.append(actions)
+        return np.stack(every)
 
     def policy_rule(kind: str, first: Callable[[], Policy]) -> Callable[[], None]:
         def run() -> None:

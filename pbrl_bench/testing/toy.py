@@ -15,7 +15,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -23,12 +23,13 @@ import numpy as np
 from pbrl_bench.api.labeller import Labeller
 from pbrl_bench.api.learner import PolicyLearner
 from pbrl_bench.api.model import EnumerableModel, LearnedModel, ModelFamily, ModelSpec
-from pbrl_bench.api.objective import Objective, TrueReward
+from pbrl_bench.api.objective import Objective, ObjectiveTerms
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
 from pbrl_bench.mdp.rollout import rollout
 from pbrl_bench.mdp.tabular import optimal_policy_of
 from pbrl_bench.models.enumerable import TableModel
+from pbrl_bench.models.objective import ObjectiveRecipe
 
 CHAIN_STATES, CHAIN_ACTIONS, CHAIN_HORIZON = 4, 2, 4
 NAMES = {"environment": "testing-chain", "model": "testing-counts", "labeller": "testing-deterministic",
@@ -75,7 +76,7 @@ class ExactDP(PolicyLearner):
         return optimal_policy_of(model.as_mdp(objective))
 
 
-class _StepModel(ABC):
+class _StepModel(ObjectiveRecipe, ABC):
     """What the step-by-step toy models share: zero ``u_T``, objectives of the true reward and
     rollouts by :meth:`step` from :meth:`start_states`."""
 
@@ -91,12 +92,11 @@ class _StepModel(ABC):
     def u_T(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
         return np.zeros(np.broadcast(np.asarray(obs)[..., 0], np.asarray(actions)[..., 0]).shape)
 
-    def objective(self, rewards: Any = None, member: int | None = None, lambda_R: float = 0.0,
-                  transition_coef: float = 0.0, base: TrueReward | None = None) -> Objective:
+    def objective_of(self, terms: ObjectiveTerms) -> Objective:
         """``base``'s step reward (``u_T`` is 0 and the toys know no reward ensemble)."""
-        if base is None:
+        if terms.base is None:
             raise ValueError(f"{type(self).__name__} pays only a true reward (base=)")
-        return Objective(fn=base.step)
+        return Objective(fn=terms.base.step, terms=terms)
 
     def simulate(self, policy: Policy, n: int, rng: np.random.Generator, horizon: int | None = None
                  ) -> Trajectories:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+import pbrl_bench
 from pbrl_bench.run.cli import _parser
 
 REPO = Path(__file__).resolve().parents[1]
@@ -162,3 +163,17 @@ def test_the_docs_checks_see_flags_and_paths():
                                  "--sedes", "1: benchmarks/td3bc_curve.py has no --sped"]
     assert [p for _, p in path_mentions(text)] == ["run/cli.py", "docs/", "run/clii.py"]
     assert [exists(p, REPO / "README.md") for _, p in path_mentions(text)] == [True, True, False]
+
+
+def test_the_readme_s_strategy_runs_a_trial_and_is_told_its_labels():
+    """The README's twenty-line strategy, executed as written, runs a Star MDP trial and counts the
+    answers it was told."""
+    text = (REPO / "README.md").read_text()
+    block = next(m.group() for m in FENCE.finditer(text) if "class RandomPairs" in m.group())
+    namespace: dict = {}
+    exec(compile(block.split("\n", 1)[1].rsplit("```", 1)[0], "README.md", "exec"), namespace)
+    strategy = namespace["RandomPairs"]()
+    curve = pbrl_bench.run_trial(dict(env="star-mdp", strategy="oprl-uniform", budget=6, batch_size=2),
+                                 plugins={"strategy": lambda: strategy})
+    assert curve["n_prefs"].max() == 6 and 0 < strategy.answered <= 6
+    assert namespace["pbrl_bench_strategies"]() == {"my/random-pairs": namespace["RandomPairs"]}

@@ -22,7 +22,7 @@ from pbrl_bench.experiment.datasets import load_offline
 from pbrl_bench.experiment.evaluation import reference_values
 from pbrl_bench.mdp.tabular import policy_value
 from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble
-from pbrl_bench_plugins.models.tabular_model import TabularModel
+from pbrl_bench_plugins.models.tabular_model import EnsembleMeanModel
 
 
 def main() -> None:
@@ -40,7 +40,7 @@ def main() -> None:
                                          seed=args.seed).fit(offline)
     print(f"transition model {args.transition_model!r} fit: {time.perf_counter() - start:.1f} s; "
           f"pi-star {refs.optimal:.4f}, random {refs.random:.4f}\n")
-    model = TabularModel(ensemble, env.horizon, env.r_max, env.features, env.feature_of)
+    model = EnsembleMeanModel(ensemble, env.horizon, env.r_max, env.features, env.feature_of)
     true_r = mdp.expected_reward(model.P)
     objectives = {
         "true R": model.objective(base=true_r),

@@ -16,6 +16,7 @@ read-only mappings that import a plugin's factory only when it is looked up.
 from __future__ import annotations
 
 import importlib
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -40,9 +41,9 @@ _EXPORTS = {
                                 "skipped"),
     "pbrl_bench.api.learner": ("PolicyLearner",),
     "pbrl_bench.api.strategy": ("ElicitationContext", "ElicitationStrategy", "OnlineContext"),
-    "pbrl_bench.mdp.tabular": ("TabularEnv", "TabularMDP", "backward_induction", "greedy_probs",
+    "pbrl_bench.mdp.tabular": ("MDPGymEnv", "TabularMDP", "backward_induction", "greedy_probs",
                                "optimal_policy_of", "policy_value"),
-    "pbrl_bench.mdp.environment": ("Behaviour", "TabularEnvironment", "U_T_UNSEEN", "collect_episodes",
+    "pbrl_bench.mdp.environment": ("Behaviour", "MDPEnvironment", "U_T_UNSEEN", "collect_episodes",
                                    "register_gym"),
     "pbrl_bench.mdp.sampling": ("inverse_cdf",),
     "pbrl_bench.mdp.rollout": ("BatchStep", "rollout", "rollout_gym"),
@@ -51,7 +52,7 @@ _EXPORTS = {
     "pbrl_bench.models.reward": ("RewardEnsemble",),
     "pbrl_bench.models.objective": ("ObjectiveRecipe", "learned_reward", "step_objective"),
     "pbrl_bench.models.cache": ("fit_key", "load_cached", "save_atomically"),
-    "pbrl_bench.models.enumerable": ("TableModel",),
+    "pbrl_bench.models.enumerable": ("EnumerableTableModel",),
 }
 _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
@@ -94,14 +95,14 @@ if TYPE_CHECKING:
     from pbrl_bench.mdp.environment import (
         U_T_UNSEEN,
         Behaviour,
-        TabularEnvironment,
+        MDPEnvironment,
         collect_episodes,
         register_gym,
     )
     from pbrl_bench.mdp.rollout import BatchStep, rollout, rollout_gym
     from pbrl_bench.mdp.sampling import inverse_cdf
     from pbrl_bench.mdp.tabular import (
-        TabularEnv,
+        MDPGymEnv,
         TabularMDP,
         backward_induction,
         greedy_probs,
@@ -110,13 +111,21 @@ if TYPE_CHECKING:
     )
     from pbrl_bench.models.cache import fit_key, load_cached, save_atomically
     from pbrl_bench.models.ensemble import EnsembleMLP, bootstrap_weights, train
-    from pbrl_bench.models.enumerable import TableModel
+    from pbrl_bench.models.enumerable import EnumerableTableModel
     from pbrl_bench.models.objective import ObjectiveRecipe, learned_reward, step_objective
     from pbrl_bench.models.reward import RewardEnsemble
     from pbrl_bench.models.uncertainty import max_pairwise, preference_uncertainty, reward_uncertainty
 
 
+RENAMED = {"TabularEnvironment": "MDPEnvironment", "TabularEnv": "MDPGymEnv", "TableModel": "EnumerableTableModel"}
+"""Old public names that still resolve, with a ``DeprecationWarning``, for one release."""
+
+
 def __getattr__(name: str) -> Any:
+    if name in RENAMED:
+        warnings.warn(f"pbrl_bench.{name} is now pbrl_bench.{RENAMED[name]}; the old name goes in the next "
+                      "release", DeprecationWarning, stacklevel=2)
+        return __getattr__(RENAMED[name])
     module = _MODULE_OF.get(name)
     if module is None:
         raise AttributeError(f"module 'pbrl_bench' has no attribute {name!r}")

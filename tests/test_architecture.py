@@ -172,3 +172,10 @@ def test_contract_checks_come_one_per_rule():
 @parametrize_with_checks(labeller_checks(pbrl_bench.labellers()["bradley-terry"]))
 def test_bradley_terry_rule(check):
     check()
+
+
+@pytest.mark.parametrize("old", sorted(pbrl_bench.RENAMED))
+def test_a_renamed_public_name_still_resolves_for_one_release_with_a_warning(old):
+    with pytest.warns(DeprecationWarning, match=f"pbrl_bench.{old} is now pbrl_bench.{pbrl_bench.RENAMED[old]}"):
+        value = getattr(pbrl_bench, old)
+    assert value is getattr(pbrl_bench, pbrl_bench.RENAMED[old]) and old not in pbrl_bench.__all__

@@ -240,7 +240,8 @@ def test_factored_dp_refuses_a_tabular_model():
     tabular = CountsFamily().fit(data, model_spec(chain), seed=0)
     with pytest.raises(PbrlBenchError) as info:
         LEARNERS["factored-dp"]().optimize(tabular, pbrl_bench.Objective(table=np.zeros((4, 2))))
-    assert str(info.value) == "learner 'FactoredDP' accepts FactoredModel; got TableModel (EnumerableModel)"
+    assert str(info.value) == ("learner 'FactoredDP' accepts FactoredModel; got EnumerableTableModel "
+                               "(EnumerableModel)")
 
 
 def test_ppo_trains_in_the_learned_model_and_warm_starts(expert):

@@ -11,10 +11,10 @@ from pbrl_bench.api.objective import Objective
 from pbrl_bench.api.trajectories import Trajectories
 from pbrl_bench.experiment.datasets import episodes_to_trajectories
 from pbrl_bench.mdp.tabular import policy_value
-from pbrl_bench.models.enumerable import TableModel
+from pbrl_bench.models.enumerable import EnumerableTableModel
 from pbrl_bench.models.reward import RefitMode
 from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble
-from pbrl_bench_plugins.models.tabular_model import TabularModel
+from pbrl_bench_plugins.models.tabular_model import EnsembleMeanModel
 
 STAR = pbrl_bench.environments()["star-mdp"]
 TRUE_P = STAR.tabular_mdp().P
@@ -53,7 +53,8 @@ def test_transition_ensemble_recovers_the_true_p_where_visited(fitted):
 def test_u_t_is_larger_where_the_data_says_nothing(fitted):
     """The members' disagreement alone (``unseen="disagreement"``) is larger off the data."""
     kind, ensemble = fitted
-    model = TabularModel(ensemble, STAR.horizon, STAR.r_max, STAR.features, STAR.feature_of, unseen="disagreement")
+    model = EnsembleMeanModel(ensemble, STAR.horizon, STAR.r_max, STAR.features, STAR.feature_of,
+                              unseen="disagreement")
     u = model.u_T(np.arange(5)[:, None], np.arange(4)[None])
     assert u.shape == (5, 4) and (u >= 0).all()
     np.testing.assert_allclose(u, STAR.r_max * ensemble.disagreement_)
@@ -71,7 +72,7 @@ def test_unseen_pairs_get_the_largest_u_t(fitted):
     ``2·r_max`` whatever the members say; tried pairs, and states never acted in, keep their
     disagreement."""
     kind, ensemble = fitted
-    model = TabularModel(ensemble, STAR.horizon, STAR.r_max, STAR.features, STAR.feature_of)
+    model = EnsembleMeanModel(ensemble, STAR.horizon, STAR.r_max, STAR.features, STAR.feature_of)
     u = model.u_T(np.arange(5)[:, None], np.arange(4)[None])
     acted = ensemble.visits_.sum(axis=1, keepdims=True) > 0
     untried = (ensemble.visits_ == 0) & acted
@@ -290,7 +291,7 @@ def test_an_absorbing_table_model_loops_on_its_terminal_states_and_charges_them_
     −1 there is paid on every remaining decision, while the ending model pays it once."""
     P = np.zeros((3, 1, 3))
     P[0, 0, 1] = P[1, 0, 0] = P[2, 0, 2] = 1.0
-    model = TableModel(P, np.array([1.0, 0, 0]), np.array([False, True, False]), np.full((3, 1), 0.5), 4,
+    model = EnumerableTableModel(P, np.array([1.0, 0, 0]), np.array([False, True, False]), np.full((3, 1), 0.5), 4,
                        lambda o, a, n: np.eye(3)[n], "next-state")
     absorbing = model.absorbing()
     assert absorbing.P[1, 0].tolist() == [0, 1, 0] and not absorbing.terminal.any()

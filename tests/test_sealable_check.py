@@ -18,10 +18,10 @@ MODULE = '''
 """A new user's plugins: an environment and a strategy in one module."""
 import numpy as np
 import pbrl_bench
-from pbrl_bench import ElicitationStrategy, PreferencePairs, TabularEnvironment, TabularMDP
+from pbrl_bench import ElicitationStrategy, PreferencePairs, MDPEnvironment, TabularMDP
 
 
-class TwoRooms(TabularEnvironment):
+class TwoRooms(MDPEnvironment):
     horizon, r_max, feature_dim = 3, 1.0, 2
     gym_id = "newuser/TwoRooms-v0"
 

@@ -15,7 +15,7 @@ from pbrl_bench.mdp.tabular import greedy_probs, policy_value
 from pbrl_bench_plugins.environments.sepsis import Patient, decode_action
 from pbrl_bench_plugins.learners.sb3_ppo import SB3PPO, PPOPolicy
 from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble
-from pbrl_bench_plugins.models.tabular_model import TabularModel
+from pbrl_bench_plugins.models.tabular_model import EnsembleMeanModel
 
 ENV = pbrl_bench.environments()["sepsis"]
 MDP = ENV.tabular_mdp()
@@ -201,14 +201,14 @@ def test_mlp_transition_model_on_1440_states():
     assert errors[1] < errors[0]
 
 
-def _true_model() -> TabularModel:
+def _true_model() -> EnsembleMeanModel:
     """A learned-model stand-in whose members are all the exact P."""
     ensemble = TabularTransitionEnsemble(S, A, kind="counts", n_members=2)
     ensemble.P_ = np.stack([MDP.P, MDP.P])
     ensemble.mean_, ensemble.disagreement_ = MDP.P, np.zeros((S, A))
     ensemble.init_, ensemble.terminal_ = MDP.init, MDP.terminal
     ensemble.visits_ = np.ones((S, A), np.int64)
-    return TabularModel(ensemble, ENV.horizon, ENV.r_max, ENV.features, ENV.feature_of)
+    return EnsembleMeanModel(ensemble, ENV.horizon, ENV.r_max, ENV.features, ENV.feature_of)
 
 
 def test_sb3_ppo_reads_off_a_tabular_policy_and_warm_starts():

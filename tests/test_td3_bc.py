@@ -107,7 +107,8 @@ def test_a_model_without_box_observations_is_refused_in_one_line():
     with pytest.raises(PbrlBenchError) as info:
         TD3BC().optimize(model, model.objective(transition_coef=-0.5, base=_true_reward(chain)))
     message = str(info.value)
-    assert message.startswith("learner 'td3-bc' accepts BoxModel; got TableModel") and "\n" not in message
+    assert message.startswith("learner 'td3-bc' accepts BoxModel; got EnumerableTableModel")
+    assert "\n" not in message
 
 
 def test_an_unbounded_action_space_is_refused_in_one_line():

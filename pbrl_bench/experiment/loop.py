@@ -38,7 +38,7 @@ from pbrl_bench.experiment.oracle import Oracle
 from pbrl_bench.experiment.readings import describe, resolve_readings
 from pbrl_bench.experiment.strategy_side import StrategySide
 from pbrl_bench.mdp.rollout import rollout_gym
-from pbrl_bench.models.enumerable import TableModel
+from pbrl_bench.models.enumerable import EnumerableTableModel
 from pbrl_bench.models.reward import RewardEnsemble
 
 log = logging.getLogger(__name__)
@@ -132,7 +132,7 @@ def _fit_transitions(plugins: Plugins, seed: int, absorbing: bool = False,
         model = family.fit(data, spec, seed, previous=previous, cache_dir=cache)
         if not absorbing:
             return model
-        if not isinstance(model, TableModel):
+        if not isinstance(model, EnumerableTableModel):
             raise PbrlBenchError(f"termination 'absorb' needs a tabulated (enumerable) model; transition_model "
                                  f"{name!r} gives {type(model).__name__} (use termination 'end')")
         return model.absorbing()

@@ -22,7 +22,7 @@ U_T_UNSEEN = ("max", "disagreement")
 literally); the tabular model families take it as ``ModelSpec.options["unseen"]``."""
 
 
-class TabularEnvironment(Environment):
+class MDPEnvironment(Environment):
     """An :class:`Environment` defined by a :class:`TabularMDP`.
 
     Subclasses set ``gym_id`` (registered with gymnasium by their module) and

@@ -95,7 +95,7 @@ def policy_value(mdp: TabularMDP, probs: np.ndarray, P: np.ndarray | None = None
     return total
 
 
-class TabularEnv(gym.Env):
+class MDPGymEnv(gym.Env):
     """A gymnasium env that samples a :class:`TabularMDP` (the true MDP of an environment
     plugin, or a learned one an RL learner trains in).
 

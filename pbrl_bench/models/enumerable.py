@@ -18,7 +18,7 @@ from pbrl_bench.models.objective import ObjectiveRecipe
 from pbrl_bench.models.uncertainty import reward_uncertainty
 
 
-class TableModel(ObjectiveRecipe, EnumerableModel):
+class EnumerableTableModel(ObjectiveRecipe, EnumerableModel):
     """``T_hat`` given as tables, with ``u_T`` and the reward-feature tables of an enumerable env.
 
     P: (S, A, S) transitions; init: (S,) start distribution; terminal: (S,) bool;
@@ -49,7 +49,7 @@ class TableModel(ObjectiveRecipe, EnumerableModel):
             s, a = np.meshgrid(states, np.arange(A), indexing="ij")
             self.feature_table = featurize(s, a, s)
 
-    def absorbing(self) -> TableModel:
+    def absorbing(self) -> EnumerableTableModel:
         """This model with termination read as absorbing (``termination: absorb``): a terminal
         state loops on itself for the rest of the horizon, known exactly (``u_T`` 0 there), so
         its reward and penalties accrue every remaining decision and no episode ends early."""

@@ -20,7 +20,7 @@ from pbrl_bench.experiment.datasets import episodes_to_trajectories
 from pbrl_bench.experiment.evaluation import evaluate, reference_values
 from pbrl_bench.experiment.loop import model_spec
 from pbrl_bench.mdp.tabular import TabularMDP, policy_value
-from pbrl_bench.models.enumerable import TableModel
+from pbrl_bench.models.enumerable import EnumerableTableModel
 from pbrl_bench.testing import toy
 from pbrl_bench.testing.base import (
     Check,
@@ -38,10 +38,10 @@ KINDS: dict[str, type] = {"enumerable": EnumerableModel, "factored": FactoredMod
 """The capabilities the learner checks build a small model of, by the name their rules carry."""
 
 
-def _true_model(env: Environment, mdp: TabularMDP) -> TableModel:
+def _true_model(env: Environment, mdp: TabularMDP) -> EnumerableTableModel:
     """The true MDP as an enumerable learned model (u_T = 0)."""
     spec = model_spec(env)
-    return TableModel(np.asarray(mdp.P), np.asarray(mdp.init), mdp.terminal_mask,
+    return EnumerableTableModel(np.asarray(mdp.P), np.asarray(mdp.init), mdp.terminal_mask,
                       np.zeros((mdp.n_states, mdp.n_actions)), env.horizon, spec.featurize, spec.feature_of)
 
 
@@ -61,7 +61,7 @@ def _case(kind: str, env_name: str | None) -> tuple[LearnedModel, Objective, np.
     if kind == "enumerable":
         env, mdp = _enumerable_environment(env_name)
         offline = episodes_to_trajectories(env.generate_episodes(concrete_variant(env), seed=0), env.horizon)
-        table: TableModel = toy.CountsFamily().fit(offline, model_spec(env), seed=0)
+        table: EnumerableTableModel = toy.CountsFamily().fit(offline, model_spec(env), seed=0)
         objective = table.objective(base=TrueReward(step=lambda o, a, n, t: env.reward(o, a, n), table=mdp.R),
                                     transition_coef=-0.5)
         return table, objective, np.arange(mdp.n_states), env.action_space

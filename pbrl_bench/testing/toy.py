@@ -28,7 +28,7 @@ from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
 from pbrl_bench.mdp.rollout import rollout
 from pbrl_bench.mdp.tabular import optimal_policy_of
-from pbrl_bench.models.enumerable import TableModel
+from pbrl_bench.models.enumerable import EnumerableTableModel
 from pbrl_bench.models.objective import ObjectiveRecipe
 
 CHAIN_STATES, CHAIN_ACTIONS, CHAIN_HORIZON = 4, 2, 4
@@ -45,7 +45,7 @@ class CountsFamily(ModelFamily):
     action_spaces: ClassVar[tuple[type[gym.Space], ...]] = (gym.spaces.Discrete,)
 
     def fit(self, data: Trajectories, spec: ModelSpec, seed: int, previous: LearnedModel | None = None,
-            cache_dir: Path | None = None) -> TableModel:
+            cache_dir: Path | None = None) -> EnumerableTableModel:
         S, A = int(spec.observation_space.n), int(spec.action_space.n)  # type: ignore[attr-defined]
         counts = np.zeros((S, A, S))
         mask = data.mask
@@ -53,8 +53,8 @@ class CountsFamily(ModelFamily):
         visits = counts.sum(axis=-1)
         P = np.where(visits[..., None] > 0, counts / np.maximum(visits, 1)[..., None], np.eye(S)[:, None, :])
         init = np.bincount(data.observations[:, 0].astype(int), minlength=S) / len(data)
-        return TableModel(P, init, np.zeros(S, bool), spec.r_max / (1.0 + visits), spec.horizon, spec.featurize,
-                          spec.feature_of)
+        return EnumerableTableModel(P, init, np.zeros(S, bool), spec.r_max / (1.0 + visits), spec.horizon,
+                                    spec.featurize, spec.feature_of)
 
 
 class DeterministicLabeller(Labeller):

@@ -21,7 +21,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-from pbrl_bench import TabularEnvironment, TabularMDP, backward_induction, grid_svg, register_gym, steps_table
+from pbrl_bench import MDPEnvironment, TabularMDP, backward_induction, grid_svg, register_gym, steps_table
 
 SIZE = 4
 N_STATES = SIZE * SIZE
@@ -75,19 +75,19 @@ def gridworld_mdp(horizon: int = PAPER_H + 1) -> TabularMDP:
 
 
 def make_gym_env(horizon: int = PAPER_H + 1):
-    from pbrl_bench import TabularEnv
+    from pbrl_bench import MDPGymEnv
 
-    return TabularEnv(gridworld_mdp(horizon))
+    return MDPGymEnv(gridworld_mdp(horizon))
 
 
-class Gridworld(TabularEnvironment):
+class Gridworld(MDPEnvironment):
     horizon = HORIZONS["H+1"]
     r_max = 20.0
     feature_dim = N_STATES
     gym_id = GYM_ID
     trial_memory_mb = 500  # peak RSS of one trial, benchmarks/trial_memory.py
     defaults = {"transition_model": "mlp", "labeller": "bradley-terry", "learner": "tabular-dp"}
-    readings = {**TabularEnvironment.readings, "horizon": tuple(HORIZONS)}
+    readings = {**MDPEnvironment.readings, "horizon": tuple(HORIZONS)}
     readings_before = {"horizon": "H"}
 
     def build_mdp(self) -> TabularMDP:

@@ -31,7 +31,7 @@ from dataclasses import dataclass, replace
 import gymnasium as gym
 import numpy as np
 
-from pbrl_bench import TabularEnvironment, TabularMDP, backward_induction, html_table, register_gym
+from pbrl_bench import MDPEnvironment, TabularMDP, backward_induction, html_table, register_gym
 
 # State factors in index order (most significant first) and their sizes.
 FACTORS = ("diabetic", "hr", "sysbp", "oxy", "glu", "abx", "vaso", "vent")
@@ -342,7 +342,7 @@ def sepsis_mdp(reward: str = "discharge") -> TabularMDP:
     return TabularMDP(transition_matrix(), R, initial_distribution(), HORIZON, death | discharge)
 
 
-class Sepsis(TabularEnvironment):
+class Sepsis(MDPEnvironment):
     horizon = HORIZON
     r_max = 1.0
     feature_dim = FEATURE_DIM
@@ -354,7 +354,7 @@ class Sepsis(TabularEnvironment):
         "labeller": "bradley-terry", "learner": "tabular-dp",
     }
 
-    readings = {**TabularEnvironment.readings, "reward": tuple(REWARDS)}
+    readings = {**MDPEnvironment.readings, "reward": tuple(REWARDS)}
 
     def build_mdp(self) -> TabularMDP:
         return sepsis_mdp(self.reading("reward"))

@@ -26,8 +26,8 @@ import gymnasium as gym
 import numpy as np
 
 from pbrl_bench import (
+    MDPEnvironment,
     PbrlBenchError,
-    TabularEnvironment,
     TabularMDP,
     backward_induction,
     register_gym,
@@ -109,12 +109,12 @@ def policy_occupancy(mdp: TabularMDP, actions: np.ndarray) -> np.ndarray:
 
 
 def make_gym_env(reward: str = "state-entered", horizon: int = PAPER_H + 1):
-    from pbrl_bench import TabularEnv
+    from pbrl_bench import MDPGymEnv
 
-    return TabularEnv(star_mdp(reward, horizon))
+    return MDPGymEnv(star_mdp(reward, horizon))
 
 
-class StarMDP(TabularEnvironment):
+class StarMDP(MDPEnvironment):
     horizon = HORIZONS["H+1"]
     r_max = 10.0
     feature_dim = N_STATES
@@ -125,7 +125,7 @@ class StarMDP(TabularEnvironment):
         "transition_model": "linear", "reward_model": "linear", "labeller": "bradley-terry",
         "learner": "tabular-dp",
     }
-    readings = {**TabularEnvironment.readings, "reward": ("state-entered", "decision-state"),
+    readings = {**MDPEnvironment.readings, "reward": ("state-entered", "decision-state"),
                 "horizon": tuple(HORIZONS)}
     readings_before = {"reward": "decision-state"}
     feature_of = "next-state"  # of the default reading; decision-state rewards: "state-action"

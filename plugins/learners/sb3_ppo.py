@@ -4,7 +4,7 @@ Factored models (MiniGrid) are stepped by :class:`FactoredModelVecEnv`, all
 episodes in one batch, and give a :class:`SB3FactoredPolicy`.
 
 For enumerable models the training env is the learned MDP paying
-``objective.table`` as a :class:`~pbrl_bench.TabularEnv` with ``markov=True``:
+``objective.table`` as a :class:`~pbrl_bench.MDPGymEnv` with ``markov=True``:
 observations are the one-hot state and ``t / H``, and the horizon is a
 termination, so PPO does not bootstrap past ``H``.
 
@@ -28,10 +28,10 @@ from pbrl_bench import (
     EnumerableModel,
     FactoredModel,
     LearnedModel,
+    MDPGymEnv,
     Objective,
     Policy,
     PolicyLearner,
-    TabularEnv,
     TabularMDP,
     TabularPolicy,
 )
@@ -78,7 +78,7 @@ class SB3PPO(PolicyLearner):
         assert isinstance(model, EnumerableModel) and objective.table is not None
         mdp = TabularMDP(model.P, np.asarray(objective.table, dtype=np.float64), model.init, model.horizon,
                          model.terminal)
-        env = TabularEnv(mdp, markov=True)
+        env = MDPGymEnv(mdp, markov=True)
         previous = warm_start.agent if isinstance(warm_start, PPOPolicy) else None
         agent = self._train(env, previous, self.ppo_kwargs, seed)
         return PPOPolicy(self.read_off(agent, env), agent)
@@ -130,7 +130,7 @@ class SB3PPO(PolicyLearner):
         agent.learn(self.total_timesteps)
         return agent
 
-    def read_off(self, agent, env: TabularEnv) -> np.ndarray:
+    def read_off(self, agent, env: MDPGymEnv) -> np.ndarray:
         """(H, S, A) action probabilities of ``agent`` at every decision and state."""
         S, A, horizon = env.mdp.n_states, env.mdp.n_actions, env.mdp.horizon
         probs = np.zeros((horizon, S, A))

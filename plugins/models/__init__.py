@@ -1,6 +1,6 @@
 """Model-family plugins: the learned transition models strategies simulate in and learners plan in.
 
-``counts``, ``linear`` and ``mlp`` fit :class:`~pbrl_bench_plugins.models.tabular_model.TabularModel`
+``counts``, ``linear`` and ``mlp`` fit :class:`~pbrl_bench_plugins.models.tabular_model.EnsembleMeanModel`
 (Discrete observations); ``factored`` fits a
 :class:`~pbrl_bench_plugins.models.factored_model.FactoredEnsembleModel` (MultiDiscrete observations);
 ``gaussian`` fits a :class:`~pbrl_bench_plugins.models.gaussian_model.GaussianEnsembleModel`

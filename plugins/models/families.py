@@ -13,7 +13,7 @@ from pbrl_bench_plugins.models.factored_model import FactoredEnsembleModel
 from pbrl_bench_plugins.models.gaussian import PAPER_HIDDEN, GaussianTransitionEnsemble
 from pbrl_bench_plugins.models.gaussian_model import GaussianEnsembleModel
 from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble, TransitionKind
-from pbrl_bench_plugins.models.tabular_model import TabularModel
+from pbrl_bench_plugins.models.tabular_model import EnsembleMeanModel
 
 
 class _Tabular(ModelFamily):
@@ -30,7 +30,7 @@ class _Tabular(ModelFamily):
         self.steps, self.refit_steps = steps, refit_steps
 
     def fit(self, data: Trajectories, spec: ModelSpec, seed: int, previous: LearnedModel | None = None,
-            cache_dir: Path | None = None) -> TabularModel:
+            cache_dir: Path | None = None) -> EnsembleMeanModel:
         unseen = spec.options.get("unseen", U_T_UNSEEN[0])
         if unseen not in U_T_UNSEEN:
             raise PbrlBenchError(f"model option unseen must be one of {', '.join(U_T_UNSEEN)}, got {unseen!r}")
@@ -38,11 +38,11 @@ class _Tabular(ModelFamily):
         n_actions = int(spec.action_space.n)  # type: ignore[attr-defined]
         steps = self.steps if previous is None else self.refit_steps
         ensemble = TabularTransitionEnsemble(n_states, n_actions, kind=self.kind, steps=steps, seed=seed)
-        if isinstance(previous, TabularModel):
+        if isinstance(previous, EnsembleMeanModel):
             ensemble.fit(data, warm_start=previous.ensemble)
         else:
             ensemble.fit(data, cache_dir=cache_dir)
-        return TabularModel(ensemble, spec.horizon, spec.r_max, spec.featurize, spec.feature_of, unseen)
+        return EnsembleMeanModel(ensemble, spec.horizon, spec.r_max, spec.featurize, spec.feature_of, unseen)
 
 
 class Counts(_Tabular):

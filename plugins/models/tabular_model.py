@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from pbrl_bench import Featurizer, TableModel
+from pbrl_bench import EnumerableTableModel, Featurizer
 from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble
 
 
-class TabularModel(TableModel):
+class EnsembleMeanModel(EnumerableTableModel):
     """The member mean of a fitted :class:`TabularTransitionEnsemble` as ``T_hat``;
     ``u_T`` (S, A) = ``r_max`` × max pairwise L1 distance of the members' P(· | s, a).
 

@@ -11,8 +11,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from pbrl_bench.mdp.environment import Behaviour, TabularEnvironment, register_gym
-from pbrl_bench.mdp.tabular import TabularEnv, TabularMDP
+from pbrl_bench.mdp.environment import Behaviour, MDPEnvironment, register_gym
+from pbrl_bench.mdp.tabular import MDPGymEnv, TabularMDP
 from pbrl_bench.testing import toy
 
 CHAIN_STATES, CHAIN_ACTIONS, CHAIN_HORIZON = toy.CHAIN_STATES, toy.CHAIN_ACTIONS, toy.CHAIN_HORIZON
@@ -27,10 +27,10 @@ def chain_mdp() -> TabularMDP:
 
 
 def make_chain_gym_env() -> gym.Env:
-    return TabularEnv(chain_mdp())
+    return MDPGymEnv(chain_mdp())
 
 
-class ChainEnvironment(TabularEnvironment):
+class ChainEnvironment(MDPEnvironment):
     """The toy chain; its ``paper`` dataset is 30 episodes of uniformly random actions."""
 
     name = toy.NAMES["environment"]

@@ -27,6 +27,8 @@ _EXPORTS = {
     "pbrl_bench.api.errors": ("BudgetExceededError", "DuplicatePluginError", "PbrlBenchError", "SuiteError",
                               "UnknownNameError"),
     "pbrl_bench.api.hooks": ("hookimpl",),
+    "pbrl_bench.api.registry": ("EnvironmentFactory", "LabellerFactory", "LearnerFactory", "ModelFamilyFactory",
+                                "StrategyFactory"),
     "pbrl_bench.api.trajectories": ("PreferencePairs", "Trajectories"),
     "pbrl_bench.api.policy": ("IndexedPolicy", "Policy", "TabularPolicy", "UniformRandomPolicy"),
     "pbrl_bench.api.objective": ("Objective", "ObjectiveTerms", "RewardModel", "StepReward", "TrueReward"),
@@ -90,6 +92,13 @@ if TYPE_CHECKING:
     )
     from pbrl_bench.api.policy import IndexedPolicy, Policy, TabularPolicy, UniformRandomPolicy
     from pbrl_bench.api.references import ReferenceValues
+    from pbrl_bench.api.registry import (
+        EnvironmentFactory,
+        LabellerFactory,
+        LearnerFactory,
+        ModelFamilyFactory,
+        StrategyFactory,
+    )
     from pbrl_bench.api.strategy import ElicitationContext, ElicitationStrategy, OnlineContext
     from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
     from pbrl_bench.mdp.environment import (
@@ -145,28 +154,28 @@ def environments() -> dict[str, Environment]:
     return {name: registry.environment(name) for name in registry.registry()["environment"]}
 
 
-def strategies() -> Mapping[str, Any]:
+def strategies() -> Mapping[str, StrategyFactory]:
     """``{name: factory}`` of every installed elicitation strategy."""
     from pbrl_bench.api import registry
 
     return registry.factories("strategy")
 
 
-def labellers() -> Mapping[str, Any]:
+def labellers() -> Mapping[str, LabellerFactory]:
     """``{name: factory}`` of every installed labeller."""
     from pbrl_bench.api import registry
 
     return registry.factories("labeller")
 
 
-def learners() -> Mapping[str, Any]:
+def learners() -> Mapping[str, LearnerFactory]:
     """``{name: factory}`` of every installed policy learner (its back-end imported when it is looked up)."""
     from pbrl_bench.api import registry
 
     return registry.factories("learner")
 
 
-def model_families() -> Mapping[str, Any]:
+def model_families() -> Mapping[str, ModelFamilyFactory]:
     """``{name: factory}`` of every installed model family."""
     from pbrl_bench.api import registry
 

@@ -13,14 +13,34 @@ import difflib
 import functools
 import importlib
 import importlib.metadata
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Generic, Literal, TypeVar, overload
 
 import pluggy
 
 from pbrl_bench.api import hooks
 from pbrl_bench.api.errors import DuplicatePluginError, PbrlBenchError, UnknownNameError
+
+if TYPE_CHECKING:  # the contracts, as types only: a listing imports none of them
+    from pbrl_bench.api.environment import Environment
+    from pbrl_bench.api.labeller import Labeller
+    from pbrl_bench.api.learner import PolicyLearner
+    from pbrl_bench.api.model import ModelFamily
+    from pbrl_bench.api.strategy import ElicitationStrategy
+
+EnvironmentFactory = Callable[[], "Environment"]
+"""An environment plugin: called with no argument, an :class:`~pbrl_bench.Environment`."""
+StrategyFactory = Callable[..., "ElicitationStrategy"]
+"""A strategy plugin: called with a suite's ``strategy_params``, an :class:`~pbrl_bench.ElicitationStrategy`."""
+LabellerFactory = Callable[..., "Labeller"]
+"""A labeller plugin: called with its parameters, a :class:`~pbrl_bench.Labeller`."""
+LearnerFactory = Callable[..., "PolicyLearner"]
+"""A learner plugin: called with its parameters, a :class:`~pbrl_bench.PolicyLearner`."""
+ModelFamilyFactory = Callable[..., "ModelFamily"]
+"""A model-family plugin: called with its parameters, a :class:`~pbrl_bench.ModelFamily`."""
+F = TypeVar("F")
 
 KINDS = ("environment", "strategy", "labeller", "learner", "model", "suite")
 HOOKS = {
@@ -191,15 +211,16 @@ def get(kind: str, name: str) -> PluginInfo:
     return plugins[name]
 
 
-class Factories(Mapping[str, Any]):
+class Factories(Mapping[str, F], Generic[F]):
     """``{name: factory}`` of one kind, read-only; a factory is imported when it is looked up, so
     listing the names imports no plugin's back-end."""
 
     def __init__(self, kind: str):
         self.kind = kind
 
-    def __getitem__(self, name: str) -> Any:
-        return get(self.kind, name).factory
+    def __getitem__(self, name: str) -> F:
+        factory: F = get(self.kind, name).factory
+        return factory
 
     def __contains__(self, name: object) -> bool:
         return name in registry()[self.kind]
@@ -214,13 +235,28 @@ class Factories(Mapping[str, Any]):
         return f"Factories({self.kind!r}: {', '.join(self)})"
 
 
-def factories(kind: str) -> Factories:
-    """``{name: factory}`` for one kind, each factory imported on first lookup."""
+@overload
+def factories(kind: Literal["environment"]) -> Factories[EnvironmentFactory]: ...
+@overload
+def factories(kind: Literal["strategy"]) -> Factories[StrategyFactory]: ...
+@overload
+def factories(kind: Literal["labeller"]) -> Factories[LabellerFactory]: ...
+@overload
+def factories(kind: Literal["learner"]) -> Factories[LearnerFactory]: ...
+@overload
+def factories(kind: Literal["model"]) -> Factories[ModelFamilyFactory]: ...
+@overload
+def factories(kind: Literal["suite"]) -> Factories[Path]: ...
+@overload
+def factories(kind: str) -> Factories[Any]: ...
+def factories(kind: str) -> Factories[Any]:
+    """``{name: factory}`` for one kind (typed per kind: :data:`StrategyFactory` …; a suite's
+    "factory" is its YAML file's path), each factory imported on first lookup."""
     return Factories(kind)
 
 
-def environment(name: str) -> Any:
+def environment(name: str) -> Environment:
     """A fresh instance of the environment ``name``, with ``name`` set from the registry."""
-    env = get("environment", name).factory()
+    env: Environment = factories("environment")[name]()
     env.name = name
     return env

@@ -179,3 +179,15 @@ def test_a_renamed_public_name_still_resolves_for_one_release_with_a_warning(old
     with pytest.warns(DeprecationWarning, match=f"pbrl_bench.{old} is now pbrl_bench.{pbrl_bench.RENAMED[old]}"):
         value = getattr(pbrl_bench, old)
     assert value is getattr(pbrl_bench, pbrl_bench.RENAMED[old]) and old not in pbrl_bench.__all__
+
+
+def test_every_package_of_the_tree_is_installed():
+    """A non-editable install (tox, CI) ships only the packages pyproject.toml lists: every folder
+    with an ``__init__.py`` under ``pbrl_bench/`` and ``plugins/`` must be among them."""
+    import tomllib
+
+    config = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]
+    roots = {folder: name for name, folder in config["package-dir"].items()}
+    found = {".".join([roots[init.relative_to(REPO).parts[0]], *init.relative_to(REPO).parts[1:-1]])
+             for root in roots for init in (REPO / root).rglob("__init__.py") if "fixtures" not in init.parts}
+    assert found - set(config["packages"]) == set()

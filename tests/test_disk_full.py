@@ -12,6 +12,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from pbrl_bench.experiment.config import REFERENCE_ROWS
+
 pytestmark = pytest.mark.heavy
 
 ARGS = ["run", "--suite", "smoke", "--env", "star-mdp", "--seeds", "1", "--budget", "8", "--workers", "1",
@@ -63,8 +65,8 @@ def test_a_full_disk_stops_the_run_in_one_line_and_resume_completes_it(small_dis
     last = stderr.strip().splitlines()[-1]
     assert str(output) in last or "FAILED" in last, stderr[-3000:]
     curves = {t: (output / "finished" / t / "curve.csv").read_text() for t in before}
-    for trial in before:  # whole: 3 checkpoints (0, 4, 8), or the 4 rows of a references trial
-        assert len(pd.read_csv(output / "finished" / trial / "curve.csv")) in (3, 4)
+    for trial in before:  # whole: 3 checkpoints (0, 4, 8), or a references trial's row per reference
+        assert len(pd.read_csv(output / "finished" / trial / "curve.csv")) in (3, len(REFERENCE_ROWS))
 
     ballast.unlink()
     resumed = subprocess.run([*cli, "--resume"], capture_output=True, text=True, timeout=900)

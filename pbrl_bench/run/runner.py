@@ -111,8 +111,10 @@ def _trainable(param: dict) -> None:
             metrics = {k: metrics[k] for k in ("n_prefs", *LOGGED) if k in metrics}
         tune.report(metrics)
 
-    trial_dir = Path(tune.get_context().get_trial_dir())
+    # the trial's folder in the run (Tune's storage path), not Tune's working directory, which a
+    # worker reused for another trial keeps from its first trial
     kept = Path(trial["store"]) / trial["id"]
+    trial_dir = kept.parent.parent / EXPERIMENT / trial["id"]
     done = trial_dir / DONE
     if not done.exists() and (kept / DONE).exists():  # finished before, folder reset by Tune
         trial_dir.mkdir(parents=True, exist_ok=True)
@@ -261,7 +263,7 @@ def run_trials(
         return tune.Tuner(
             trainable,
             param_space=space,
-            tune_config=tune.TuneConfig(trial_dirname_creator=_trial_dirname),
+            tune_config=tune.TuneConfig(trial_dirname_creator=_trial_dirname, reuse_actors=True),
             run_config=tune.RunConfig(
                 name=EXPERIMENT,
                 storage_path=str(output),

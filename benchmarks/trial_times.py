@@ -8,7 +8,9 @@ Reads each folder's ``trials.csv`` (Tune's ``time_total_s`` of every trial)
 and ``run.json`` (the run's wall time) and prints a markdown table. With
 ``--figures`` it prints instead the committed figures ``run --dry-run`` falls
 back on: per (env, dataset, strategy), the median budget and mean time of the
-finished trials (the later folder wins where two hold the same key). ``--onto FILE`` starts
+finished trials (the later folder wins where two hold the same key), and a line
+``# overhead_s: X``, the median overhead per trial the folders' ``run.json`` records (kept from
+``--onto``'s file where they record none). ``--onto FILE`` starts
 from the figures of an earlier ``--figures`` output, so folders that are gone keep their rows
 and the new folders win where they hold the same key; its command lines are kept.
 """
@@ -21,7 +23,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from pbrl_bench.run.plan import recorded_times
+import numpy as np
+
+from pbrl_bench.run.plan import OVERHEAD, recorded_overheads, recorded_times
 
 
 def main(folders: list[str]) -> None:
@@ -50,15 +54,22 @@ def figures(folders: list[str], onto: Path | None = None) -> None:
     table = (pd.concat(frames, ignore_index=True).groupby(keys + ["run"], sort=False)
              .agg(budget=("budget", "median"), time_s=("time_s", "mean"), trials=("time_s", "size"))
              .reset_index().round(1))
-    commands = []
+    commands: list[str] = []
+    overhead: list[str] = []
     if onto is not None:
         lines = onto.read_text().splitlines()
         commands = [line for line in lines if line.startswith("# python ")]
+        overhead = [line for line in lines if line.startswith(OVERHEAD)]
         earlier = pd.read_csv(onto, comment="#", dtype={"dataset": str})
         table = pd.concat([earlier, table], ignore_index=True)
     table = table.drop_duplicates(keys, keep="last")
     command = f"# python benchmarks/trial_times.py --figures {' '.join(folders)}"
     for line in dict.fromkeys([*commands, command]):  # in order, once each
+        print(line)
+    overheads = recorded_overheads([Path(folder) for folder in folders])
+    if overheads:
+        overhead = [f"{OVERHEAD} {float(np.median(overheads)):.2f}"]
+    for line in overhead:
         print(line)
     print("# per-trial times on the 2-core machine, the runs' workers sharing its cores")
     print(table[keys + ["budget", "time_s", "trials", "run"]].to_csv(index=False), end="")

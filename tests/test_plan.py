@@ -11,7 +11,7 @@ import yaml
 
 from pbrl_bench.experiment.config import TrialConfig
 from pbrl_bench.run import cli
-from pbrl_bench.run.plan import committed_figures, makespan, plan
+from pbrl_bench.run.plan import committed_figures, committed_overhead, fit_overhead, makespan, plan
 
 
 def test_makespan_starts_each_trial_on_the_first_free_worker():
@@ -46,8 +46,33 @@ def test_a_trial_is_estimated_from_earlier_runs_scaled_by_its_budget(tmp_path: P
     assert result.trials["seconds"].tolist()[:3] == [30.0, 4.0, 15.0]  # 15 s at 40, doubled; not scaled
     assert result.trials["source"].tolist()[:3] == ["earlier runs"] * 3  # the third by (env, strategy)
     assert result.trials.loc[3, "source"] in ("committed figures", "unknown")
-    known = result.trials["seconds"].dropna().tolist()
+    known = [seconds + result.overhead_s for seconds in result.trials["seconds"].dropna()]
+    assert result.overhead_s == committed_overhead()  # the folder's run recorded none
     assert result.wall_time_s == pytest.approx(makespan(known, 2)) and result.wall_time_s >= 30.0
+
+
+def test_the_overhead_fitted_to_a_run_gives_back_its_wall_time():
+    seconds = [3.0, 1.0, 1.0, 1.0, 2.0]
+    wall = makespan([s + 2.5 for s in seconds], 2)
+    assert fit_overhead(seconds, 2, wall) == pytest.approx(2.5, abs=0.02)
+    assert fit_overhead(seconds, 2, 1.0) == 0.0  # the trials alone take longer: no overhead
+    assert fit_overhead([], 2, 10.0) is None
+
+
+def test_the_plan_adds_the_median_overhead_its_folders_recorded(tmp_path: Path):
+    folders = []
+    for k, (own, earlier) in enumerate([(4.0, [1.0]), (9.0, [])]):
+        folder = fake_run(tmp_path / f"run{k}", [("star-mdp", "sim-oprl", 40, 10.0)])
+        (folder / "run.json").write_text(json.dumps({"overhead_s": own, "earlier": [{"overhead_s": o} for o in earlier]}))
+        folders.append(folder)
+    result = plan([TrialConfig(env="star-mdp", strategy="sim-oprl", budget=40, seed=s) for s in range(3)], 2,
+                  folders)
+    assert result.overhead_s == 4.0  # the median of 1, 4 and 9
+    assert result.wall_time_s == pytest.approx(makespan([14.0] * 3, 2))
+
+
+def test_the_committed_figures_name_an_overhead_per_trial():
+    assert committed_overhead() > 0
 
 
 def test_an_archives_earlier_pieces_are_timed_by_their_done_markers(tmp_path: Path):

@@ -297,14 +297,31 @@ def _versus_board(args, output: Path, against, replayed: dict[str, tuple[str, st
     print(f"board of {args.strategy[0]} against {against.folder}: {output / 'board.md'}")
 
 
+def _overhead(args, trials, ran: set[str], result, workers: int | None) -> float | None:
+    """This piece's overhead per trial (:func:`pbrl_bench.run.plan.fit_overhead`) from the finished
+    trials it ran, in the run's order; None on a cluster (its workers are not this machine's)."""
+    import pandas as pd
+
+    from pbrl_bench.run.plan import fit_overhead
+
+    if args.address or os.environ.get("RAY_ADDRESS"):
+        return None
+    times = result.trials.set_index("trial_id")
+    seconds = [float(times.at[t.trial_id, "time_s"]) for t in trials if t.trial_id in ran
+               and t.trial_id in times.index and times.at[t.trial_id, "status"] == "finished"
+               and pd.notna(times.at[t.trial_id, "time_s"])]
+    return fit_overhead(seconds, min(workers or os.cpu_count() or 1, max(len(seconds), 1)), result.wall_time_s)
+
+
 def _run_locked(args, suite_name: str, trials, origins: dict[str, str], output: Path, workers: int | None,
                 retries: int, datasets_s: float) -> int:
     """``run`` once ``output`` is this process's alone."""
     from pbrl_bench.report import leaderboard
     from pbrl_bench.run.runner import finished_trials, provenance, run_trials, time_breakdown, write_run_record
 
+    ran = {t.trial_id for t in trials} - finished_trials(output)  # the trials this piece runs
     if args.resume:
-        missing = {t.trial_id for t in trials} - finished_trials(output)
+        missing = ran
         if not missing and (Path(output) / "curves.csv").exists():
             print(f"nothing to resume: all {len(trials)} trials in {output} already finished")
             return 0
@@ -316,7 +333,8 @@ def _run_locked(args, suite_name: str, trials, origins: dict[str, str], output: 
     result = run_trials(trials, output, address=args.address, workers=workers, resume=args.resume,
                         retries=retries, sealed=not args.unsealed, log_format=args.log)
     write_run_record(output, sys.argv[1:], result.wall_time_s, len(trials), source, resumed=args.resume,
-                     breakdown=time_breakdown(result.trials, origins), started_at=started, datasets_s=datasets_s)
+                     breakdown=time_breakdown(result.trials, origins), started_at=started, datasets_s=datasets_s,
+                     overhead_s=_overhead(args, trials, ran, result, workers))
     if len(result.curves):  # no board when no trial finished (the failures are listed below)
         board = leaderboard.page(result.curves, args.epsilon) + "\n" + _aggregates(result.curves)
         (Path(output) / "leaderboard.md").write_text(board)

@@ -9,12 +9,18 @@ list, as in an archive of several pieces), else from the committed figures in ``
 its budget over the median budget of the matched trials (rounds cost about the same), and a
 references trial's time is not scaled. The wall time is the time at which the last trial ends
 when the trials start in the run's order, each on the first free worker (Tune's order on a
-local Ray with one CPU per trial).
+local Ray with one CPU per trial), each trial holding its worker for its own time plus the
+run's *overhead per trial*: what a worker spends outside a trial's own clock (Ray's scheduling,
+a worker's start, the run's start and end spread over its trials). A finished run records the
+overhead that makes this model give its measured wall time (``run.json``'s ``overhead_s``,
+:func:`fit_overhead`); the plan takes the median of the folders' records, else the committed
+figure (``trial_times.csv``'s ``# overhead_s:`` line).
 """
 
 from __future__ import annotations
 
 import heapq
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,7 +31,9 @@ import yaml
 from pbrl_bench.experiment.config import TrialConfig
 
 FIGURES = Path(__file__).with_name("trial_times.csv")
-"""Committed per-trial times: env, dataset, strategy, budget (median), time_s (mean), trials, run."""
+"""Committed per-trial times: env, dataset, strategy, budget (median), time_s (mean), trials, run;
+and a comment line ``# overhead_s: X``, the median overhead per trial of the runs it was made from."""
+OVERHEAD = "# overhead_s:"
 KEYS = (("env", "dataset", "strategy"), ("env", "strategy"))
 
 
@@ -65,6 +73,44 @@ def committed_figures() -> pd.DataFrame:
     return figures[["env", "dataset", "strategy", "budget", "time_s"]]
 
 
+def committed_overhead() -> float:
+    """The committed overhead per trial in seconds (0 where ``trial_times.csv`` names none)."""
+    for line in FIGURES.read_text().splitlines():
+        if line.startswith(OVERHEAD):
+            return float(line[len(OVERHEAD):])
+    return 0.0
+
+
+def recorded_overheads(folders: list[Path]) -> list[float]:
+    """The overheads per trial the folders' runs recorded (``run.json`` and its earlier pieces)."""
+    found = []
+    for folder in map(Path, folders):
+        try:
+            record = json.loads((folder / "run.json").read_text())
+        except (OSError, ValueError):
+            continue
+        for piece in [*record.get("earlier", []), record]:
+            if isinstance(piece.get("overhead_s"), (int, float)):
+                found.append(float(piece["overhead_s"]))
+    return found
+
+
+def fit_overhead(seconds: list[float], workers: int, wall_time_s: float) -> float | None:
+    """The overhead per trial ``o`` (s) for which :func:`makespan` of ``seconds`` + ``o`` on
+    ``workers`` equals the measured ``wall_time_s`` (0 where the trials alone take longer;
+    None without trials). The makespan grows with ``o``, so bisection finds it to 0.01 s."""
+    if not seconds:
+        return None
+    low, high = 0.0, wall_time_s
+    if makespan(seconds, workers) >= wall_time_s:
+        return 0.0
+    while high - low > 0.01:
+        middle = (low + high) / 2
+        low, high = (middle, high) if makespan([s + middle for s in seconds], workers) < wall_time_s \
+            else (low, middle)
+    return round((low + high) / 2, 2)
+
+
 def _estimate(trial: TrialConfig, times: pd.DataFrame) -> float:
     """Seconds ``trial`` is expected to take by ``times`` (NaN when nothing matches)."""
     for keys in KEYS:
@@ -83,15 +129,17 @@ def _estimate(trial: TrialConfig, times: pd.DataFrame) -> float:
 @dataclass(frozen=True)
 class Plan:
     """trials: one row per trial (env, dataset, strategy, seconds, source); wall_time_s: the
-    estimated wall time of the known trials on ``workers``."""
+    estimated wall time of the known trials on ``workers``, each with ``overhead_s`` added."""
 
     trials: pd.DataFrame
     workers: int
     wall_time_s: float
+    overhead_s: float = 0.0
 
 
 def plan(trials: list[TrialConfig], workers: int, folders: list[Path]) -> Plan:
-    """Estimate each trial from ``folders``' records, else the committed figures."""
+    """Estimate each trial from ``folders``' records, else the committed figures, and the overhead
+    per trial likewise."""
     sources = (("earlier runs", recorded_times(folders)), ("committed figures", committed_figures()))
     rows = []
     for trial in trials:
@@ -104,7 +152,10 @@ def plan(trials: list[TrialConfig], workers: int, folders: list[Path]) -> Plan:
         rows.append({"env": trial.env, "dataset": trial.dataset, "strategy": trial.strategy,
                      "seconds": seconds, "source": source})
     frame = pd.DataFrame(rows, columns=["env", "dataset", "strategy", "seconds", "source"])
-    return Plan(frame, workers, makespan(frame["seconds"].dropna().tolist(), workers))
+    overheads = recorded_overheads(folders)
+    overhead = float(np.median(overheads)) if overheads else committed_overhead()
+    known = [seconds + overhead for seconds in frame["seconds"].dropna()]
+    return Plan(frame, workers, makespan(known, workers), overhead)
 
 
 def makespan(seconds: list[float], workers: int) -> float:
@@ -134,6 +185,6 @@ def describe(result: Plan) -> str:
     sources = ", ".join(f"{counts[name]} {text}" for name, text in named.items() if name in counts)
     lines += ["", f"{len(frame)} trials ({sources}); estimated wall time with {result.workers} "
               f"worker{'s' if result.workers != 1 else ''}: {result.wall_time_s / 3600:.2f} h "
-              f"({result.wall_time_s:.0f} s)" + (", not counting the trials of unknown time"
-                                                 if "unknown" in counts else "")]
+              f"({result.wall_time_s:.0f} s, with {result.overhead_s:.1f} s of overhead per trial)"
+              + (", not counting the trials of unknown time" if "unknown" in counts else "")]
     return "\n".join(lines)

@@ -344,11 +344,13 @@ def time_breakdown(trials: pd.DataFrame, origins: dict[str, str]) -> dict[str, d
 def write_run_record(output: Path, command: list[str], wall_time_s: float | None, n_trials: int,
                      source: dict[str, str] | None = None, resumed: bool = False,
                      breakdown: dict[str, Any] | None = None, started_at: str | None = None,
-                     datasets_s: float | None = None) -> None:
+                     datasets_s: float | None = None, overhead_s: float | None = None) -> None:
     """``run.json``: the command, commit (``source``: :func:`provenance` taken when the run
     started; the checkout may have moved on by its end), start, wall time and trial count of a run
     folder, the seconds spent building datasets before the run's clock started (``datasets_s``),
-    and the :func:`time_breakdown` of its trials when given. A run writes it when it
+    the :func:`time_breakdown` of its trials when given, and the overhead per trial that makes the
+    plan's model give the measured wall time (``overhead_s``, :func:`pbrl_bench.run.plan.fit_overhead`;
+    ``run --dry-run`` estimates from it). A run writes it when it
     starts (``wall_time_s`` None: a run killed before its end keeps this record) and again when
     it ends; a record with the same ``started_at`` is this run's own and is replaced. A resumed
     run keeps the records of the runs before it, finished or interrupted, under ``earlier``
@@ -369,6 +371,7 @@ def write_run_record(output: Path, command: list[str], wall_time_s: float | None
         "started_at": started_at,
         "wall_time_s": None if wall_time_s is None else round(wall_time_s, 1),
         **({} if datasets_s is None else {"datasets_s": round(datasets_s, 1)}),
+        **({} if overhead_s is None else {"overhead_s": overhead_s}),
         "trials": n_trials,
         "finished_at": None if wall_time_s is None else time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         **(breakdown or {}),

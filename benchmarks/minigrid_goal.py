@@ -29,7 +29,7 @@ from pbrl_bench_plugins.models.factored import transitions_of
 
 def model_report(seed: int) -> dict[str, float]:
     env = pbrl_bench.environments()["minigrid-fourrooms"]
-    family = pbrl_bench.model_families()[env.defaults["transition_model"]]()
+    family = pbrl_bench.model_families()[env.defaults.transition_model]()
     offline = load_offline(env, "d4rl", seed)
     start = time.perf_counter()
     model = family.fit(offline, model_spec(env), seed=seed)

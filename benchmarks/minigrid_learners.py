@@ -54,7 +54,7 @@ def main() -> None:
     offline = load_offline(env, "d4rl", args.seed)
     start = time.perf_counter()
     ensemble = FactoredTransitionEnsemble(
-        env.observation_space.nvec, 3, **env.defaults["model_options"], seed=args.seed
+        env.observation_space.nvec, 3, **env.defaults.model_options, seed=args.seed
     ).fit(offline)
     print(f"factored transition model fit on d4rl seed {args.seed}: {time.perf_counter() - start:.1f} s; "
           f"pi-star {refs.optimal:.4f}, random {refs.random:.4f} (Monte Carlo)\n")

@@ -44,7 +44,7 @@ def main() -> None:
     true_r = mdp.expected_reward(model.P)
     objectives = {
         "true R": model.objective(base=true_r),
-        "true R - λ_T·u_T": model.objective(base=true_r, transition_coef=-env.defaults["lambda_T"]),
+        "true R - λ_T·u_T": model.objective(base=true_r, transition_coef=-env.defaults.lambda_T),
     }
     learners = [("tabular-dp", {})] + [("sb3-ppo", {"total_timesteps": n}) for n in args.timesteps]
     print("| objective | learner | timesteps | wall s | value in model | true value | score |")

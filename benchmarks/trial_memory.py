@@ -40,8 +40,9 @@ PAPER = {"star-mdp": "paper", "gridworld": "paper", "sepsis": "paper", "minigrid
 def measure(env: str, dataset: str) -> dict:
     import pbrl_bench
     from pbrl_bench.experiment.datasets import data_dir
+    from pbrl_bench.experiment.defaults import setting
 
-    batch = pbrl_bench.environments()[env].defaults.get("batch_size", 4)
+    batch = setting("batch_size", None, pbrl_bench.environments()[env])
     rows = {}
     with tempfile.TemporaryDirectory() as fresh:  # datasets shared, no cached fits
         (Path(fresh) / "pbrl-bench").symlink_to(data_dir() / "pbrl-bench")

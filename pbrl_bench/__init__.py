@@ -34,7 +34,7 @@ _EXPORTS = {
     "pbrl_bench.api.objective": ("Objective", "ObjectiveTerms", "RewardModel", "StepReward", "TrueReward"),
     "pbrl_bench.api.model": ("BoxModel", "EnumerableModel", "FactoredModel", "Featurizer", "LearnedModel",
                              "ModelFamily", "ModelSpec", "SteppableModel"),
-    "pbrl_bench.api.environment": ("Environment",),
+    "pbrl_bench.api.environment": ("Environment", "EnvironmentDefaults"),
     "pbrl_bench.api.references": ("ReferenceValues",),
     "pbrl_bench.api.pictures": ("grid_svg", "html_table", "line_plot_svg", "state_chips", "steps_table",
                                  "trajectory_table"),
@@ -59,7 +59,7 @@ _EXPORTS = {
 _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
 if TYPE_CHECKING:
-    from pbrl_bench.api.environment import Environment
+    from pbrl_bench.api.environment import Environment, EnvironmentDefaults
     from pbrl_bench.api.errors import (
         BudgetExceededError,
         DuplicatePluginError,

@@ -122,7 +122,7 @@ def fitted(env_name: str):
     from pbrl_bench.experiment.loop import model_spec
 
     env = pbrl_bench.environments()[env_name]
-    family = pbrl_bench.model_families()[env.defaults["transition_model"]](steps=20)
+    family = pbrl_bench.model_families()[env.defaults.transition_model](steps=20)
     return family.fit(load_offline(env, "paper", 0), model_spec(env), seed=0)
 
 

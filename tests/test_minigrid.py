@@ -140,7 +140,7 @@ def test_generation_is_deterministic_given_the_seed():
     assert not all(np.array_equal(x.observations["state"], y.observations["state"]) for x, y in zip(a, c))
 
 
-OPTIONS = ENV.defaults["model_options"]
+OPTIONS = ENV.defaults.model_options
 
 
 @pytest.fixture(scope="module")

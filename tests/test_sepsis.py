@@ -170,7 +170,7 @@ def test_features_and_describe():
     np.testing.assert_array_equal(f[0, 0], [0, 0, 1, 0, 1, 0, 1, 0, 0, 0, 1, 0, 0, 1, 0, 0, 1])
     assert ENV.describe(s) == "HR high, SysBP normal, O2 low, glucose normal, diabetic; on: antibiotics"
     assert ENV.describe(hand_index(0, 1, 1, 1, 2, 0, 0, 0)).endswith("non-diabetic; no treatment")
-    assert ENV.defaults["batch_size"] == 100 and ENV.horizon == 20
+    assert ENV.defaults.batch_size == 100 and ENV.horizon == 20
 
 
 def test_environment_contract():

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
+import warnings
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
 import gymnasium as gym
@@ -20,12 +24,81 @@ from pbrl_bench.mdp.tabular import TabularMDP
 UNDECLARED_TRIAL_MB = 1024
 """What a trial of an environment that declares no ``trial_memory_mb`` counts as, MiB."""
 
-class Environment(ABC):
-    """An environment plugin: ground truth plus what models may see.
 
-    Ground truth (``make``, ``reward``, ``tabular_mdp``, ``generate_episodes``)
-    reaches only the oracle, the evaluator, the dataset builder and online
-    strategies. Models see ``features`` and the reward-free offline data.
+@dataclass(frozen=True)
+class EnvironmentDefaults:
+    """The trial settings an environment prefers over the harness defaults
+    (:mod:`pbrl_bench.experiment.defaults`); a trial or suite may override each.
+
+    It must name its plugins (no core module names a first-party one); a setting left ``None``
+    takes the harness default. ``model_options``: what its model family is told beyond the spaces
+    (:meth:`Environment.model_options`).
+    """
+
+    transition_model: str  # a model family's name
+    labeller: str
+    learner: str
+    batch_size: int | None = None  # queries per round
+    lambda_T: float | None = None  # weight of the transition uncertainty u_T
+    lambda_R: float | None = None  # weight of the reward uncertainty
+    reward_model: str | None = None
+    termination: str | None = None  # "end" or "absorb"
+    count_skips: bool | None = None
+    model_options: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+
+    def given(self) -> dict[str, Any]:
+        """``{setting: value}`` of the settings it names (not ``None``; ``model_options`` when not empty)."""
+        values = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        return {name: value for name, value in values.items() if value is not None and value != {}}
+
+    @classmethod
+    def of(cls, value: object, owner: str) -> EnvironmentDefaults | None:
+        """``value`` (the ``defaults`` of environment class ``owner``) as this type. A mapping is
+        converted with a ``DeprecationWarning`` (this release only); a one-line error names an
+        unknown or a missing setting and the allowed ones."""
+        if value is None or isinstance(value, cls):
+            return value
+        if not isinstance(value, Mapping):
+            raise PbrlBenchError(f"{owner}.defaults must be a pbrl_bench.EnvironmentDefaults, "
+                                 f"got {type(value).__name__}")
+        fields = dataclasses.fields(cls)
+        required = [f.name for f in fields
+                    if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
+        allowed = f"allowed: {', '.join(f.name for f in fields)} (required: {', '.join(required)})"
+        for name in value:
+            if name not in {f.name for f in fields}:
+                raise PbrlBenchError(f"{owner}.defaults: unknown setting {name!r}; {allowed}")
+        for name in required:
+            if name not in value:
+                raise PbrlBenchError(f"{owner}.defaults: missing setting {name!r}; {allowed}")
+        warnings.warn(f"{owner}.defaults is a dict: give a pbrl_bench.EnvironmentDefaults instead; dicts are "
+                      "refused from the next release", DeprecationWarning, stacklevel=4)
+        return cls(**value)
+
+
+class Environment(ABC):
+    """An environment plugin, in three parts (the class body keeps this order).
+
+    **Seen by models and strategies** (through ``ModelSpec``, the featurizer and the contexts;
+    a sealed worker never receives the environment itself): ``horizon``, ``r_max``,
+    ``feature_dim``, ``feature_of``, ``observation_key``, ``query_length``, the spaces,
+    :meth:`features` / :meth:`featurizer`, :meth:`model_options`, and :meth:`describe` /
+    :meth:`render_trajectory` (what a person labelling a query sees).
+
+    **Ground truth** (reaches only the oracle, the evaluator, the dataset builder and online
+    strategies' true rollouts): :meth:`make` / :meth:`make_for_models`, :meth:`vector_step`,
+    :meth:`generate_episodes` (episodes with the true rewards, stripped on load), :meth:`reward`
+    (``time_dependent_reward``), the true ends (:meth:`terminal`, :meth:`feasible`),
+    :meth:`tabular_mdp`, :meth:`optimal_policy` and :meth:`reference_returns`. An environment
+    without ``tabular_mdp()`` provides ``optimal_policy()`` or ``reference_returns()`` (the
+    contract check ``references``).
+
+    **For the harness**: ``name``, ``defaults``, the datasets (``dataset_variants``,
+    :meth:`accepts_dataset`, :meth:`dataset_tag`, :meth:`dataset_coordinate`), the readings,
+    ``evaluation_episodes`` and ``trial_memory_mb``.
+
+    Every optional member is declared here with its default behaviour; the harness calls them,
+    it never looks one up by name.
 
     ``name`` is the name the environment is registered under; the registry sets
     it on each instance it makes (the hook's mapping is the name's one source).
@@ -36,21 +109,21 @@ class Environment(ABC):
         feature_dim: length ``F`` of :meth:`features`.
         feature_of: ``"state-action"`` (features depend on obs and action) or
             ``"next-state"`` (features depend on the next observation only).
-        dataset_variants: names accepted by :meth:`generate_episodes`.
-        defaults: trial settings this environment prefers over the harness defaults
-            (``batch_size``, ``lambda_T``, ``lambda_R``, ``reward_model``); it must name
-            its ``transition_model`` (a model family), ``labeller`` and ``learner``, and may
-            give ``model_options`` for its model family (:meth:`model_options`).
         observation_key: for a ``make()`` env with ``Dict`` observations (all of
             which the datasets record), the key models, policies and rollouts use;
             ``observation_space`` is then that key's space.
-        time_dependent_reward: ``reward`` takes the decision index ``t`` of each step.
-        evaluation_episodes: Monte-Carlo episodes per evaluation (envs without ``tabular_mdp``).
         query_length: decisions per queried trajectory; ``None`` (the default): whole episodes.
             When set, offline strategies choose among the offline episodes cut into consecutive
             segments of this length, and simulated and true-environment rollouts for queries
             (``ElicitationContext.simulate``, ``OnlineContext.rollout``) run this many decisions
             from the start states (docs/algorithms.md, "Segment queries").
+        time_dependent_reward: ``reward`` takes the decision index ``t`` of each step.
+        defaults: the trial settings this environment prefers over the harness defaults, an
+            :class:`EnvironmentDefaults` (it names the ``transition_model``, ``labeller`` and
+            ``learner``); ``None`` (the default): none, so every trial names its plugins. A plain
+            dict is converted once, when the class is defined, with a ``DeprecationWarning``.
+        dataset_variants: the names of :meth:`generate_episodes`' datasets; a name ending in
+            ``*`` stands for every name of that prefix (:meth:`accepts_dataset`).
         readings: where the source leaves the environment open, the named readings it offers:
             ``{name: (default, other, ...)}``, the default first (chosen by the rule of
             docs/algorithms.md, "Readings"). A trial picks one value of each
@@ -60,57 +133,21 @@ class Environment(ABC):
             the environment had before (``{name: value}``; default: the reading's default). A
             finished trial whose record does not name the reading ran under it, so an archive keeps
             meaning what it ran when a default changes (``experiment.readings.as_recorded``).
+        evaluation_episodes: Monte-Carlo episodes per evaluation (envs without ``tabular_mdp``).
         trial_memory_mb: peak resident memory of one trial's worker process, in MiB
             (``benchmarks/trial_memory.py`` measures it); ``run``'s resource guard counts it once
             per concurrent trial. ``None``: the guard counts
             :data:`UNDECLARED_TRIAL_MB`.
     """
 
-    name: str = ""
+    # ---------------------------------------------------------------- seen by models and strategies
+
     horizon: int  # decisions per episode; an instance may set it by a reading
     r_max: float  # the largest |reward| of a step; an instance may set it by a reading
     feature_dim: ClassVar[int]
     feature_of: Literal["state-action", "next-state"] = "state-action"  # an instance may set it by a reading
-    dataset_variants: ClassVar[tuple[str, ...]] = ("paper",)
-    defaults: ClassVar[dict[str, Any]] = {}
     observation_key: ClassVar[str | None] = None
-    time_dependent_reward: ClassVar[bool] = False
-    evaluation_episodes: ClassVar[int] = 1000
     query_length: ClassVar[int | None] = None
-    trial_memory_mb: ClassVar[int | None] = None
-    readings: ClassVar[dict[str, tuple[str, ...]]] = {}
-    readings_before: ClassVar[dict[str, str]] = {}
-
-    def use_readings(self, chosen: dict[str, str]) -> None:
-        """Take ``chosen`` (a value for some of :attr:`readings`; the others keep their default)
-        before anything else is asked of this instance; one-line error on an unknown name or value."""
-        for name, value in chosen.items():
-            if name not in self.readings:
-                raise PbrlBenchError(f"environment {self.name!r} has no reading {name!r}; "
-                                     f"its readings: {', '.join(self.readings) or 'none'}")
-            if value not in self.readings[name]:
-                raise PbrlBenchError(f"reading {name!r} of environment {self.name!r} must be one of "
-                                     f"{', '.join(self.readings[name])}, got {value!r}")
-        self._chosen = {name: chosen.get(name, values[0]) for name, values in self.readings.items()}
-        self._readings_changed()
-
-    def reading(self, name: str) -> str:
-        """The value of reading ``name`` this instance uses (its default until :meth:`use_readings`)."""
-        chosen: dict[str, str] = getattr(self, "_chosen", {})
-        return chosen.get(name, self.readings[name][0])
-
-    def model_options(self) -> dict[str, Any]:
-        """What its model family is told beyond the spaces (``ModelSpec.options``): a copy of
-        ``defaults["model_options"]``; an environment whose readings choose a model option adds it."""
-        return dict(self.defaults.get("model_options", {}))
-
-    def dataset_tag(self, variant: str) -> str:
-        """The readings that change the episodes of dataset ``variant``, as a short name the
-        dataset's id carries (so datasets of two readings are cached apart); default ``""``."""
-        return ""
-
-    def _readings_changed(self) -> None:  # noqa: B027 (a hook; most environments need none)
-        """Hook: drop whatever was computed under the previous readings (default: nothing)."""
 
     @property
     @abstractmethod
@@ -119,17 +156,6 @@ class Environment(ABC):
     @property
     @abstractmethod
     def action_space(self) -> gym.Space[Any]: ...
-
-    @abstractmethod
-    def make(self) -> gym.Env:
-        """A fresh true environment (registered with gymnasium, so it has a spec)."""
-
-    @abstractmethod
-    def generate_episodes(self, variant: str, seed: int) -> list[Any]:
-        """Episodes of the behaviour policy of ``variant`` as Minari ``EpisodeBuffer`` s.
-
-        Deterministic given ``seed``; rewards are the true ones (stripped on load).
-        """
 
     @abstractmethod
     def features(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
@@ -154,6 +180,56 @@ class Environment(ABC):
             f"environment {self.name!r} has no featurizer() for sealed mode ({type(obs_space).__name__} "
             "observations); define one outside its module (docs/architecture.md) or run with --unsealed"
         )
+
+    def model_options(self) -> dict[str, Any]:
+        """What its model family is told beyond the spaces (``ModelSpec.options``): a copy of
+        ``defaults.model_options``; an environment whose readings choose a model option adds it."""
+        return {} if self.defaults is None else dict(self.defaults.model_options)
+
+    def describe(self, obs: Any) -> str:
+        """A human-readable rendering of one observation; the oracle logs it beside every
+        queried trajectory's observations in ``queries.jsonl``."""
+        return str(np.asarray(obs).tolist())
+
+    def render_trajectory(self, observations: np.ndarray, actions: np.ndarray) -> str:
+        """A picture of one trajectory for a person to judge, as an HTML fragment (inline SVG
+        allowed, no script; escape any text taken from data, as :mod:`pbrl_bench.api.pictures`
+        does). observations: (n+1, *obs_shape), actions: (n, *act_shape): the decisions taken.
+        The labelling page (``pbrl-bench elicit --labeller human``) shows it for each side of a
+        query. Default: a table of the steps, each state as :meth:`describe` renders it."""
+        return trajectory_table(observations, actions, self.describe)
+
+    # ---------------------------------------------------------------- ground truth
+
+    time_dependent_reward: ClassVar[bool] = False
+
+    @abstractmethod
+    def make(self) -> gym.Env:
+        """A fresh true environment (registered with gymnasium, so it has a spec)."""
+
+    def make_for_models(self) -> gym.Env:
+        """``make()`` with observations reduced to ``observation_key`` (rollouts, evaluation)."""
+        env = self.make()
+        if self.observation_key is None:
+            return env
+        key = self.observation_key
+        return gym.wrappers.TransformObservation(env, lambda obs: obs[key], self.observation_space)
+
+    def vector_step(self) -> BatchStep | None:
+        """The true dynamics as a function of the observation, for batches: ``step(obs (N,
+        *obs_shape), actions (N, *act_shape)) -> (next obs, ended (N,) bool)``, equal to stepping
+        ``make_for_models()`` envs one by one (``pbrl_bench.testing`` checks it), where the
+        observation determines the next one (deterministic, fully observed). Monte-Carlo
+        evaluation then resets gymnasium envs and steps all episodes at once. ``None`` (the
+        default): it steps the gymnasium envs one at a time."""
+        return None
+
+    @abstractmethod
+    def generate_episodes(self, variant: str, seed: int) -> list[Any]:
+        """Episodes of the behaviour policy of ``variant`` as Minari ``EpisodeBuffer`` s.
+
+        Deterministic given ``seed``; rewards are the true ones (stripped on load).
+        """
 
     @abstractmethod
     def reward(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray,
@@ -191,7 +267,8 @@ class Environment(ABC):
         return None
 
     def optimal_policy(self) -> Policy | None:
-        """``pi-star`` of an environment without ``tabular_mdp`` (tabular ones get exact DP)."""
+        """``pi-star`` of an environment without ``tabular_mdp`` (tabular ones get exact DP);
+        ``None`` (the default): none, and then :meth:`reference_returns` must give the scale."""
         return None
 
     def reference_returns(self) -> ReferenceValues | None:
@@ -200,32 +277,55 @@ class Environment(ABC):
         them (exact DP, or ``optimal_policy()`` by Monte Carlo)."""
         return None
 
-    def make_for_models(self) -> gym.Env:
-        """``make()`` with observations reduced to ``observation_key`` (rollouts, evaluation)."""
-        env = self.make()
-        if self.observation_key is None:
-            return env
-        key = self.observation_key
-        return gym.wrappers.TransformObservation(env, lambda obs: obs[key], self.observation_space)
+    # ---------------------------------------------------------------- for the harness
 
-    def vector_step(self) -> BatchStep | None:
-        """The true dynamics as a function of the observation, for batches: ``step(obs (N,
-        *obs_shape), actions (N, *act_shape)) -> (next obs, ended (N,) bool)``, equal to stepping
-        ``make_for_models()`` envs one by one (``pbrl_bench.testing`` checks it), where the
-        observation determines the next one (deterministic, fully observed). Monte-Carlo
-        evaluation then resets gymnasium envs and steps all episodes at once. ``None`` (the
-        default): it steps the gymnasium envs one at a time."""
+    name: str = ""
+    defaults: ClassVar[EnvironmentDefaults | None] = None
+    dataset_variants: ClassVar[tuple[str, ...]] = ("paper",)
+    readings: ClassVar[dict[str, tuple[str, ...]]] = {}
+    readings_before: ClassVar[dict[str, str]] = {}
+    evaluation_episodes: ClassVar[int] = 1000
+    trial_memory_mb: ClassVar[int | None] = None
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """A subclass's own ``defaults`` become an :class:`EnvironmentDefaults` (once, here)."""
+        super().__init_subclass__(**kwargs)
+        if "defaults" in vars(cls):
+            cls.defaults = EnvironmentDefaults.of(vars(cls)["defaults"], f"{cls.__module__}.{cls.__qualname__}")
+
+    def accepts_dataset(self, variant: str) -> bool:
+        """Whether :meth:`generate_episodes` builds dataset ``variant``. Default: it is one of
+        ``dataset_variants`` or has the prefix of one ending in ``*`` (``size-*``: ``size-20``)."""
+        return any(variant == name or name.endswith("*") and variant.startswith(name[:-1])
+                   for name in self.dataset_variants)
+
+    def dataset_tag(self, variant: str) -> str:
+        """The readings that change the episodes of dataset ``variant``, as a short name the
+        dataset's id carries (so datasets of two readings are cached apart); default ``""``."""
+        return ""
+
+    def dataset_coordinate(self, variant: str) -> tuple[str, float] | None:
+        """Where dataset ``variant`` sits on a sweep's x-axis, ``(axis name, x)`` (the report's
+        sweep plots, paper Fig. 3); ``None`` (the default): on no sweep."""
         return None
 
-    def describe(self, obs: Any) -> str:
-        """A human-readable rendering of one observation; the oracle logs it beside every
-        queried trajectory's observations in ``queries.jsonl``."""
-        return str(np.asarray(obs).tolist())
+    def use_readings(self, chosen: dict[str, str]) -> None:
+        """Take ``chosen`` (a value for some of :attr:`readings`; the others keep their default)
+        before anything else is asked of this instance; one-line error on an unknown name or value."""
+        for name, value in chosen.items():
+            if name not in self.readings:
+                raise PbrlBenchError(f"environment {self.name!r} has no reading {name!r}; "
+                                     f"its readings: {', '.join(self.readings) or 'none'}")
+            if value not in self.readings[name]:
+                raise PbrlBenchError(f"reading {name!r} of environment {self.name!r} must be one of "
+                                     f"{', '.join(self.readings[name])}, got {value!r}")
+        self._chosen = {name: chosen.get(name, values[0]) for name, values in self.readings.items()}
+        self._readings_changed()
 
-    def render_trajectory(self, observations: np.ndarray, actions: np.ndarray) -> str:
-        """A picture of one trajectory for a person to judge, as an HTML fragment (inline SVG
-        allowed, no script; escape any text taken from data, as :mod:`pbrl_bench.api.pictures`
-        does). observations: (n+1, *obs_shape), actions: (n, *act_shape): the decisions taken.
-        The labelling page (``pbrl-bench elicit --labeller human``) shows it for each side of a
-        query. Default: a table of the steps, each state as :meth:`describe` renders it."""
-        return trajectory_table(observations, actions, self.describe)
+    def reading(self, name: str) -> str:
+        """The value of reading ``name`` this instance uses (its default until :meth:`use_readings`)."""
+        chosen: dict[str, str] = getattr(self, "_chosen", {})
+        return chosen.get(name, self.readings[name][0])
+
+    def _readings_changed(self) -> None:  # noqa: B027 (a hook; most environments need none)
+        """Hook: drop whatever was computed under the previous readings (default: nothing)."""

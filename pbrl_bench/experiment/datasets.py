@@ -47,11 +47,10 @@ def dataset_id(env_name: str, variant: str, seed: int, tag: str = "") -> str:
 
 def check_variant(env: Environment, variant: str) -> None:
     """Raise a one-line error when ``env`` cannot build dataset ``variant``."""
-    allowed = env.dataset_variants
-    if variant in allowed or any(a.endswith("*") and variant.startswith(a[:-1]) for a in allowed):
+    if env.accepts_dataset(variant):
         return
     raise PbrlBenchError(
-        f"unknown dataset {variant!r} for environment {env.name!r}; allowed: {', '.join(allowed)}"
+        f"unknown dataset {variant!r} for environment {env.name!r}; allowed: {', '.join(env.dataset_variants)}"
     )
 
 

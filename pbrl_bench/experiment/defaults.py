@@ -1,4 +1,5 @@
-"""Trial defaults, in one place: a trial's setting, else its environment's ``defaults``, else these.
+"""Trial defaults, in one place: a trial's setting, else its environment's ``defaults`` (an
+:class:`~pbrl_bench.EnvironmentDefaults`), else these.
 
 The harness-wide values are the paper's tabular settings. Plugin names
 (``transition_model``, ``labeller``, ``learner``) have no harness-wide value:
@@ -18,8 +19,6 @@ HARNESS_DEFAULTS: dict[str, Any] = {
     "count_skips": True,
 }
 """Used where neither the trial nor the environment sets a value."""
-FROM_ENVIRONMENT = ("transition_model", "labeller", "learner")
-"""Plugin names every environment's ``defaults`` must provide."""
 
 
 @dataclass(frozen=True)
@@ -41,8 +40,9 @@ def setting(name: str, value: Any, env: Environment) -> Any:
     """``value`` when given, else the environment's default, else the harness default."""
     if value is not None:
         return value
-    if name in env.defaults:
-        return env.defaults[name]
+    given = {} if env.defaults is None else env.defaults.given()
+    if name in given:
+        return given[name]
     if name in HARNESS_DEFAULTS:
         return HARNESS_DEFAULTS[name]
     raise PbrlBenchError(f"environment {env.name!r} names no default {name}; set {name} in the trial or suite")

@@ -137,8 +137,8 @@ def sweep_points(curves: pd.DataFrame, epsilon: float) -> pd.DataFrame:
     """Per (env, sweep axis, x, strategy, metric): mean, 95% half-width and reached/seeds of
     ``np_to_eps`` and ``np_to_offline`` (see :func:`pbrl_bench.report.leaderboard.per_seed`).
 
-    x comes from the environment's ``dataset_coordinate(variant)`` (datasets without
-    one, e.g. ``paper``, are left out).
+    x comes from the environment's ``dataset_coordinate(variant)`` (datasets it places on
+    no sweep, e.g. ``paper``, are left out).
     """
     from pbrl_bench.api import registry
     from pbrl_bench.report.leaderboard import mean_ci, per_seed
@@ -147,7 +147,7 @@ def sweep_points(curves: pd.DataFrame, epsilon: float) -> pd.DataFrame:
     rows = []
     for (env_name, dataset, strategy), group in seeds.groupby(["env", "dataset", "strategy"]):
         env = registry.environment(env_name)
-        coordinate = getattr(env, "dataset_coordinate", lambda variant: None)(dataset)
+        coordinate = env.dataset_coordinate(dataset)
         if coordinate is None:
             continue
         for metric in SWEEP_METRICS:

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from pbrl_bench.api.environment import UNDECLARED_TRIAL_MB
+from pbrl_bench.api.environment import UNDECLARED_TRIAL_MB, Environment
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.trajectories import PreferencePairs
@@ -235,9 +235,9 @@ MEMORY_FACTOR, MEMORY_FLOOR_MB = 2, 4096
 whole trial's peak), at least ``MEMORY_FLOOR_MB`` (the address space torch's libraries map)."""
 
 
-def worker_limits(env: Any) -> Limits:
+def worker_limits(env: Environment) -> Limits:
     """The sandbox limits of a trial's worker in ``env``."""
-    declared = getattr(env, "trial_memory_mb", None) or UNDECLARED_TRIAL_MB
+    declared = env.trial_memory_mb or UNDECLARED_TRIAL_MB
     return Limits(memory_mb=max(MEMORY_FACTOR * int(declared), MEMORY_FLOOR_MB))
 
 

@@ -12,8 +12,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from pbrl_bench.api.environment import Environment
+from pbrl_bench.api.environment import Environment, EnvironmentDefaults
 from pbrl_bench.api.errors import PbrlBenchError
+from pbrl_bench.api.policy import Policy
+from pbrl_bench.api.references import ReferenceValues
 from pbrl_bench.mdp.tabular import TabularMDP
 from pbrl_bench.sealed.seal import check_parts, seal_of
 from pbrl_bench.testing.base import Check, concrete_variant, fail, once, require, run_all
@@ -24,7 +26,8 @@ FEATURE_OF = ("state-action", "next-state")
 def environment_checks(env: Environment) -> Iterator[Check]:
     """The rules of an :class:`~pbrl_bench.Environment` instance.
 
-    ``attributes``: the class attributes. ``make``: ``make_for_models()`` (``make()``
+    ``attributes``: the class attributes (``defaults`` an ``EnvironmentDefaults`` or ``None``).
+    ``make``: ``make_for_models()`` (``make()``
     reduced to ``observation_key``) is a ``gymnasium.Env`` with the plugin's spaces
     that replays exactly for a reset seed and a fixed action sequence. ``features``:
     the shapes of ``features`` ``(N, H, F)`` and ``reward`` ``(N, H)`` on batched
@@ -39,9 +42,11 @@ def environment_checks(env: Environment) -> Iterator[Check]:
     ``make_for_models()`` does, and ends them where it does. ``featurizer``: ``featurizer()``
     is what a sealed trial sends its worker: it pickles, refers to no environment module (the
     one line a sealed run fails with otherwise) and, unpickled, gives ``features()``'s values.
+    ``references``: the score's 0 and 100 are known: an environment without ``tabular_mdp()``
+    gives ``optimal_policy()`` (a ``Policy``) or ``reference_returns()`` (``ReferenceValues``).
     """
-    label = f"environment {getattr(env, 'name', '') or type(env).__name__!r}"
-    name = getattr(env, "name", "") or type(env).__name__
+    name = env.name or type(env).__name__
+    label = f"environment {name!r}"
     episodes = once(lambda: _check_env_episodes(env, label))
     yield Check(name, "attributes", lambda: _check_env_attributes(env, label))
     yield Check(name, "make", lambda: _check_env_make(env, label))
@@ -49,6 +54,7 @@ def environment_checks(env: Environment) -> Iterator[Check]:
     yield Check(name, "episodes", episodes)
     yield Check(name, "picture", lambda: _check_env_picture(env, label, episodes()))
     yield Check(name, "featurizer", lambda: _check_featurizer(env, label))
+    yield Check(name, "references", lambda: _check_references(env, label))
     if env.tabular_mdp() is not None:
         mdp = env.tabular_mdp()
         assert mdp is not None
@@ -95,6 +101,22 @@ def _check_env_attributes(env: Environment, label: str) -> None:
         isinstance(env.observation_space, gym.Space) and isinstance(env.action_space, gym.Space),
         f"{label}: observation_space and action_space must be gymnasium spaces",
     )
+    require(env.defaults is None or isinstance(env.defaults, EnvironmentDefaults),
+            f"{label}: defaults must be a pbrl_bench.EnvironmentDefaults or None, "
+            f"got {type(env.defaults).__name__}")
+
+
+def _check_references(env: Environment, label: str) -> None:
+    if env.tabular_mdp() is not None:
+        return
+    policy, declared = env.optimal_policy(), env.reference_returns()
+    require(policy is not None or declared is not None,
+            f"{label}: without tabular_mdp() it must give optimal_policy() or reference_returns() "
+            "(the score's 100 is otherwise unknown)")
+    require(policy is None or isinstance(policy, Policy),
+            f"{label}: optimal_policy() returned {type(policy).__name__}, not a pbrl_bench.Policy")
+    require(declared is None or isinstance(declared, ReferenceValues),
+            f"{label}: reference_returns() returned {type(declared).__name__}, not a pbrl_bench.ReferenceValues")
 
 
 def _replay(gym_env: gym.Env, action_space: gym.Space, horizon: int, seed: int) -> list[Any]:

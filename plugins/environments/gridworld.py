@@ -21,7 +21,15 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-from pbrl_bench import MDPEnvironment, TabularMDP, backward_induction, grid_svg, register_gym, steps_table
+from pbrl_bench import (
+    EnvironmentDefaults,
+    MDPEnvironment,
+    TabularMDP,
+    backward_induction,
+    grid_svg,
+    register_gym,
+    steps_table,
+)
 
 SIZE = 4
 N_STATES = SIZE * SIZE
@@ -86,7 +94,7 @@ class Gridworld(MDPEnvironment):
     feature_dim = N_STATES
     gym_id = GYM_ID
     trial_memory_mb = 500  # peak RSS of one trial, benchmarks/trial_memory.py
-    defaults = {"transition_model": "mlp", "labeller": "bradley-terry", "learner": "tabular-dp"}
+    defaults = EnvironmentDefaults(transition_model="mlp", labeller="bradley-terry", learner="tabular-dp")
     readings = {**MDPEnvironment.readings, "horizon": tuple(HORIZONS)}
     readings_before = {"horizon": "H"}
 

@@ -26,7 +26,7 @@ from minigrid.core.grid import Grid
 from minigrid.core.world_object import Goal
 from minigrid.envs.fourrooms import FourRoomsEnv
 
-from pbrl_bench import BatchStep, Environment, Policy, grid_svg, register_gym, steps_table
+from pbrl_bench import BatchStep, Environment, EnvironmentDefaults, Policy, grid_svg, register_gym, steps_table
 from pbrl_bench_plugins.environments.minigrid_features import CompactStateFeatures
 
 SIZE = 19
@@ -163,11 +163,10 @@ class MiniGridFourRooms(Environment):
     time_dependent_reward = True
     evaluation_episodes = 800
     trial_memory_mb = 3000  # peak RSS of one trial, benchmarks/trial_memory.py
-    defaults = {
-        "batch_size": 10, "lambda_T": 0.3, "transition_model": "factored",
-        "model_options": {"joint": ((0, 1),), "relative": ((0, 3), (1, 4))},
-        "labeller": "bradley-terry", "learner": "factored-dp",
-    }
+    defaults = EnvironmentDefaults(
+        transition_model="factored", labeller="bradley-terry", learner="factored-dp", batch_size=10, lambda_T=0.3,
+        model_options={"joint": ((0, 1),), "relative": ((0, 3), (1, 4))},
+    )
 
     @property
     def observation_space(self) -> gym.Space:

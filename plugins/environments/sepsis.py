@@ -31,7 +31,14 @@ from dataclasses import dataclass, replace
 import gymnasium as gym
 import numpy as np
 
-from pbrl_bench import MDPEnvironment, TabularMDP, backward_induction, html_table, register_gym
+from pbrl_bench import (
+    EnvironmentDefaults,
+    MDPEnvironment,
+    TabularMDP,
+    backward_induction,
+    html_table,
+    register_gym,
+)
 
 # State factors in index order (most significant first) and their sizes.
 FACTORS = ("diabetic", "hr", "sysbp", "oxy", "glu", "abx", "vaso", "vent")
@@ -349,10 +356,8 @@ class Sepsis(MDPEnvironment):
     feature_of = "next-state"
     gym_id = GYM_ID
     trial_memory_mb = 1400  # peak RSS of one trial, benchmarks/trial_memory.py
-    defaults = {
-        "batch_size": 100, "lambda_T": 1.0, "lambda_R": 1.0, "transition_model": "mlp",
-        "labeller": "bradley-terry", "learner": "tabular-dp",
-    }
+    defaults = EnvironmentDefaults(transition_model="mlp", labeller="bradley-terry", learner="tabular-dp",
+                                   batch_size=100, lambda_T=1.0, lambda_R=1.0)
 
     readings = {**MDPEnvironment.readings, "reward": tuple(REWARDS)}
 

@@ -26,6 +26,7 @@ import gymnasium as gym
 import numpy as np
 
 from pbrl_bench import (
+    EnvironmentDefaults,
     MDPEnvironment,
     PbrlBenchError,
     TabularMDP,
@@ -121,10 +122,8 @@ class StarMDP(MDPEnvironment):
     gym_id = GYM_ID
     dataset_variants = ("paper", "size-*", "mix-*")
     trial_memory_mb = 500  # peak RSS of one trial, benchmarks/trial_memory.py
-    defaults = {
-        "transition_model": "linear", "reward_model": "linear", "labeller": "bradley-terry",
-        "learner": "tabular-dp",
-    }
+    defaults = EnvironmentDefaults(transition_model="linear", labeller="bradley-terry", learner="tabular-dp",
+                                   reward_model="linear")
     readings = {**MDPEnvironment.readings, "reward": ("state-entered", "decision-state"),
                 "horizon": tuple(HORIZONS)}
     readings_before = {"reward": "decision-state"}

@@ -11,6 +11,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from pbrl_bench.api.environment import EnvironmentDefaults
 from pbrl_bench.mdp.environment import Behaviour, MDPEnvironment, register_gym
 from pbrl_bench.mdp.tabular import MDPGymEnv, TabularMDP
 from pbrl_bench.testing import toy
@@ -38,8 +39,8 @@ class ChainEnvironment(MDPEnvironment):
     r_max = float(CHAIN_STATES - 1)
     feature_dim = CHAIN_STATES
     gym_id = CHAIN_GYM_ID
-    defaults = {"transition_model": toy.NAMES["model"], "labeller": toy.NAMES["labeller"],
-                "learner": toy.NAMES["learner"]}
+    defaults = EnvironmentDefaults(transition_model=toy.NAMES["model"], labeller=toy.NAMES["labeller"],
+                                   learner=toy.NAMES["learner"])
 
     def build_mdp(self) -> TabularMDP:
         return chain_mdp()

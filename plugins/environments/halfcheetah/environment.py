@@ -24,7 +24,14 @@ import numpy as np
 from minari.data_collector import EpisodeBuffer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-from pbrl_bench import Environment, ReferenceValues, StepConcatenation, line_plot_svg, steps_table
+from pbrl_bench import (
+    Environment,
+    EnvironmentDefaults,
+    ReferenceValues,
+    StepConcatenation,
+    line_plot_svg,
+    steps_table,
+)
 from pbrl_bench_plugins.environments.halfcheetah.actor import GYM_ID, SquashedGaussianActor
 
 HORIZON = 1000
@@ -62,7 +69,7 @@ class HalfCheetah(Environment):
     # peak RSS (VmHWM) of a `medium-expert` trial's worker, 2545 MiB, plus its sealed worker's,
     # 2056 MiB, in the `paper` run (docs/environments.md)
     trial_memory_mb = 4650
-    defaults = {"transition_model": "gaussian", "labeller": "bradley-terry", "learner": "sb3-sac"}
+    defaults = EnvironmentDefaults(transition_model="gaussian", labeller="bradley-terry", learner="sb3-sac")
 
     def __init__(self, dataset_steps: int = DATASET_STEPS):
         if dataset_steps <= 0 or dataset_steps % HORIZON:

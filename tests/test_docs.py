@@ -177,3 +177,19 @@ def test_the_readme_s_strategy_runs_a_trial_and_is_told_its_labels():
                                  plugins={"strategy": lambda: strategy})
     assert curve["n_prefs"].max() == 6 and 0 < strategy.answered <= 6
     assert namespace["pbrl_bench_strategies"]() == {"my/random-pairs": namespace["RandomPairs"]}
+
+
+def test_the_settings_table_of_the_environments_doc_is_the_code_s():
+    """``docs/environments.md``'s table of settings per environment gives each environment's
+    resolved batch size, ``λ_T``, ``λ_R``, reward model and labeller (it once drifted: MiniGrid's ``λ_T``)."""
+    from pbrl_bench.api import registry
+    from pbrl_bench.experiment.defaults import setting
+
+    text = (REPO / "docs" / "environments.md").read_text()
+    rows = re.findall(r"^\| `([a-z-]+)` \| (\d+)[^|]* \| ([\d.]+) \| ([\d.]+) \| `(\w+)` \| `([\w-]+)` \|", text, re.M)
+    assert {name for name, *_ in rows} == set(pbrl_bench.environments())
+    for name, batch, lambda_t, lambda_r, reward_model, labeller in rows:
+        env = registry.environment(name)
+        assert (setting("batch_size", None, env), setting("lambda_T", None, env), setting("lambda_R", None, env),
+                setting("reward_model", None, env), setting("labeller", None, env)) == \
+            (int(batch), float(lambda_t), float(lambda_r), reward_model, labeller), name

@@ -24,7 +24,7 @@ from pbrl_bench import RewardEnsemble
 from pbrl_bench.api import registry
 from pbrl_bench.experiment.datasets import load_offline
 from pbrl_bench.experiment.evaluation import evaluate
-from pbrl_bench.experiment.loop import model_spec
+from pbrl_bench.experiment.families import model_spec
 from pbrl_bench.mdp.rollout import rollout_gym
 
 TIMED_FIT_STEPS = 100

@@ -30,7 +30,7 @@ from pbrl_bench import Objective
 from pbrl_bench.api import registry
 from pbrl_bench.experiment.datasets import data_dir, load_offline
 from pbrl_bench.experiment.evaluation import evaluate
-from pbrl_bench.experiment.loop import model_spec
+from pbrl_bench.experiment.families import model_spec
 from pbrl_bench_plugins.learners.box_vec_env import BoxModelVecEnv, SACPolicy
 
 EPISODES = 5

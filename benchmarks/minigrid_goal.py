@@ -23,7 +23,7 @@ import numpy as np
 
 import pbrl_bench
 from pbrl_bench.experiment.datasets import load_offline
-from pbrl_bench.experiment.loop import model_spec
+from pbrl_bench.experiment.families import model_spec
 from pbrl_bench_plugins.models.factored import transitions_of
 
 

@@ -22,7 +22,7 @@ import numpy as np
 from pbrl_bench.experiment.config import TrialConfig
 from pbrl_bench.experiment.datasets import load_offline
 from pbrl_bench.experiment.evaluation import reference_values
-from pbrl_bench.experiment.loop import Plugins, _fit_transitions, _learner, _seeds, _true_reward
+from pbrl_bench.trial.loop import Plugins, _fit_transitions, _learner, _seeds, _true_reward
 from pbrl_bench_plugins.environments.minigrid_fourrooms import free_cells
 
 

@@ -20,7 +20,7 @@ import pbrl_bench
 from pbrl_bench.api import registry
 from pbrl_bench.experiment.datasets import load_offline
 from pbrl_bench.experiment.evaluation import evaluate, reference_values, true_returns
-from pbrl_bench.experiment.loop import _true_reward
+from pbrl_bench.trial.loop import _true_reward
 from pbrl_bench_plugins.strategies.pbop import PbOP
 
 

@@ -37,7 +37,7 @@ import numpy as np
 import pandas as pd
 
 import pbrl_bench
-import pbrl_bench.experiment.loop as loop
+import pbrl_bench.trial.loop as loop
 from pbrl_bench.models.reward import RefitMode, RewardEnsemble
 from pbrl_bench.report.leaderboard import first_staying, mean_ci
 

@@ -17,7 +17,7 @@ import time
 
 import pandas as pd
 
-from pbrl_bench.experiment.loop import run_trial
+from pbrl_bench.trial.loop import run_trial
 
 STRATEGIES = ("oprl-uniform", "oprl-uncertainty", "sim-oprl", "pbop")
 SMOKE = (("star-mdp", 12), ("gridworld", 16))

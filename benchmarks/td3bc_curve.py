@@ -31,7 +31,7 @@ from pbrl_bench.experiment.config import TrialConfig
 from pbrl_bench.experiment.datasets import load_offline
 from pbrl_bench.experiment.defaults import resolve
 from pbrl_bench.experiment.evaluation import evaluate
-from pbrl_bench.experiment.loop import Plugins, _fit_transitions, _seeds, _true_reward
+from pbrl_bench.trial.loop import Plugins, _fit_transitions, _seeds, _true_reward
 from pbrl_bench_plugins.learners.td3_bc import TD3BC, relabel
 
 CURVES = Path(__file__).parent / "curves"

@@ -21,9 +21,8 @@ import json
 import sys
 from pathlib import Path
 
-import pandas as pd
-
 import numpy as np
+import pandas as pd
 
 from pbrl_bench.run.plan import OVERHEAD, recorded_overheads, recorded_times
 

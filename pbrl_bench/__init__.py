@@ -30,11 +30,12 @@ _EXPORTS = {
     "pbrl_bench.api.registry": ("EnvironmentFactory", "LabellerFactory", "LearnerFactory", "ModelFamilyFactory",
                                 "StrategyFactory"),
     "pbrl_bench.api.trajectories": ("PreferencePairs", "Trajectories"),
-    "pbrl_bench.api.policy": ("IndexedPolicy", "Policy", "TabularPolicy", "UniformRandomPolicy"),
+    "pbrl_bench.api.policy": ("IndexedPolicy", "Policy", "TabularPolicy", "UniformRandomPolicy", "inverse_cdf"),
+    "pbrl_bench.api.tabular": ("TabularMDP",),
     "pbrl_bench.api.objective": ("Objective", "ObjectiveTerms", "RewardModel", "StepReward", "TrueReward"),
     "pbrl_bench.api.model": ("BoxModel", "EnumerableModel", "FactoredModel", "Featurizer", "LearnedModel",
                              "ModelFamily", "ModelSpec", "SteppableModel"),
-    "pbrl_bench.api.environment": ("Environment", "EnvironmentDefaults"),
+    "pbrl_bench.api.environment": ("BatchStep", "Environment", "EnvironmentDefaults"),
     "pbrl_bench.api.references": ("ReferenceValues",),
     "pbrl_bench.api.pictures": ("grid_svg", "html_table", "line_plot_svg", "state_chips", "steps_table",
                                  "trajectory_table"),
@@ -43,12 +44,11 @@ _EXPORTS = {
                                 "skipped"),
     "pbrl_bench.api.learner": ("PolicyLearner",),
     "pbrl_bench.api.strategy": ("ElicitationContext", "ElicitationStrategy", "OnlineContext"),
-    "pbrl_bench.mdp.tabular": ("MDPGymEnv", "TabularMDP", "backward_induction", "greedy_probs",
+    "pbrl_bench.mdp.tabular": ("MDPGymEnv", "backward_induction", "greedy_probs",
                                "optimal_policy_of", "policy_value"),
     "pbrl_bench.mdp.environment": ("Behaviour", "MDPEnvironment", "U_T_UNSEEN", "collect_episodes",
                                    "register_gym"),
-    "pbrl_bench.mdp.sampling": ("inverse_cdf",),
-    "pbrl_bench.mdp.rollout": ("BatchStep", "rollout", "rollout_gym"),
+    "pbrl_bench.mdp.rollout": ("rollout", "rollout_gym"),
     "pbrl_bench.models.ensemble": ("EnsembleMLP", "bootstrap_weights", "train"),
     "pbrl_bench.models.uncertainty": ("max_pairwise", "preference_uncertainty", "reward_uncertainty"),
     "pbrl_bench.models.reward": ("RewardEnsemble",),
@@ -59,7 +59,7 @@ _EXPORTS = {
 _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
 if TYPE_CHECKING:
-    from pbrl_bench.api.environment import Environment, EnvironmentDefaults
+    from pbrl_bench.api.environment import BatchStep, Environment, EnvironmentDefaults
     from pbrl_bench.api.errors import (
         BudgetExceededError,
         DuplicatePluginError,
@@ -90,7 +90,7 @@ if TYPE_CHECKING:
         steps_table,
         trajectory_table,
     )
-    from pbrl_bench.api.policy import IndexedPolicy, Policy, TabularPolicy, UniformRandomPolicy
+    from pbrl_bench.api.policy import IndexedPolicy, Policy, TabularPolicy, UniformRandomPolicy, inverse_cdf
     from pbrl_bench.api.references import ReferenceValues
     from pbrl_bench.api.registry import (
         EnvironmentFactory,
@@ -100,6 +100,7 @@ if TYPE_CHECKING:
         StrategyFactory,
     )
     from pbrl_bench.api.strategy import ElicitationContext, ElicitationStrategy, OnlineContext
+    from pbrl_bench.api.tabular import TabularMDP
     from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
     from pbrl_bench.mdp.environment import (
         U_T_UNSEEN,
@@ -108,11 +109,9 @@ if TYPE_CHECKING:
         collect_episodes,
         register_gym,
     )
-    from pbrl_bench.mdp.rollout import BatchStep, rollout, rollout_gym
-    from pbrl_bench.mdp.sampling import inverse_cdf
+    from pbrl_bench.mdp.rollout import rollout, rollout_gym
     from pbrl_bench.mdp.tabular import (
         MDPGymEnv,
-        TabularMDP,
         backward_induction,
         greedy_probs,
         optimal_policy_of,
@@ -196,7 +195,7 @@ def run_trial(config: Any, trial_dir: str | Path | None = None, plugins: dict[st
     ``strategy``, ``labeller``, ``learner``, ``model``) instead of looking the config's names up.
     ``sealed``: run the strategy in a sealed worker, as the ``run`` and ``elicit`` commands do
     (docs/architecture.md, "Sealed mode")."""
-    from pbrl_bench.experiment.loop import run_trial as _run_trial
+    from pbrl_bench.trial.loop import run_trial as _run_trial
 
     return _run_trial(config, trial_dir=trial_dir, plugins=plugins, sealed=sealed)
 

@@ -61,14 +61,10 @@ def test_the_api_package_imports_no_heavy_back_end():
     assert json.loads(result.stdout) == []
 
 
-LAYERS = (("version",), ("api", "mdp"), ("models",), ("experiment",), ("sealed", "report"), ("run",),
-          ("testing", "__init__", "__main__"))
+LAYERS = (("version",), ("api",), ("mdp",), ("models",), ("experiment",), ("sealed", "report"), ("trial",),
+          ("run",), ("testing", "__init__", "__main__"))
 """The core's layers, bottom first (docs/architecture.md, "Dependencies between layers"): a module
 imports, at the top or inside a function, only modules of its own layer or of a layer below."""
-UPWARD = {
-    ("pbrl_bench.experiment.loop", "pbrl_bench.sealed.session"): "lazily, for a sealed trial's worker",
-}
-"""The imports that still run up a layer, each with why."""
 
 
 def core_imports() -> dict[str, set[str]]:
@@ -90,36 +86,51 @@ def core_imports() -> dict[str, set[str]]:
 
 
 def layer(module: str) -> int:
-    part = module.split(".")[1] if "." in module else "__init__"
-    return next(i for i, names in enumerate(LAYERS) if part in names)
+    return next(i for i, names in enumerate(LAYERS) if package(module) in names)
 
 
 def test_no_core_import_runs_up_a_layer():
     upward = {(m, t) for m, targets in core_imports().items() for t in targets if layer(t) > layer(m)}
-    assert upward == set(UPWARD), "\n".join(f"{m} imports {t}" for m, t in sorted(upward - set(UPWARD)))
+    assert not upward, "\n".join(f"{m} imports {t}" for m, t in sorted(upward))
+
+
+def reaches(graph: dict[str, set[str]], start: str, goal: str) -> bool:
+    """Whether ``goal`` can be reached from ``start`` along ``graph``'s edges."""
+    seen, todo = set(), [start]
+    while todo:
+        for nxt in graph.get(todo.pop(), ()):
+            if nxt == goal:
+                return True
+            if nxt not in seen:
+                seen.add(nxt)
+                todo.append(nxt)
+    return False
+
+
+def package(module: str) -> str:
+    return module.split(".")[1] if "." in module else "__init__"
+
+
+def test_no_two_core_packages_import_each_other():
+    edges = {(package(m), package(t)) for m, targets in core_imports().items() for t in targets
+             if package(m) != package(t)}
+    graph: dict[str, set[str]] = {}
+    for start, end in edges:
+        graph.setdefault(start, set()).add(end)
+
+    cycles = [f"{a} <-> {b}" for a, b in sorted(edges) if reaches(graph, b, a)]
+    assert not cycles, "\n".join(cycles)
 
 
 def test_no_core_modules_import_each_other_in_a_circle():
     graph = core_imports()
-
-    def reaches(start: str, goal: str) -> bool:
-        seen, todo = set(), [start]
-        while todo:
-            for nxt in graph.get(todo.pop(), ()):
-                if nxt == goal:
-                    return True
-                if nxt not in seen:
-                    seen.add(nxt)
-                    todo.append(nxt)
-        return False
-
-    circles = sorted(f"{m} -> {t}" for m, targets in graph.items() for t in targets if reaches(t, m))
+    circles = sorted(f"{m} -> {t}" for m, targets in graph.items() for t in targets if reaches(graph, t, m))
     assert not circles, "\n".join(circles)
 
 
 def fitted(env_name: str):
     from pbrl_bench.experiment.datasets import load_offline
-    from pbrl_bench.experiment.loop import model_spec
+    from pbrl_bench.experiment.families import model_spec
 
     env = pbrl_bench.environments()[env_name]
     family = pbrl_bench.model_families()[env.defaults.transition_model](steps=20)

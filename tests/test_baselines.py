@@ -11,11 +11,11 @@ import yaml
 
 from pbrl_bench.api import registry
 from pbrl_bench.api.errors import PbrlBenchError
-from pbrl_bench.experiment.loop import run_trial
 from pbrl_bench.experiment.readings import describe, resolve_readings
 from pbrl_bench.experiment.suite import expand, load_suite
 from pbrl_bench.run import baselines
 from pbrl_bench.run.cli import main
+from pbrl_bench.trial.loop import run_trial
 
 SUITE = {"name": "tiny", "seeds": 2, "labeller": "bradley-terry", "learner": "tabular-dp",
          "strategies": ["oprl-uniform"], "experiments": [{"env": "star-mdp", "budget": 8}]}

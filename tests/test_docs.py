@@ -186,7 +186,8 @@ def test_the_settings_table_of_the_environments_doc_is_the_code_s():
     from pbrl_bench.experiment.defaults import setting
 
     text = (REPO / "docs" / "environments.md").read_text()
-    rows = re.findall(r"^\| `([a-z-]+)` \| (\d+)[^|]* \| ([\d.]+) \| ([\d.]+) \| `(\w+)` \| `([\w-]+)` \|", text, re.M)
+    row = r"^\| `([a-z-]+)` \| (\d+)[^|]* \| ([\d.]+) \| ([\d.]+) \| `(\w+)` \| `([\w-]+)` \|"
+    rows = re.findall(row, text, re.M)
     assert {name for name, *_ in rows} == set(pbrl_bench.environments())
     for name, batch, lambda_t, lambda_r, reward_model, labeller in rows:
         env = registry.environment(name)

@@ -10,7 +10,7 @@ import pytest
 
 import pbrl_bench
 from pbrl_bench.experiment.datasets import episodes_to_trajectories
-from pbrl_bench.experiment.loop import model_spec
+from pbrl_bench.experiment.families import model_spec
 from pbrl_bench.testing import check_model
 from pbrl_bench_plugins.environments.halfcheetah.environment import HalfCheetah
 from pbrl_bench_plugins.models.gaussian import box_transitions

@@ -13,7 +13,7 @@ import pbrl_bench
 from pbrl_bench import PbrlBenchError, Trajectories
 from pbrl_bench.experiment.datasets import ensure_dataset, load_offline
 from pbrl_bench.experiment.evaluation import evaluate, reference_values
-from pbrl_bench.experiment.loop import run_trial
+from pbrl_bench.trial.loop import run_trial
 from pbrl_bench_plugins.environments.minigrid_fourrooms import (
     D4RL_TRANSITIONS,
     EXPERT_EPISODES,
@@ -231,7 +231,7 @@ def test_factored_dp_is_optimal_in_the_true_model(expert):
 
 def test_factored_dp_refuses_a_tabular_model():
     from pbrl_bench.experiment.datasets import episodes_to_trajectories
-    from pbrl_bench.experiment.loop import model_spec
+    from pbrl_bench.experiment.families import model_spec
     from pbrl_bench.testing.chain.environment import ChainEnvironment
     from pbrl_bench.testing.toy import CountsFamily
 

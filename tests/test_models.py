@@ -85,7 +85,7 @@ def test_unseen_pairs_get_the_largest_u_t(fitted):
 @pytest.mark.parametrize("value", ["max", "disagreement"])
 def test_the_u_t_unseen_reading_reaches_the_tabular_families(value, star_data):
     """The reading ``u_T_unseen`` is the model family's ``unseen``, through ``ModelSpec.options``."""
-    from pbrl_bench.experiment.loop import model_spec
+    from pbrl_bench.experiment.families import model_spec
 
     env = type(STAR)()
     env.use_readings({"u_T_unseen": value})

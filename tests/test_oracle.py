@@ -11,8 +11,8 @@ import pbrl_bench
 from pbrl_bench import BudgetExceededError, Labeller, PbrlBenchError, PreferencePairs
 from pbrl_bench.api.trajectories import Trajectories
 from pbrl_bench.experiment.config import TrialConfig
-from pbrl_bench.experiment.loop import eval_chunks
 from pbrl_bench.experiment.oracle import Oracle
+from pbrl_bench.trial.loop import eval_chunks
 
 STAR = pbrl_bench.environments()["star-mdp"]
 

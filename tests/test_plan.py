@@ -63,7 +63,8 @@ def test_the_plan_adds_the_median_overhead_its_folders_recorded(tmp_path: Path):
     folders = []
     for k, (own, earlier) in enumerate([(4.0, [1.0]), (9.0, [])]):
         folder = fake_run(tmp_path / f"run{k}", [("star-mdp", "sim-oprl", 40, 10.0)])
-        (folder / "run.json").write_text(json.dumps({"overhead_s": own, "earlier": [{"overhead_s": o} for o in earlier]}))
+        record = {"overhead_s": own, "earlier": [{"overhead_s": o} for o in earlier]}
+        (folder / "run.json").write_text(json.dumps(record))
         folders.append(folder)
     result = plan([TrialConfig(env="star-mdp", strategy="sim-oprl", budget=40, seed=s) for s in range(3)], 2,
                   folders)

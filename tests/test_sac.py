@@ -12,9 +12,10 @@ import pbrl_bench
 from pbrl_bench import PbrlBenchError, UniformRandomPolicy
 from pbrl_bench.experiment.datasets import episodes_to_trajectories
 from pbrl_bench.experiment.evaluation import evaluate
-from pbrl_bench.experiment.loop import _true_reward, model_spec
+from pbrl_bench.experiment.families import model_spec
 from pbrl_bench.testing import toy
 from pbrl_bench.testing.chain.environment import ChainEnvironment
+from pbrl_bench.trial.loop import _true_reward
 from pbrl_bench_plugins.environments.halfcheetah.environment import HalfCheetah
 
 SAC = pbrl_bench.learners()["sb3-sac"]

@@ -14,9 +14,10 @@ import pytest
 import pbrl_bench
 from pbrl_bench import Objective, PbrlBenchError, Policy
 from pbrl_bench.experiment.datasets import episodes_to_trajectories
-from pbrl_bench.experiment.loop import _true_reward, model_spec
+from pbrl_bench.experiment.families import model_spec
 from pbrl_bench.testing import toy
 from pbrl_bench.testing.chain.environment import ChainEnvironment
+from pbrl_bench.trial.loop import _true_reward
 from pbrl_bench_plugins.environments.halfcheetah.environment import HalfCheetah
 
 TD3BC = pbrl_bench.learners()["td3-bc"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import warnings
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
@@ -18,8 +18,11 @@ from pbrl_bench.api.model import Featurizer
 from pbrl_bench.api.pictures import trajectory_table
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.references import ReferenceValues
-from pbrl_bench.mdp.rollout import BatchStep
-from pbrl_bench.mdp.tabular import TabularMDP
+from pbrl_bench.api.tabular import TabularMDP
+
+BatchStep = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+"""(obs (n, *obs_shape), actions (n, *act_shape)) -> (next obs, ended (n,) bool): true dynamics
+that the observation determines (``Environment.vector_step``)."""
 
 UNDECLARED_TRIAL_MB = 1024
 """What a trial of an environment that declares no ``trial_memory_mb`` counts as, MiB."""

@@ -23,17 +23,15 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, ClassVar, Literal, Protocol, runtime_checkable
+from typing import Any, ClassVar, Literal, Protocol, runtime_checkable
 
 import gymnasium as gym
 import numpy as np
 
 from pbrl_bench.api.objective import Objective, RewardModel, TrueReward
 from pbrl_bench.api.policy import Policy
+from pbrl_bench.api.tabular import TabularMDP
 from pbrl_bench.api.trajectories import Trajectories
-
-if TYPE_CHECKING:
-    from pbrl_bench.mdp.tabular import TabularMDP
 
 Featurizer = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 """(obs (...), actions (...), next obs (...)) -> (..., F) reward features."""

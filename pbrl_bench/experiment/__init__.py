@@ -1,2 +1,3 @@
-"""One experiment: trial configs and their defaults, suites, datasets, the oracle, evaluation
-and the elicitation loop."""
+"""The parts of an experiment: trial configs and their defaults, suites, datasets, the oracle,
+evaluation and the strategy's side of a trial (the loop that composes them is
+:mod:`pbrl_bench.trial`)."""

@@ -335,7 +335,7 @@ def _references_key(trial: TrialConfig) -> str:
 
 def _check_names(fields: dict[str, Any]) -> None:
     """Every plugin an experiment names (or its environment's defaults name) is installed and fits."""
-    from pbrl_bench.experiment.loop import checked_family
+    from pbrl_bench.experiment.families import checked_family
 
     env = registry.environment(fields["env"])
     check_variant(env, fields.get("dataset", "paper"))

@@ -11,7 +11,7 @@ import numpy as np
 from minari.data_collector import EpisodeBuffer
 
 from pbrl_bench.api.environment import Environment
-from pbrl_bench.mdp.tabular import TabularMDP
+from pbrl_bench.api.tabular import TabularMDP
 
 Behaviour = Callable[[list[int], int, np.random.Generator], int]
 """(observations so far, decision index t, rng) -> action: may depend on the history."""

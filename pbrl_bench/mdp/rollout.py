@@ -7,6 +7,7 @@ from collections.abc import Callable, Sequence
 import gymnasium as gym
 import numpy as np
 
+from pbrl_bench.api.environment import BatchStep
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.trajectories import Trajectories
 
@@ -16,9 +17,6 @@ Step = Callable[[np.ndarray, np.ndarray, np.ndarray, np.random.Generator], tuple
 """(obs (n, *obs_shape), actions (n, *act_shape), alive (n,) bool, rng) -> (next obs, ended (n,) bool).
 
 Rows that are not ``alive`` may be stepped or skipped; their results are discarded."""
-BatchStep = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
-"""(obs (n, *obs_shape), actions (n, *act_shape)) -> (next obs, ended (n,) bool): true dynamics
-that the observation determines (``Environment.vector_step``)."""
 
 
 def rollout(start: Start, step: Step, policy: Policy, n: int, horizon: int, rng: np.random.Generator,

@@ -2,50 +2,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from pbrl_bench.api.policy import TabularPolicy
-from pbrl_bench.mdp.sampling import inverse_cdf
-
-
-@dataclass(frozen=True)
-class TabularMDP:
-    """A finite-horizon MDP with ``S`` states and ``A`` actions.
-
-    P: (S, A, S) transition probabilities, rows sum to 1.
-    R: (S, A) expected reward of a decision, or (S, A, S) reward of a transition.
-    init: (S,) initial state distribution.
-    horizon: number of decisions per episode.
-    terminal: (S,) bool; an episode ends on entering a terminal state.
-    """
-
-    P: np.ndarray
-    R: np.ndarray
-    init: np.ndarray
-    horizon: int
-    terminal: np.ndarray | None = None
-
-    @property
-    def n_states(self) -> int:
-        return self.P.shape[0]
-
-    @property
-    def n_actions(self) -> int:
-        return self.P.shape[1]
-
-    @property
-    def terminal_mask(self) -> np.ndarray:
-        return np.zeros(self.n_states, bool) if self.terminal is None else self.terminal
-
-    def expected_reward(self, P: np.ndarray | None = None) -> np.ndarray:
-        """(S, A) expected reward of a decision under transitions ``P`` (default: own)."""
-        if self.R.ndim == 2:
-            return self.R
-        return np.einsum("sat,sat->sa", self.P if P is None else P, self.R)
+from pbrl_bench.api.policy import TabularPolicy, inverse_cdf
+from pbrl_bench.api.tabular import TabularMDP
 
 
 def backward_induction(

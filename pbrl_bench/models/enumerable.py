@@ -9,11 +9,10 @@ import numpy as np
 
 from pbrl_bench.api.model import EnumerableModel, Featurizer
 from pbrl_bench.api.objective import Objective, ObjectiveTerms, RewardModel, TrueReward
-from pbrl_bench.api.policy import Policy
+from pbrl_bench.api.policy import Policy, inverse_cdf
+from pbrl_bench.api.tabular import TabularMDP
 from pbrl_bench.api.trajectories import Trajectories
 from pbrl_bench.mdp.rollout import rollout
-from pbrl_bench.mdp.sampling import inverse_cdf
-from pbrl_bench.mdp.tabular import TabularMDP
 from pbrl_bench.models.objective import ObjectiveRecipe
 from pbrl_bench.models.uncertainty import reward_uncertainty
 

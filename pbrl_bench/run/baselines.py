@@ -140,7 +140,7 @@ def replay(baselines: Baselines, sealed: bool = True) -> dict[str, tuple[str, st
     """Rerun one archived trial per environment at the current code and compare its curve with the
     archived one (:data:`COMPARED`, exactly, both read back from CSV): env -> (the replayed trial's
     id, the ``readings`` column it wrote now), or a one-line error naming the first curve that moved."""
-    from pbrl_bench.experiment.loop import run_trial
+    from pbrl_bench.trial.loop import run_trial
 
     replayed = {}
     for config, path in _cheapest(baselines):

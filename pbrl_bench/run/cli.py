@@ -360,9 +360,9 @@ def _elicit(args) -> int:
     from pbrl_bench.api import registry
     from pbrl_bench.experiment.config import TrialConfig, check_positive_int
     from pbrl_bench.experiment.datasets import check_variant
-    from pbrl_bench.experiment.loop import run_trial
     from pbrl_bench.report import leaderboard
     from pbrl_bench.report.plots import plot_curves
+    from pbrl_bench.trial.loop import run_trial
 
     budget = check_positive_int("--budget", args.budget)
     batch_size = None if args.batch_size is None else check_positive_int("--batch-size", args.batch_size)

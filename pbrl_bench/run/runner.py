@@ -32,10 +32,10 @@ from pbrl_bench.api import registry
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.config import TrialConfig
 from pbrl_bench.experiment.datasets import ensure_dataset
-from pbrl_bench.experiment.loop import CURVE_COLUMNS
 from pbrl_bench.experiment.readings import resolve_readings
 from pbrl_bench.sealed import forkserver
 from pbrl_bench.sealed.session import SealedWorkerDied
+from pbrl_bench.trial.loop import CURVE_COLUMNS
 
 log = logging.getLogger(__name__)
 EXPERIMENT = "tune"
@@ -101,7 +101,7 @@ class RunSummary:
 
 def _trainable(param: dict) -> None:
     """Ray Tune function trainable: one trial; each checkpoint row is a Tune result."""
-    from pbrl_bench.experiment.loop import run_trial
+    from pbrl_bench.trial.loop import run_trial
 
     trial = param["trial"]
 

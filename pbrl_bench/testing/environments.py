@@ -16,7 +16,7 @@ from pbrl_bench.api.environment import Environment, EnvironmentDefaults
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.references import ReferenceValues
-from pbrl_bench.mdp.tabular import TabularMDP
+from pbrl_bench.api.tabular import TabularMDP
 from pbrl_bench.sealed.seal import check_parts, seal_of
 from pbrl_bench.testing.base import Check, concrete_variant, fail, once, require, run_all
 

@@ -16,10 +16,11 @@ from pbrl_bench.api.learner import PolicyLearner
 from pbrl_bench.api.model import CAPABILITIES, BoxModel, EnumerableModel, FactoredModel, LearnedModel
 from pbrl_bench.api.objective import Objective, TrueReward
 from pbrl_bench.api.policy import Policy, TabularPolicy
+from pbrl_bench.api.tabular import TabularMDP
 from pbrl_bench.experiment.datasets import episodes_to_trajectories
 from pbrl_bench.experiment.evaluation import evaluate, reference_values
-from pbrl_bench.experiment.loop import model_spec
-from pbrl_bench.mdp.tabular import TabularMDP, policy_value
+from pbrl_bench.experiment.families import model_spec
+from pbrl_bench.mdp.tabular import policy_value
 from pbrl_bench.models.enumerable import EnumerableTableModel
 from pbrl_bench.testing import toy
 from pbrl_bench.testing.base import (

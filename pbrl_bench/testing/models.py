@@ -10,7 +10,7 @@ import numpy as np
 from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.trajectories import Trajectories
 from pbrl_bench.experiment.datasets import episodes_to_trajectories
-from pbrl_bench.experiment.loop import model_spec
+from pbrl_bench.experiment.families import model_spec
 from pbrl_bench.testing.base import (
     Check,
     chain,

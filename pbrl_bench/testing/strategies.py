@@ -14,9 +14,9 @@ import pandas as pd
 from pbrl_bench.api.strategy import ElicitationContext, OnlineContext
 from pbrl_bench.api.trajectories import PreferencePairs
 from pbrl_bench.experiment.config import TrialConfig
-from pbrl_bench.experiment.loop import run_trial
 from pbrl_bench.testing import toy
 from pbrl_bench.testing.base import Check, constructor_rule, fail, once, plugin_name, require, run_all
+from pbrl_bench.trial.loop import run_trial
 
 _RAISED = object()  # placeholder of a select() call that raised
 

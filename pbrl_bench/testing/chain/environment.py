@@ -12,8 +12,9 @@ import gymnasium as gym
 import numpy as np
 
 from pbrl_bench.api.environment import EnvironmentDefaults
+from pbrl_bench.api.tabular import TabularMDP
 from pbrl_bench.mdp.environment import Behaviour, MDPEnvironment, register_gym
-from pbrl_bench.mdp.tabular import MDPGymEnv, TabularMDP
+from pbrl_bench.mdp.tabular import MDPGymEnv
 from pbrl_bench.testing import toy
 
 CHAIN_STATES, CHAIN_ACTIONS, CHAIN_HORIZON = toy.CHAIN_STATES, toy.CHAIN_ACTIONS, toy.CHAIN_HORIZON

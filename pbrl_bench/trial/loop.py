@@ -18,7 +18,7 @@ from pbrl_bench.api import registry
 from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.labeller import skipped
-from pbrl_bench.api.model import Featurizer, LearnedModel, ModelFamily, ModelSpec
+from pbrl_bench.api.model import Featurizer, LearnedModel
 from pbrl_bench.api.objective import TrueReward
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
@@ -34,6 +34,7 @@ from pbrl_bench.experiment.evaluation import (
     random_policy,
     reference_values,
 )
+from pbrl_bench.experiment.families import checked_family, model_spec
 from pbrl_bench.experiment.oracle import Oracle
 from pbrl_bench.experiment.readings import describe, resolve_readings
 from pbrl_bench.experiment.strategy_side import StrategySide
@@ -91,27 +92,6 @@ def _seeds(seed: int) -> dict[str, np.random.Generator]:
     roles = ("transitions", "rewards", "bootstrap", "strategy", "oracle", "evaluation", "final")
     children = np.random.SeedSequence(seed).spawn(len(roles))
     return {role: np.random.default_rng(child) for role, child in zip(roles, children)}
-
-
-def model_spec(env: Environment, featurize: Featurizer | None = None) -> ModelSpec:
-    """What model families are told about ``env``: spaces, horizon, reward scale and features
-    (``featurize``, by default ``env.features``)."""
-    return ModelSpec(env.observation_space, env.action_space, env.horizon, env.r_max,
-                     featurize or (lambda o, a, n: env.features(o, a, n)), env.feature_of,
-                     env.model_options())
-
-
-def checked_family(env: Environment, name: str, factory: Any) -> ModelFamily:
-    """The model family ``factory()`` named ``name``, or a one-line error when it does not
-    support ``env``'s spaces (naming the installed families that do)."""
-    family: ModelFamily = factory()
-    problem = family.unsupported(env.observation_space, env.action_space)
-    if problem:
-        fitting = [n for n, info in registry.registry()["model"].items()
-                   if info.factory.unsupported(env.observation_space, env.action_space) is None]
-        raise PbrlBenchError(f"transition_model {name!r} {problem} (environment {env.name!r}); "
-                             f"models for it: {', '.join(fitting) or 'none'}")
-    return family
 
 
 def _fit_transitions(plugins: Plugins, seed: int, absorbing: bool = False,

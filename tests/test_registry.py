@@ -44,6 +44,14 @@ def test_duplicate_names_are_an_error_naming_both_distributions():
     assert "'same'" in message and "one-dist" in message and "two-dist" in message
 
 
+@pytest.mark.parametrize("name", ["references", "random", "pi-star-offline"])
+def test_a_strategy_may_not_take_a_reference_row_s_name(name):
+    with pytest.raises(PbrlBenchError) as info:
+        registry.build_registry(*manager(strategy_plugin("mine", [name])))
+    message = str(info.value)
+    assert f"strategy name {name!r} is reserved" in message and "zero-reward" in message and "\n" not in message
+
+
 def test_distinct_names_from_two_plugins_coexist_with_their_origins():
     found = registry.build_registry(*manager(strategy_plugin("one", ["a"]), strategy_plugin("two", ["b"])))
     assert set(found["strategy"]) == {"a", "b"}

@@ -1,8 +1,17 @@
-"""The two reference values that fix the 0–100 score."""
+"""The two reference values that fix the 0–100 score, and the names of the reference rows."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+REFERENCE_ROWS = ("pi-star", "pi-star-offline", "random", "pessimism-only", "zero-reward")
+"""The rows a ``references`` trial writes to ``curves.csv``, in its ``strategy`` column."""
+REFERENCES = "references"
+"""The kind of trial that computes the reference rows; its ``trials.csv`` row names it as its
+strategy."""
+RESERVED_STRATEGY_NAMES = (*REFERENCE_ROWS, REFERENCES)
+"""Names no strategy plugin may take: on a board a strategy of that name would be read as a
+reference row (or its trial as a references trial)."""
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,7 @@ import pluggy
 
 from pbrl_bench.api import hooks
 from pbrl_bench.api.errors import DuplicatePluginError, PbrlBenchError, UnknownNameError
+from pbrl_bench.api.references import RESERVED_STRATEGY_NAMES
 
 if TYPE_CHECKING:  # the contracts, as types only: a listing imports none of them
     from pbrl_bench.api.environment import Environment
@@ -63,12 +64,13 @@ class Origin:
 
 
 @dataclass(frozen=True)
-class PluginInfo:
-    """One registered plugin: its kind, name, factory (or ``"module:attribute"``) and origin."""
+class PluginInfo(Generic[F]):
+    """One registered plugin: its kind, name, factory (or ``"module:attribute"``) and origin;
+    ``F`` is its kind's factory type (:data:`StrategyFactory` …, a suite's YAML ``Path``)."""
 
     kind: str
     name: str
-    target: Any
+    target: F | str
     origin: Origin
     _loaded: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
@@ -81,25 +83,27 @@ class PluginInfo:
         return self.origin.version
 
     @property
-    def factory(self) -> Any:
+    def factory(self) -> F:
         """The factory, imported on first access when ``target`` is a string."""
         if "factory" not in self._loaded:
             self._loaded["factory"] = self._resolve()
-        return self._loaded["factory"]
+        factory: F = self._loaded["factory"]
+        return factory
 
-    def _resolve(self) -> Any:
+    def _resolve(self) -> F:
         if not isinstance(self.target, str):
             return self.target
         module_name, _, attribute = self.target.partition(":")
         try:
-            return getattr(importlib.import_module(module_name), attribute)
+            resolved: F = getattr(importlib.import_module(module_name), attribute)
+            return resolved
         except (ImportError, AttributeError) as exc:
             raise PbrlBenchError(
                 f"{self.kind} {self.name!r} of {self.distribution}: cannot load {self.target!r} ({exc})"
             ) from None
 
 
-Registry = dict[str, dict[str, PluginInfo]]
+Registry = dict[str, dict[str, PluginInfo[Any]]]
 
 
 def _check_hook_names(pm: pluggy.PluginManager, origins: Mapping[int, Origin]) -> None:
@@ -129,11 +133,17 @@ def _check_hook_names(pm: pluggy.PluginManager, origins: Mapping[int, Origin]) -
 
 def _check_name(kind: str, name: Any, origin: Origin) -> None:
     """A plugin name is a non-empty printable string without surrounding whitespace; any such name
-    works everywhere (file names take it through ``experiment.config.file_name``)."""
+    works everywhere (file names take it through ``experiment.config.file_name``), except that a
+    strategy takes none of :data:`~pbrl_bench.api.references.RESERVED_STRATEGY_NAMES`."""
     if not isinstance(name, str) or not name or not name.isprintable() or name.strip() != name:
         raise PbrlBenchError(
             f"plugin module {origin.module}: {kind} name {name!r} is not allowed; a name must be a "
             "non-empty printable string without leading or trailing spaces"
+        )
+    if kind == "strategy" and name in RESERVED_STRATEGY_NAMES:
+        raise PbrlBenchError(
+            f"plugin module {origin.module}: strategy name {name!r} is reserved for the reference "
+            f"rows; reserved: {', '.join(RESERVED_STRATEGY_NAMES)}"
         )
 
 
@@ -203,8 +213,23 @@ def registry() -> Registry:
     return build_registry(*plugin_manager())
 
 
-def get(kind: str, name: str) -> PluginInfo:
-    """Look up one plugin; unknown names raise :class:`UnknownNameError` with close matches."""
+@overload
+def get(kind: Literal["environment"], name: str) -> PluginInfo[EnvironmentFactory]: ...
+@overload
+def get(kind: Literal["strategy"], name: str) -> PluginInfo[StrategyFactory]: ...
+@overload
+def get(kind: Literal["labeller"], name: str) -> PluginInfo[LabellerFactory]: ...
+@overload
+def get(kind: Literal["learner"], name: str) -> PluginInfo[LearnerFactory]: ...
+@overload
+def get(kind: Literal["model"], name: str) -> PluginInfo[ModelFamilyFactory]: ...
+@overload
+def get(kind: Literal["suite"], name: str) -> PluginInfo[Path]: ...
+@overload
+def get(kind: str, name: str) -> PluginInfo[Any]: ...
+def get(kind: str, name: str) -> PluginInfo[Any]:
+    """Look up one plugin (typed per kind, as :func:`factories`); unknown names raise
+    :class:`UnknownNameError` with close matches."""
     plugins = registry()[kind]
     if name not in plugins:
         raise UnknownNameError(kind, name, plugins)

@@ -10,12 +10,12 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from pbrl_bench.api.errors import PbrlBenchError
+from pbrl_bench.api.references import REFERENCES
 
-TRIAL_KINDS = ("elicitation", "references")
+TRIAL_KINDS = ("elicitation", REFERENCES)
 TERMINATIONS = ("end", "absorb")
 """How the learned side reads an episode's end: ``end`` (nothing accrues after it) or ``absorb``
 (its end state loops to the horizon; docs/algorithms.md, "Termination")."""
-REFERENCE_ROWS = ("pi-star", "pi-star-offline", "random", "pessimism-only", "zero-reward")
 _FILE_SAFE = re.compile(r"[A-Za-z0-9_-]+")
 
 

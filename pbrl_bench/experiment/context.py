@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Hashable, Iterator
 from contextlib import contextmanager
-from typing import Any
+from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
@@ -27,6 +27,30 @@ from pbrl_bench.models.uncertainty import preference_uncertainty
 
 Refit = Callable[[Trajectories, LearnedModel], LearnedModel]
 """(all transition data, previous model) -> the refit model."""
+
+
+@dataclass(frozen=True)
+class ContextParts:
+    """What a strategy's context is built from, in the trial's process or in its sealed worker.
+
+    offline: the queryable trajectories (the dataset, or its segments of ``query_length``
+    steps); model: the learned transition model; rewards: the reward ensemble; learner: the
+    trial's policy learner; featurize: (obs, actions, next obs) -> reward features; lambda_T,
+    lambda_R: the pessimism coefficients; rng: the strategy's stream; absorbing: ends absorb
+    (``termination: absorb``); selection: ``per-query`` or ``per-batch``.
+    """
+
+    offline: Trajectories
+    model: LearnedModel
+    rewards: RewardEnsemble
+    learner: PolicyLearner
+    featurize: Featurizer
+    lambda_T: float
+    lambda_R: float
+    rng: np.random.Generator
+    absorbing: bool = False
+    query_length: int | None = None
+    selection: str = "per-query"
 
 
 def _kept(name: str) -> property:
@@ -51,14 +75,12 @@ class TrialContext(ElicitationContext):
     n_queries = _kept("n_queries")
     n_labels = _kept("n_labels")
 
-    def __init__(self, offline: Trajectories, model: LearnedModel, rewards: RewardEnsemble,
-                 learner: PolicyLearner, featurize: Featurizer, lambda_T: float, lambda_R: float,
-                 rng: np.random.Generator, absorbing: bool = False, query_length: int | None = None,
-                 selection: str = "per-query"):
-        self._offline, self._model, self._rewards, self._learner = offline, model, rewards, learner
-        self._featurize = featurize
-        self._lambda_T, self._lambda_R, self._rng, self._absorbing = lambda_T, lambda_R, rng, absorbing
-        self._query_length, self._selection = query_length, selection
+    def __init__(self, parts: ContextParts):
+        self._offline, self._model, self._rewards = parts.offline, parts.model, parts.rewards
+        self._learner = parts.learner
+        self._featurize = parts.featurize
+        self._lambda_T, self._lambda_R, self._rng = parts.lambda_T, parts.lambda_R, parts.rng
+        self._absorbing, self._query_length, self._selection = parts.absorbing, parts.query_length, parts.selection
         self._n_queries = self._n_labels = 0
         self._skipped: list[PreferencePairs] = []
         self._warm: dict[Hashable, Policy] = {}
@@ -123,8 +145,8 @@ class TrialOnlineContext(TrialContext, OnlineContext):
     rollouts run in; ``refit(data, previous_model)`` refits the transition model (it may
     warm-start from the previous one)."""
 
-    def __init__(self, *args: Any, env: gym.Env | None, refit: Refit, **kwargs: Any):
-        super().__init__(*args, **kwargs)
+    def __init__(self, parts: ContextParts, env: gym.Env | None, refit: Refit):
+        super().__init__(parts)
         self.env = env
         self._refit = refit
         self._experience: list[Trajectories] = []

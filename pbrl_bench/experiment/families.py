@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 from pbrl_bench.api import registry
 from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.model import Featurizer, ModelFamily, ModelSpec
+from pbrl_bench.api.registry import ModelFamilyFactory
 
 
 def model_spec(env: Environment, featurize: Featurizer | None = None) -> ModelSpec:
@@ -18,7 +17,7 @@ def model_spec(env: Environment, featurize: Featurizer | None = None) -> ModelSp
                      env.model_options())
 
 
-def checked_family(env: Environment, name: str, factory: Any) -> ModelFamily:
+def checked_family(env: Environment, name: str, factory: ModelFamilyFactory) -> ModelFamily:
     """The model family ``factory()`` named ``name``, or a one-line error when it does not
     support ``env``'s spaces (naming the installed families that do)."""
     family: ModelFamily = factory()

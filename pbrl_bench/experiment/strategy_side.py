@@ -5,15 +5,39 @@ loop reaches it through the four calls below either way."""
 from __future__ import annotations
 
 import copy
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from pbrl_bench.api.labeller import skipped
 from pbrl_bench.api.policy import Policy
+from pbrl_bench.api.registry import StrategyFactory
 from pbrl_bench.api.strategy import ElicitationStrategy
 from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
-from pbrl_bench.experiment.context import TrialContext
+from pbrl_bench.experiment.context import ContextParts, TrialContext, TrialOnlineContext
 from pbrl_bench.models.reward import RewardEnsemble
+
+
+@dataclass(frozen=True)
+class SideParts:
+    """What a strategy's side is built from (a sealed worker is sent it whole): the strategy's
+    ``factory`` and its ``params``, its context's parts, and the two streams of
+    :class:`StrategySide`."""
+
+    factory: StrategyFactory
+    params: Mapping[str, Any]
+    context: ContextParts
+    bootstrap: np.random.Generator
+    final: np.random.Generator
+
+    def build(self, online_context: Callable[[ContextParts], TrialOnlineContext]) -> StrategySide:
+        """The strategy and its context; an online strategy's context is ``online_context(parts)``
+        (with the true environment in this process, or asking the trusted process in a worker)."""
+        strategy = self.factory(**self.params)
+        context = online_context(self.context) if strategy.online else TrialContext(self.context)
+        return StrategySide(strategy, context, self.bootstrap, self.final)
 
 
 class StrategySide:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from pbrl_bench.experiment.config import REFERENCE_ROWS
+from pbrl_bench.api.references import REFERENCE_ROWS
 from pbrl_bench.experiment.readings import HARNESS_READINGS, describe, parse
 
 GROUP = ["env", "dataset", "strategy", "labeller", "learner", "setting"]

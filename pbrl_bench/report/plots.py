@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pbrl_bench.experiment.config import REFERENCE_ROWS, file_name
+from pbrl_bench.api.references import REFERENCE_ROWS
+from pbrl_bench.experiment.config import file_name
 from pbrl_bench.report.leaderboard import Z_95, with_settings
 
 _REFERENCE_STYLE = {"pi-star": ("black", "-"), "pi-star-offline": ("dimgray", "--"), "random": ("silver", ":"),

@@ -50,7 +50,7 @@ import pandas as pd
 import yaml
 
 from pbrl_bench.api.errors import PbrlBenchError
-from pbrl_bench.experiment.config import REFERENCE_ROWS
+from pbrl_bench.api.references import REFERENCE_ROWS
 from pbrl_bench.report.leaderboard import MIN_SEEDS, bootstrap_ci, mean_ci, per_seed
 
 KINDS = ("ahead", "no_worse", "trend", "interior")

@@ -18,7 +18,7 @@ from typing import Any
 
 import pandas as pd
 
-from pbrl_bench.experiment.config import REFERENCE_ROWS
+from pbrl_bench.api.references import REFERENCE_ROWS
 from pbrl_bench.report import scoreboard
 from pbrl_bench.report.leaderboard import MIN_SEEDS
 

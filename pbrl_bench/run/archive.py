@@ -29,7 +29,8 @@ import pandas as pd
 from pbrl_bench.api import registry
 from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import PbrlBenchError
-from pbrl_bench.experiment.config import REFERENCE_ROWS, TrialConfig
+from pbrl_bench.api.references import REFERENCE_ROWS
+from pbrl_bench.experiment.config import TrialConfig
 from pbrl_bench.experiment.defaults import resolve
 from pbrl_bench.experiment.readings import as_recorded, describe, overrides_of, parse
 from pbrl_bench.run.runner import DONE, EXPERIMENT, FINISHED, PLAN, finished_trials

@@ -17,6 +17,7 @@ from pbrl_bench.api.environment import UNDECLARED_TRIAL_MB, Environment
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.trajectories import PreferencePairs
+from pbrl_bench.experiment.strategy_side import SideParts
 from pbrl_bench.sealed import forkserver, wire
 from pbrl_bench.sealed.audit import IntegrityError, Seal
 from pbrl_bench.sealed.replies import Checker
@@ -91,22 +92,22 @@ class SealedSide:
 
     serve: ``{name: function}`` answering an online strategy's requests
     (``rollout(policy, n, rng) -> trajectories`` and ``refit(data) -> model``); an offline one's
-    requests fail its trial. factory: the strategy's factory (its class says whether it is
-    online). learner: the trial's learner (it rebuilds policies of its own kinds). model: this
-    process's copy of the learned model the worker holds. checker: checks the worker's replies.
+    requests fail its trial. parts: what the worker builds the side from (the factory's class
+    says whether the strategy is online; the context's learner rebuilds the policies of its own
+    kinds). model: this process's copy of the learned model the worker holds. checker: checks the worker's replies.
     limits: the worker's sandbox limits.
     """
 
-    def __init__(self, strategy: str, seal: Seal, payload: tuple, serve: Mapping[str, Callable[..., Any]],
-                 factory: Any, learner: Any, model: Callable[[], object], checker: Checker, limits: Limits):
-        self.strategy, self.serve, self.model, self.learner = strategy, serve, model, learner
+    def __init__(self, strategy: str, seal: Seal, parts: SideParts, serve: Mapping[str, Callable[..., Any]],
+                 model: Callable[[], object], checker: Checker, limits: Limits):
+        self.strategy, self.serve, self.model, self.learner = strategy, serve, model, parts.context.learner
         self.checker, self.limits, self.timeout = checker, limits, call_timeout()
-        self.online = declared_online(factory)
+        self.online = declared_online(parts.factory)
         self.pidfd: int | None = None
         self.conn: Connection
         self.conn, self.pidfd = forkserver.connect(seal, [p or os.getcwd() for p in sys.path], limits)
         try:
-            wire.send(self.conn, payload)
+            wire.send(self.conn, parts)
             header, _ = self._answer("ready")
             if header.get("online") is not self.online:
                 raise self._fail(f"its worker says online={str(header.get('online'))[:20]}, its class declares "
@@ -241,17 +242,15 @@ def worker_limits(env: Environment) -> Limits:
     return Limits(memory_mb=max(MEMORY_FACTOR * int(declared), MEMORY_FLOOR_MB))
 
 
-def open_side(strategy: str, env: Any, run_folder: Any, payload: tuple, serve: Mapping[str, Callable[..., Any]],
+def open_side(strategy: str, env: Any, run_folder: Any, parts: SideParts, serve: Mapping[str, Callable[..., Any]],
               model: Callable[[], object]) -> SealedSide:
     """A sealed worker for a trial of ``strategy`` in ``env``: the seal computed, the parts it is
     sent checked (one line for any it could not hold), its replies checked against ``env``'s
-    spaces and horizon. payload: ``(factory, params, context args, context kwargs, bootstrap
-    stream, final stream)``."""
+    spaces and horizon. parts: what the worker builds the strategy's side from."""
     from pbrl_bench.sealed.seal import check_parts, seal_of
 
-    factory, _, args, kwargs, _, _ = payload
     seal = seal_of(env, run_folder)
-    check_parts({"featurizer": kwargs["featurize"], "learned model": args[1], "learner": args[3],
-                 f"strategy {strategy!r}": factory}, seal)
+    check_parts({"featurizer": parts.context.featurize, "learned model": parts.context.model,
+                 "learner": parts.context.learner, f"strategy {strategy!r}": parts.factory}, seal)
     checker = Checker(strategy, env.observation_space, env.action_space, max(env.horizon, env.query_length or 0))
-    return SealedSide(strategy, seal, payload, serve, factory, args[3], model, checker, worker_limits(env))
+    return SealedSide(strategy, seal, parts, serve, model, checker, worker_limits(env))

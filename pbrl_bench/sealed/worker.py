@@ -27,8 +27,8 @@ import torch
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.policy import Policy, TabularPolicy
 from pbrl_bench.api.trajectories import Trajectories
-from pbrl_bench.experiment.context import TrialContext, TrialOnlineContext
-from pbrl_bench.experiment.strategy_side import StrategySide
+from pbrl_bench.experiment.context import ContextParts, TrialOnlineContext
+from pbrl_bench.experiment.strategy_side import SideParts, StrategySide
 from pbrl_bench.models.reward import REWARD_KINDS, RewardEnsemble
 from pbrl_bench.sealed import audit, wire
 from pbrl_bench.sealed.replies import pairs_message, policy_message, trajectories_message
@@ -75,8 +75,8 @@ class SealedOnlineContext(TrialOnlineContext):
     """An online strategy's context in a sealed worker: it has no ``env``; its rollouts and the
     transition refits of ``add_experience`` run in the trusted process."""
 
-    def __init__(self, *args: Any, ask: _Asker, **kwargs: Any):
-        super().__init__(*args, env=None, refit=lambda data, previous: ask.refit(data), **kwargs)
+    def __init__(self, parts: ContextParts, ask: _Asker):
+        super().__init__(parts, env=None, refit=lambda data, previous: ask.refit(data))
         self._ask = ask
 
     def _roll(self, policy: Policy, n: int) -> Trajectories:
@@ -100,12 +100,8 @@ def failure(exc: BaseException) -> dict[str, Any]:
             "bad_input": isinstance(exc, PbrlBenchError), "trace": text[-TEXT_LIMIT:]}
 
 
-def _side(conn: Connection, payload: tuple) -> StrategySide:
-    factory, params, args, kwargs, bootstrap, final = payload
-    strategy = factory(**params)
-    context: TrialContext = (SealedOnlineContext(*args, ask=_Asker(conn), **kwargs) if strategy.online
-                             else TrialContext(*args, **kwargs))
-    return StrategySide(strategy, context, bootstrap, final)
+def _side(conn: Connection, parts: SideParts) -> StrategySide:
+    return parts.build(lambda context: SealedOnlineContext(context, _Asker(conn)))
 
 
 def _result(side: StrategySide, method: str, result: Any) -> tuple[dict[str, Any], dict[str, np.ndarray]]:

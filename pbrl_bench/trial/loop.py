@@ -18,12 +18,13 @@ from pbrl_bench.api import registry
 from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.labeller import skipped
+from pbrl_bench.api.learner import PolicyLearner
 from pbrl_bench.api.model import Featurizer, LearnedModel
 from pbrl_bench.api.objective import TrueReward
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
 from pbrl_bench.experiment.config import TrialConfig
-from pbrl_bench.experiment.context import TrialContext, TrialOnlineContext
+from pbrl_bench.experiment.context import ContextParts, TrialOnlineContext
 from pbrl_bench.experiment.datasets import data_dir, load_offline
 from pbrl_bench.experiment.defaults import Settings, resolve
 from pbrl_bench.experiment.evaluation import (
@@ -37,10 +38,11 @@ from pbrl_bench.experiment.evaluation import (
 from pbrl_bench.experiment.families import checked_family, model_spec
 from pbrl_bench.experiment.oracle import Oracle
 from pbrl_bench.experiment.readings import describe, resolve_readings
-from pbrl_bench.experiment.strategy_side import StrategySide
+from pbrl_bench.experiment.strategy_side import SideParts, StrategySide
 from pbrl_bench.mdp.rollout import rollout_gym
 from pbrl_bench.models.enumerable import EnumerableTableModel
 from pbrl_bench.models.reward import RewardEnsemble
+from pbrl_bench.sealed.session import SealedSide, open_side
 
 log = logging.getLogger(__name__)
 
@@ -204,9 +206,9 @@ def _zero_reward(env: Environment) -> TrueReward:
     return TrueReward(step=step, table=None if mdp is None else np.zeros(mdp.R.shape[:2]))
 
 
-def _learner(config: TrialConfig, plugins: Plugins, model: LearnedModel) -> Any:
+def _learner(config: TrialConfig, plugins: Plugins, model: LearnedModel) -> PolicyLearner:
     """The trial's learner, checked to accept ``model`` (one line naming both otherwise)."""
-    learner = plugins.factories["learner"](**config.learner_params)
+    learner: PolicyLearner = plugins.factories["learner"](**config.learner_params)
     learner.check_model(model, plugins.settings.learner)
     return learner
 
@@ -261,37 +263,30 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter, sealed: bool,
     oracle = Oracle(env, labeller, config.budget, rngs["oracle"], count_skips=settings.count_skips,
                     references=(refs.random, refs.optimal), cut=plugins.readings["oracle_cut"])
     queryable = offline if env.query_length is None else offline.segments(env.query_length)
-    args = (queryable, model, rewards, learner)
-    kwargs: dict[str, Any] = dict(featurize=featurize, lambda_T=settings.lambda_T, lambda_R=settings.lambda_R,
-                                  rng=rngs["strategy"], absorbing=absorbing, query_length=env.query_length,
-                                  selection=plugins.readings["selection"])
-    side = (_sealed_side(config, plugins, run_folder, args, kwargs, rngs, fit) if sealed
-            else _side(config, plugins, args, kwargs, rngs, fit))
+    parts = SideParts(plugins.factories["strategy"], config.strategy_params,
+                      ContextParts(queryable, model, rewards, learner, featurize, settings.lambda_T,
+                                   settings.lambda_R, rngs["strategy"], absorbing, env.query_length,
+                                   plugins.readings["selection"]),
+                      rngs["bootstrap"], rngs["final"])
+    side = _sealed_side(config, plugins, run_folder, parts, fit) if sealed else _side(plugins, parts, fit)
     try:
         return _rounds(config, plugins, side, oracle, refs, emit, rngs["evaluation"], sealed, absorbing)
     finally:
-        getattr(side, "close", lambda: None)()
+        if isinstance(side, SealedSide):
+            side.close()
 
 
-def _side(config: TrialConfig, plugins: Plugins, args: tuple, kwargs: dict[str, Any],
-          rngs: dict[str, np.random.Generator], fit: TransitionFit) -> StrategySide:
+def _side(plugins: Plugins, parts: SideParts, fit: TransitionFit) -> StrategySide:
     """The strategy and its context in this process (unsealed)."""
-    strategy = plugins.factories["strategy"](**config.strategy_params)
-    if strategy.online:
-        context: TrialContext = TrialOnlineContext(*args, env=plugins.env.make_for_models(), refit=fit, **kwargs)
-    else:
-        context = TrialContext(*args, **kwargs)
-    return StrategySide(strategy, context, rngs["bootstrap"], rngs["final"])
+    return parts.build(lambda context: TrialOnlineContext(context, plugins.env.make_for_models(), fit))
 
 
-def _sealed_side(config: TrialConfig, plugins: Plugins, run_folder: Path | None, args: tuple,
-                 kwargs: dict[str, Any], rngs: dict[str, np.random.Generator], fit: TransitionFit) -> Any:
+def _sealed_side(config: TrialConfig, plugins: Plugins, run_folder: Path | None, parts: SideParts,
+                 fit: TransitionFit) -> SealedSide:
     """The strategy and its context in a sealed worker (``pbrl_bench/sealed/``); an online
     strategy's rollouts in the true environment and its transition refits are answered here."""
-    from pbrl_bench.sealed.session import open_side
-
     env = plugins.env
-    held: dict[str, Any] = {"model": args[1]}
+    held: dict[str, Any] = {"model": parts.context.model}
 
     def rollout(policy: Policy, n: int, rng: np.random.Generator) -> Trajectories:
         if "env" not in held:
@@ -302,15 +297,13 @@ def _sealed_side(config: TrialConfig, plugins: Plugins, run_folder: Path | None,
         held["model"] = fit(data, held["model"])
         return held["model"]
 
-    payload = (plugins.factories["strategy"], config.strategy_params, args, kwargs, rngs["bootstrap"],
-               rngs["final"])
-    return open_side(config.strategy, env, run_folder, payload, {"rollout": rollout, "refit": refit},
+    return open_side(config.strategy, env, run_folder, parts, {"rollout": rollout, "refit": refit},
                      lambda: held["model"])
 
 
-def _rounds(config: TrialConfig, plugins: Plugins, side: Any, oracle: Oracle, refs: ReferenceValues,
-            emit: Reporter, evaluation: np.random.Generator, sealed: bool, absorbing: bool
-            ) -> list[dict[str, Any]]:
+def _rounds(config: TrialConfig, plugins: Plugins, side: StrategySide | SealedSide, oracle: Oracle,
+            refs: ReferenceValues, emit: Reporter, evaluation: np.random.Generator, sealed: bool,
+            absorbing: bool) -> list[dict[str, Any]]:
     """Ask, label and refit until the budget is spent, evaluating at each checkpoint (``preview``:
     see :meth:`StrategySide.policy`); ``side`` is a :class:`StrategySide` or its sealed handle.
     Returns the oracle's query log."""

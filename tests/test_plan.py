@@ -100,7 +100,9 @@ def test_the_committed_figures_cover_the_paper_suites_first_experiments():
     figures = committed_figures()
     for env in ("star-mdp", "gridworld", "sepsis", "minigrid-fourrooms"):
         assert {"references", "sim-oprl", "oprl-uniform"} <= set(figures.loc[figures["env"] == env, "strategy"])
-    assert (figures["time_s"] > 0).all()
+    # a reused worker finishes a references trial within trials.csv's 0.1 s: 0.0 is a real figure
+    assert figures["time_s"].notna().all() and (figures["time_s"] >= 0).all()
+    assert (figures.loc[figures["strategy"] != "references", "time_s"] > 0).all()
 
 
 def test_dry_run_prints_the_plan_and_runs_nothing(capsys, tmp_path: Path):

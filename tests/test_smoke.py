@@ -7,7 +7,7 @@ import re
 import pandas as pd
 import pytest
 
-from pbrl_bench.experiment.config import REFERENCE_ROWS
+from pbrl_bench.api.references import REFERENCE_ROWS
 from pbrl_bench.experiment.suite import expand, get_suite
 
 pytestmark = pytest.mark.slow

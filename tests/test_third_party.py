@@ -13,7 +13,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from pbrl_bench.experiment.config import REFERENCE_ROWS
+from pbrl_bench.api.references import REFERENCE_ROWS
 
 pytestmark = pytest.mark.slow
 

@@ -35,8 +35,10 @@ RAY = Path(sys.executable).with_name("ray")
 PRIVATE_DATA = ["unshare", "--mount", "--propagation", "private", "sh", "-c",
                 'mount -t tmpfs -o size=512m tmpfs "$0" && exec "$@"']
 """Prefix of a command that runs with an empty tmpfs over the folder given next."""
-ARGS = ["run", "--suite", "smoke", "--env", "star-mdp", "--seeds", "2", "--budget", "8",
+ARGS = ["run", "--suite", "smoke", "--env", "star-mdp", "--seeds", "2", "--budget", "40",
         "--strategy", "oprl-uniform", "--strategy", "sim-oprl"]
+"""Budget 40: a trial takes about 2 s in a reused worker (budget 8 took well under one, and the
+run ended before the second node was seen between two trials)."""
 N_TRIALS = 2 * 3
 SAME = ["env", "dataset", "strategy", "seed", "n_prefs", "score", "value", "trial_id"]
 NODE = ["--block", "--num-cpus", "1", "--num-gpus", "0", "--object-store-memory", str(200 * 2**20),
@@ -161,7 +163,7 @@ def test_a_two_node_cluster_with_a_node_killed_gives_the_local_curves(cluster, r
         workers |= _trial_workers(second.pid)
         if _finished_by(out, workers) and _trial_workers(second.pid, running=True):
             break
-        time.sleep(0.5)
+        time.sleep(0.1)
     _kill(second.pid)  # at once, mid-trial: it runs one
     assert driver.poll() is None and _finished_by(out, workers), \
         "the second node finished no trial, or ran none after it"

@@ -8,6 +8,7 @@ from collections import deque
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch
 
 import pbrl_bench
 from pbrl_bench import PbrlBenchError, Trajectories
@@ -177,6 +178,23 @@ def test_factored_fit_is_deterministic_and_cached(fitted, expert, cache):
     for p, q, r in zip(fitted.params_, again.params_, cached.params_):
         np.testing.assert_array_equal(p.numpy(), q.numpy())
         np.testing.assert_array_equal(p.numpy(), r.numpy())
+
+
+def test_predictions_sum_the_first_layer_as_a_fit_does(fitted, expert):
+    """``predict`` (no gradient) sums first-layer rows with ``embedding_bag``; a fit gathers them.
+    Both give the same numbers to the bit, on the shared (N, K) and the per-member (E, N, K) input."""
+    obs = torch.as_tensor(expert.observations[:, :-1][expert.mask][:2000].astype(np.int64))
+    acts = torch.as_tensor(expert.actions[expert.mask][:2000].astype(np.int64))
+    inputs = [fitted._index(obs, [acts], fitted._move_offsets),
+              fitted._index(obs[None].expand(fitted.n_members, -1, -1), [acts[None].expand(fitted.n_members, -1)],
+                            fitted._move_offsets)]
+    params = fitted.params_[: fitted._split]
+    for index in inputs:
+        with torch.no_grad():
+            bagged = fitted._mlp(params, index)
+        with torch.enable_grad():
+            gathered = fitted._mlp(params, index)
+        assert torch.equal(bagged, gathered)
 
 
 def test_u_t_is_larger_off_the_data(fitted, expert):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pandas as pd
 import pytest
 
@@ -151,3 +153,27 @@ def test_one_id_in_two_folders_is_renamed_by_the_code_each_ran_under(tmp_path):
     rerun, archive = _folders_curves([tmp_path / "rerun", tmp_path / "archive"], [], [], True)
     assert set(rerun["trial_id"]) == {oprl.trial_id}
     assert set(archive["trial_id"]) == {TrialConfig(**{**oprl.to_dict(), "readings": {"horizon": "H"}}).trial_id}
+
+
+def test_one_reading_run_on_two_environments_in_two_folders_is_one_board(tmp_path):
+    """Each folder alone flips a claim of its own environment; passed together they are one
+    reading, and both flips stay on its board (the second folder used to replace the first)."""
+    import yaml
+
+    from pbrl_bench.run import cli
+
+    everything = yaml.safe_load(Path("leaderboards/paper-claims.yaml").read_text())
+    wanted = {"Star MDP: PbOP (online) needs no more N_p than Sim-OPRL",
+              "Gridworld: PbOP (online) needs fewer N_p than every offline method"}
+    claims = tmp_path / "claims.yaml"
+    claims.write_text(yaml.safe_dump({"epsilon": 20, "claims": [
+        {**c, "measure": ["np_to_offline"]} for c in everything["claims"] if c["claim"] in wanted]}))
+    status = cli.main(["leaderboard", "results/paper-tabular-gridworld", "results/paper-tabular",
+                       "--epsilon", "20", "--claims", str(claims),
+                       "--readings", "results/readings-star-mdp-u_T_unseen-disagreement",
+                       "--readings", "results/readings-gridworld-u_T_unseen-disagreement",
+                       "--out", str(tmp_path / "paper")])
+    assert status == 0
+    flipped = pd.read_csv(tmp_path / "readings.csv")
+    assert set(flipped["reading"]) == {"u_T_unseen=disagreement"}
+    assert {claim.split(":")[0] for claim in flipped["claim"]} == {"Star MDP", "Gridworld"}

@@ -631,12 +631,15 @@ def _suite_trials(name: str, readings: dict[str, str] | None = None) -> set[str]
 
 def _reading_boards(args, claims: dict[str, Any], records: list[dict[str, Any]],
                     notes: list[str]) -> dict[str, Any]:
-    """Per ``--readings`` folder, labelled by the readings it ran under, its scoreboard: its trials
-    sorted into the claims' suites by the ids those readings give them."""
+    """Per reading, labelled by the readings its ``--readings`` folders ran under, one scoreboard of
+    all those folders' curves (a reading run on two environments, in two folders, is one board):
+    their trials sorted into the claims' suites by the ids those readings give them."""
+    import pandas as pd
+
     from pbrl_bench.experiment.readings import describe
     from pbrl_bench.report import readings_board, scoreboard
 
-    boards = {}
+    grouped: dict[str, tuple[dict[str, str], list[Any]]] = {}
     for folder in args.readings:
         curves, record = _folder_curves(folder, notes)
         curves["trial_id"] = curves["trial_id"].replace(_current_ids([folder]))
@@ -644,9 +647,10 @@ def _reading_boards(args, claims: dict[str, Any], records: list[dict[str, Any]],
         chosen = readings_board.overrides(curves)
         if not chosen:
             raise PbrlBenchError(f"--readings {folder}: its curves name no reading other than the defaults")
-        boards[describe(chosen)] = scoreboard.scoreboard(curves, claims, args.epsilon,
-                                                         functools.partial(_suite_trials, readings=chosen))
-    return boards
+        grouped.setdefault(describe(chosen), (chosen, []))[1].append(curves)
+    return {label: scoreboard.scoreboard(pd.concat(parts, ignore_index=True), claims, args.epsilon,
+                                         functools.partial(_suite_trials, readings=chosen))
+            for label, (chosen, parts) in grouped.items()}
 
 
 def _scoreboard(args, curves, records: list[dict[str, Any]], notes: list[str]) -> int:

@@ -208,7 +208,15 @@ claims:
      page: sweeps.md}
   # ---------------------------------------------------------------- Fig. 6a: model accuracy and dataset size (Star MDP)
   - {section: Fig. 6a, claim: "Star MDP: transition and preference model accuracy rise with the offline dataset's size",
-     kind: trend, suite: sweeps, env: star-mdp, measure: [transition_accuracy, preference_accuracy], falls: false,
-     strategies: [sim-oprl, oprl-uncertainty], datasets: [size-5, size-10, size-20, size-40, size-100, size-200, size-500],
+     kind: trend, suite: sweeps, env: star-mdp, measure: [transition_accuracy@10, preference_accuracy@10],
+     falls: false, strategies: [sim-oprl, oprl-uncertainty],
+     datasets: [size-5, size-10, size-20, size-40, size-100, size-200, size-500],
      paper: "a steady improvement in both models as the data grows (Fig. 6a, App. C; after 10 preferences, 20 experiments)",
+     page: sweeps.md}
+  # ---------------------------------------------------------------- Fig. 6b: model accuracy and dataset optimality (Star MDP)
+  # mix-1 (fully optimal) is one of the two ends here: the paper names both extremes
+  - {section: Fig. 6b, claim: "Star MDP: both models are least accurate at both ends of the optimality sweep",
+     kind: interior, suite: sweeps, env: star-mdp, measure: [transition_accuracy@10, preference_accuracy@10],
+     strategies: [sim-oprl, oprl-uncertainty], datasets: [mix-1, mix-0.5, mix-0.25, mix-0.1, mix-0.05, mix-0],
+     paper: "low accuracy at both extremes, the highest at intermediate density ratios (Fig. 6b, App. C)",
      page: sweeps.md}

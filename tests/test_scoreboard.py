@@ -145,12 +145,34 @@ def test_a_score_at_a_budget_and_a_missing_environment():
     assert "good − slow +50.0" in board.loc[0, "reason"]  # at N_p = 4 good scores 100 on half the seeds, slow 0
 
 
-def test_a_measure_the_curves_do_not_record_is_not_run():
+def with_accuracies(frame: pd.DataFrame, per_dataset: dict[str, float]) -> pd.DataFrame:
+    """``frame`` with both accuracies ``per_dataset[dataset]`` + the seed on the strategies' rows,
+    NaN on the references' (as the loop writes them)."""
+    refs = frame["strategy"].isin(["pi-star", "pi-star-offline", "random"])
+    value = frame["dataset"].map(per_dataset) + frame["seed"]
+    return frame.assign(transition_accuracy=value.where(~refs), preference_accuracy=value.where(~refs))
+
+
+def test_model_accuracies_at_a_budget_are_judged_as_a_trend_and_as_interior():
+    sizes = {"small": 40.0, "mid": 60.0, "large": 90.0}
+    frame = with_accuracies(curves(datasets=tuple(sizes), reach={"good": [4] * 6}), sizes)
+    at = ["transition_accuracy@8", "preference_accuracy@8"]
+    rises = claim(kind="trend", falls=False, strategies=["good"], datasets=list(sizes), measure=at)
+    interior = claim(claim="i", kind="interior", strategies=["good"], datasets=list(sizes), measure=at)
+    board = scoreboard(frame, {"claims": [rises, interior]})
+    assert board["verdict"].tolist() == ["reproduced", "reproduced", "not", "not"]
+    assert "good small − large -50.0" in board.loc[0, "reason"]
+    assert "good highest at the end large" in board.loc[2, "reason"]
+    peaked = with_accuracies(curves(datasets=tuple(sizes), reach={"good": [4] * 6}),
+                             {"small": 40.0, "mid": 95.0, "large": 90.0})
+    assert scoreboard(peaked, {"claims": [interior]})["verdict"].tolist() == ["reproduced", "reproduced"]
+
+
+def test_curves_that_record_no_accuracy_leave_an_accuracy_claim_not_run():
     trend = claim(kind="trend", falls=False, strategies=["good"], datasets=["paper", "paper"],
-                  measure=["transition_accuracy", "preference_accuracy"])
+                  measure=["transition_accuracy@8", "preference_accuracy@8"])
     board = scoreboard(curves(), {"claims": [trend]})
     assert board["verdict"].tolist() == ["not run", "not run"]
-    assert board.loc[0, "reason"].startswith("the curves record no transition_accuracy (the transition model's")
 
 
 def test_n_p_to_within_epsilon_of_pi_star_offline():
@@ -214,6 +236,9 @@ FINE = "{kind: ahead, claim: first, section: Table 2, env: e, paper: p, page: x,
      "claims[1] ('c'): field 'datasets' must list two or more"),
     ("{kind: ahead, claim: c, section: S, env: e, paper: p, page: x, pairs: [[a, b]], measure: [auc, best]}",
      "claims[1] ('c'): field 'measure' must be"),
+    ("{kind: ahead, claim: c, section: S, env: e, paper: p, page: x, pairs: [[a, b]], "
+     "measure: transition_accuracy}",
+     "claims[1] ('c'): field 'measure' must be one of np_to_eps, np_to_offline, final_score, auc or COLUMN@N"),
     ("{kind: no_worse, claim: c, section: S, env: e, paper: p, page: x, pairs: [[a, b]]}",
      "claims[1] ('c'): field 'tolerance' must be a number"),
     ("{kind: no_worse, claim: c, section: S, env: e, paper: p, page: x, pairs: [[a, b]], tolerance: .nan}",
@@ -298,7 +323,8 @@ def test_the_committed_claims_file_loads_and_names_installed_suites():
 
     claims = load_claims(BOARDS / "paper-claims.yaml")["claims"]
     sections = {c["section"] for c in claims}
-    assert {"Table 2", "Table 3", "Table 4", "Fig. 1", "Fig. 2", "Fig. 3a", "Fig. 3b", "Fig. 6a"} == sections
+    assert {"Table 2", "Table 3", "Table 4", "Fig. 1", "Fig. 2", "Fig. 3a", "Fig. 3b", "Fig. 6a",
+            "Fig. 6b"} == sections
     installed = set(registry.registry()["suite"])
     assert {c["suite"] for c in claims} - installed <= {"paper-halfcheetah"}
     counted = [c for c in claims if set(COUNTS) & set(c.get("measure", []))]

@@ -1,6 +1,6 @@
 """The strategy's half of a trial: its context, the reward fits and the policy each checkpoint
 evaluates. It runs in the trial's process (unsealed) or in a sealed worker (sealed mode); the
-loop reaches it through the four calls below either way."""
+loop reaches it through the calls below either way."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from pbrl_bench.api.labeller import skipped
+from pbrl_bench.api.model import LearnedModel
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.registry import StrategyFactory
 from pbrl_bench.api.strategy import ElicitationStrategy
@@ -53,11 +54,17 @@ class StrategySide:
         self.firsts: list[Trajectories] = []
         self.seconds: list[Trajectories] = []
         self.labels: list[np.ndarray] = []
+        self.evaluated: RewardEnsemble = context.rewards
+        """The reward ensemble the last :meth:`policy` was optimised for."""
 
     @property
     def online(self) -> bool:
         """Whether the strategy is online (its context then has the true environment's rollouts)."""
         return bool(self.strategy.online)
+
+    def model(self) -> LearnedModel:
+        """The context's learned model now (an online strategy's refits replace it)."""
+        return self.context.model
 
     def select(self, n_pairs: int) -> PreferencePairs:
         """The strategy's next ``n_pairs`` queries."""
@@ -83,11 +90,19 @@ class StrategySide:
         of the reward ensemble and of its bootstrap stream fit on the labels so far, so the
         strategy's own fits stay one per batch."""
         if not preview:
+            self.evaluated = self.context.rewards
             return self._optimize()
         copied = copy.deepcopy(self.context.rewards)
         self._fit(copied, copy.deepcopy(self.bootstrap))
+        self.evaluated = copied
         with self.context.rewards_as(copied):
             return self._optimize()
+
+    def returns(self, trajectories: Trajectories) -> np.ndarray:
+        """(N,) the mean over the members of the return each trajectory is predicted, by the reward
+        ensemble the last :meth:`policy` was optimised for (the loop measures its accuracy)."""
+        with self.context.rewards_as(self.evaluated):
+            return np.asarray(self.context.predicted_returns(trajectories).mean(axis=0), dtype=float)
 
     def _optimize(self) -> Policy:
         objective = self.strategy.final_objective(self.context)

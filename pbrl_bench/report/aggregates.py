@@ -188,17 +188,16 @@ def claim_table(curves: pd.DataFrame, claims: dict[str, Any], epsilon: float = 2
     and labeller: ``p`` = P(A better than B), with its 95% bootstrap CI, over the seeds each ran on
     the claim's dataset (one task: the runs of each are resampled); better is fewer preferences
     for a count (censored at the budget), a higher score otherwise."""
-    budgets = tuple(sorted({int(m[6:]) for c in claims["claims"] for m in scoreboard.measures(c)
-                            if m.startswith("score@")}))
+    at = scoreboard.at_measures(claims["claims"])
     rows = []
     for claim in claims["claims"]:
         if claim["kind"] not in ("ahead", "no_worse"):
             continue
-        seeds = scoreboard.claim_seeds(curves, claim, epsilon, budgets, suite_trials)
+        seeds = scoreboard.claim_seeds(curves, claim, epsilon, at, suite_trials)
         if seeds.empty:
             continue
         seeds = seeds[seeds["dataset"] == claim.get("dataset", "paper")]
-        for measure in (m for m in scoreboard.measures(claim) if m not in scoreboard.UNRECORDED):
+        for measure in scoreboard.measures(claim):
             sign = -1.0 if measure in scoreboard.COUNTS else 1.0
             for (labeller, (a, b)) in ((lab, pair) for lab in sorted(seeds["labeller"].unique())
                                         for pair in claim["pairs"]):

@@ -96,11 +96,24 @@ def first_reaching(curve: pd.DataFrame, threshold: float) -> float:
     return float(hits.min()) if len(hits) else float("nan")
 
 
-def per_seed(curves: pd.DataFrame, epsilon: float, budgets: tuple[int, ...] = ()) -> pd.DataFrame:
+AT_COLUMNS = ("score", "transition_accuracy", "preference_accuracy")
+"""Curve columns a measure ``COLUMN@N`` reads at ``N_p = N`` (:func:`value_at`)."""
+
+
+def at_measure(measure: str) -> tuple[str, int] | None:
+    """``(COLUMN, N)`` of a measure ``COLUMN@N`` with ``COLUMN`` in :data:`AT_COLUMNS`, else None."""
+    column, _, n = measure.partition("@")
+    return (column, int(n)) if column in AT_COLUMNS and n.isdigit() else None
+
+
+def per_seed(curves: pd.DataFrame, epsilon: float, budgets: tuple[int, ...] = (),
+             at: tuple[str, ...] = ()) -> pd.DataFrame:
     """One row per (strategy trial, seed): N_p to ``100 − ε``, N_p to within ε of
     ``pi-star-offline`` of the same (env, dataset, ``ref_setting``, seed) (NaN also when there is no
-    such reference: ``offline_score``, its score, is NaN then), the final score and ``auc``
-    (:func:`score_auc`)."""
+    such reference: ``offline_score``, its score, is NaN then), the final score, ``auc``
+    (:func:`score_auc`), ``score@N`` for each of ``budgets`` and each measure ``COLUMN@N`` of
+    ``at`` (:func:`at_measure`)."""
+    wanted = {**{f"score@{b}": ("score", b) for b in budgets}, **{m: at_measure(m) for m in at}}
     curves = with_settings(curves)
     refs = curves[curves["strategy"].isin(REFERENCE_ROWS)]
     # one value per (env, dataset, setting, seed): runs under several labellers each carry the same references
@@ -122,7 +135,7 @@ def per_seed(curves: pd.DataFrame, epsilon: float, budgets: tuple[int, ...] = ()
             final_score=float(curve["score"].iloc[-1]),
             auc=score_auc(curve),
             budget=int(curve["n_prefs"].max()),
-            **{f"score@{b}": score_at(curve, b) for b in budgets},
+            **{name: value_at(curve, *column_n) for name, column_n in wanted.items() if column_n},
         )
         rows.append(record)
     return pd.DataFrame(rows)
@@ -141,11 +154,12 @@ def first_staying(curve: pd.DataFrame, threshold: float) -> float:
     return float(after.min()) if len(after) else float("nan")
 
 
-def score_at(curve: pd.DataFrame, budget: int) -> float:
-    """Score at the last checkpoint with ``n_prefs ≤ budget`` (NaN past the trial's budget)."""
-    if curve["n_prefs"].max() < budget:
+def value_at(curve: pd.DataFrame, column: str, budget: int) -> float:
+    """``column`` at the last checkpoint with ``n_prefs ≤ budget`` (NaN past the trial's budget,
+    and where the curve does not record the column: older runs have no accuracies)."""
+    if curve["n_prefs"].max() < budget or column not in curve.columns:
         return float("nan")
-    return float(curve.loc[curve["n_prefs"] <= budget].sort_values("n_prefs")["score"].iloc[-1])
+    return float(curve.loc[curve["n_prefs"] <= budget].sort_values("n_prefs")[column].iloc[-1])
 
 
 def score_auc(curve: pd.DataFrame) -> float:

@@ -7,9 +7,11 @@ come from the run folders' curves only. A claim is judged on every measure it li
 
 - measures: ``np_to_eps`` (preferences to come within ε of 100), ``np_to_offline`` (within ε of
   the seed's ``pi-star-offline``), both counting a seed that never reached the target as its
-  budget; ``final_score``; ``score@N`` (the score at ``N_p = N``); ``auc`` (the mean score over
-  ``N_p`` from 0 to the budget, step-wise between checkpoints). ``UNRECORDED`` names measures the
-  paper reports that the curves do not record: a claim on one is *not run*, saying which.
+  budget; ``final_score``; ``auc`` (the mean score over ``N_p`` from 0 to the budget, step-wise
+  between checkpoints); ``COLUMN@N``, a curve column at ``N_p = N``: ``score@N``, and (paper
+  Fig. 6) ``transition_accuracy@N`` and ``preference_accuracy@N``, the models' accuracies in
+  percent (``experiment/accuracy.py``; curves from before they were recorded leave such a claim
+  *not run*).
 - ``ahead`` claims name pairs ``[A, B]``: A needs fewer preferences than B or scores higher. Per
   pair, the per-seed difference A − B (the seeds share datasets) and its 95% bootstrap CI.
 - ``no_worse`` claims name pairs and a ``tolerance`` in the measure's unit: A is at most that much
@@ -17,9 +19,10 @@ come from the run folders' curves only. A claim is judged on every measure it li
   a score). For the paper's ties, e.g. "4 ± 2" for both.
 - ``trend`` claims name an ordered list of ``datasets`` and ``falls`` (default true): the
   measure on the first dataset minus that on the last, per strategy, with its CI.
-- ``interior`` claims name an ordered list of ``datasets``: the censored ``N_p`` is lowest
-  at neither end; per strategy one comparison, which holds when the dataset of lowest mean is
-  inside and both ends minus it have CIs above 0.
+- ``interior`` claims name an ordered list of ``datasets``: the measure is best (the lowest
+  censored ``N_p``, the highest score or accuracy) at neither end; per strategy one comparison,
+  which holds when the dataset of best mean is inside and it beats both ends, each difference
+  with a CI on its side of 0.
 
 A comparison **holds** when its CI lies on the paper's side of the bound (0, or the tolerance).
 It is **inconclusive**, whatever its CI, when it pairs fewer than ``leaderboard.MIN_SEEDS`` (5)
@@ -51,17 +54,12 @@ import yaml
 
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.references import REFERENCE_ROWS
-from pbrl_bench.report.leaderboard import MIN_SEEDS, bootstrap_ci, mean_ci, per_seed
+from pbrl_bench.report.leaderboard import AT_COLUMNS, MIN_SEEDS, at_measure, bootstrap_ci, mean_ci, per_seed
 
 KINDS = ("ahead", "no_worse", "trend", "interior")
 COUNTS = ("np_to_eps", "np_to_offline")
 """Measures that count preferences (lower is better, censored at the budget)."""
 MEASURES = (*COUNTS, "final_score", "auc")
-UNRECORDED = {
-    "transition_accuracy": "the transition model's accuracy over every state transition",
-    "preference_accuracy": "the preference model's accuracy over random trajectory pairs",
-}
-"""Measures the paper reports (Fig. 6) that the curves do not record, and what each is."""
 VERDICTS = ("reproduced", "partly", "not", "inconclusive", "not run")
 FIELDS = ("claim", "section", "kind", "env", "paper", "page", "suite", "dataset", "measure", "pairs",
           "datasets", "strategies", "falls", "tolerance")
@@ -126,8 +124,7 @@ def _names(value: Any, least: int) -> bool:
 
 
 def _measure_ok(measure: Any) -> bool:
-    return isinstance(measure, str) and (measure in MEASURES or measure in UNRECORDED
-                                         or (measure.startswith("score@") and measure[6:].isdigit()))
+    return isinstance(measure, str) and (measure in MEASURES or at_measure(measure) is not None)
 
 
 def _check(claim: Any, where: str) -> None:
@@ -167,16 +164,16 @@ def _check(claim: Any, where: str) -> None:
         raise bad("falls", "must be true or false, on a trend claim only")
     listed = claim.get("measure", "np_to_eps")
     if not (_measure_ok(listed) or (isinstance(listed, list) and listed and all(map(_measure_ok, listed)))):
-        raise bad("measure", f"must be one of {', '.join((*MEASURES, *UNRECORDED))} or score@N, or a list "
-                             f"of them, got {listed!r}")
+        raise bad("measure", f"must be one of {', '.join(MEASURES)} or COLUMN@N (COLUMN one of "
+                             f"{', '.join(AT_COLUMNS)}), or a list of them, got {listed!r}")
 
 
-def _seeds(curves: pd.DataFrame, epsilon: float, budgets: tuple[int, ...]) -> pd.DataFrame:
+def _seeds(curves: pd.DataFrame, epsilon: float, at: tuple[str, ...]) -> pd.DataFrame:
     """Per-seed rows of ``curves`` (``np_to_eps`` and, where the seed has a ``pi-star-offline``,
-    ``np_to_offline`` censored at the budget), with the scores at ``budgets``."""
+    ``np_to_offline`` censored at the budget), with the measures ``at`` (``COLUMN@N``)."""
     if curves.empty:
         return pd.DataFrame()
-    seeds = per_seed(curves, epsilon, budgets)
+    seeds = per_seed(curves, epsilon, at=at)
     if seeds.empty:
         return seeds
     budget = seeds["budget"].astype(float)
@@ -250,14 +247,18 @@ def _pairs(claim: dict[str, Any], measure: str, seeds: pd.DataFrame, epsilon: fl
 
 def _interior(seeds: pd.DataFrame, measure: str, strategy: str, datasets: list[str], means: list[float],
               digits: int, rng: np.random.Generator, epsilon: float) -> Comparison | None:
-    """One comparison for an ``interior`` claim on one strategy: it holds when the dataset of lowest
-    mean is at neither end and both ends are higher, each with a CI above 0."""
-    best = datasets[int(np.nanargmin(means))]
+    """One comparison for an ``interior`` claim on one strategy: it holds when the dataset of best
+    mean (lowest for a count, highest otherwise) is at neither end and beats both ends, each
+    difference with a CI on its side of 0."""
+    lower = measure in COUNTS
+    best = datasets[int(np.nanargmin(means) if lower else np.nanargmax(means))]
     if best in (datasets[0], datasets[-1]):
         seed_ids = pd.Index(seeds.loc[(seeds["strategy"] == strategy) & (seeds["dataset"] == best), "seed"])
-        return Comparison(f"{strategy} lowest at the end {best}", np.nan, np.nan, np.nan, False,
-                          _doubt(seeds, measure, datasets, seed_ids, epsilon))
+        return Comparison(f"{strategy} {'lowest' if lower else 'highest'} at the end {best}", np.nan, np.nan,
+                          np.nan, False, _doubt(seeds, measure, datasets, seed_ids, epsilon))
     ends = [_difference(seeds, measure, (strategy, end), (strategy, best), 0, False, f"{end} − {best}", rng,
+                        epsilon) if lower else
+            _difference(seeds, measure, (strategy, best), (strategy, end), 0, False, f"{best} − {end}", rng,
                         epsilon) for end in (datasets[0], datasets[-1])]
     both = [end for end in ends if end is not None]
     if len(both) < len(ends):
@@ -303,9 +304,6 @@ def _verdict(comparisons: list[Comparison | None], digits: int) -> tuple[str, st
 def _judge(claim: dict[str, Any], measure: str, seeds: pd.DataFrame, epsilon: float,
            rng: np.random.Generator) -> tuple[str, str, str]:
     """(ours, verdict, reason) of one claim on one measure and one labeller's per-seed rows."""
-    if measure in UNRECORDED:
-        return "–", "not run", f"the curves record no {measure} ({UNRECORDED[measure]}): the harness does not " \
-                               "measure it"
     digits = 0 if measure in COUNTS else 1
     if claim["kind"] in ("ahead", "no_worse"):
         ours, comparisons = _pairs(claim, measure, seeds, epsilon, rng)
@@ -332,19 +330,19 @@ def _trials_or_none(suite_trials: Callable[[str], set[str]], name: str) -> set[s
         return set()
 
 
-def _budgets(claims: list[dict[str, Any]]) -> tuple[int, ...]:
-    """The ``N`` of every ``score@N`` the claims measure, sorted."""
-    return tuple(sorted({int(m[6:]) for c in claims for m in measures(c) if m.startswith("score@")}))
+def at_measures(claims: list[dict[str, Any]]) -> tuple[str, ...]:
+    """Every ``COLUMN@N`` the claims measure, sorted."""
+    return tuple(sorted({m for c in claims for m in measures(c) if at_measure(m) is not None}))
 
 
-def claim_seeds(curves: pd.DataFrame, claim: dict[str, Any], epsilon: float, budgets: tuple[int, ...],
+def claim_seeds(curves: pd.DataFrame, claim: dict[str, Any], epsilon: float, at: tuple[str, ...],
                 suite_trials: Callable[[str], set[str]] | None = None) -> pd.DataFrame:
     """The per-seed rows a claim is judged on: its environment's, of its ``suite``'s trials when
     ``suite_trials`` is given (:func:`scoreboard`), counts censored at the budget."""
     suite = claim.get("suite")
     chosen = curves if suite is None or suite_trials is None else of_trials(
         curves, _trials_or_none(suite_trials, suite))
-    return _seeds(chosen[chosen["env"] == claim["env"]], epsilon, budgets)
+    return _seeds(chosen[chosen["env"] == claim["env"]], epsilon, at)
 
 
 def scoreboard(curves: pd.DataFrame, claims: dict[str, Any], epsilon: float = 20.0,
@@ -353,13 +351,13 @@ def scoreboard(curves: pd.DataFrame, claims: dict[str, Any], epsilon: float = 20
     measure, labeller, paper, ours, verdict, reason, page. ``suite_trials(name)``: the trial ids
     of the suite a claim names (``suite``), whose curves alone it is judged on (a run folder of
     ``paper`` holds several suites' trials of one environment)."""
-    budgets = _budgets(claims["claims"])
+    at = at_measures(claims["claims"])
     per_key: dict[tuple[str, str | None], pd.DataFrame] = {}
     rows = []
     for claim in claims["claims"]:
         suite = claim.get("suite") if suite_trials is not None else None
         if (claim["env"], suite) not in per_key:
-            per_key[claim["env"], suite] = claim_seeds(curves, claim, epsilon, budgets, suite_trials)
+            per_key[claim["env"], suite] = claim_seeds(curves, claim, epsilon, at, suite_trials)
         seeds = per_key[claim["env"], suite]
         labellers = sorted(seeds["labeller"].unique()) if not seeds.empty else ["–"]
         for measure in measures(claim):

@@ -196,6 +196,14 @@ class Checker:
             raise self.fail(f"act with {problem}")
         return actions
 
+    def returns(self, arrays: Arrays, n: int) -> np.ndarray:
+        """A reply to ``returns``: one finite predicted return for each of ``n`` trajectories."""
+        values = self._array(arrays, "returns", "returns")
+        if values.shape != (n,) or values.dtype.kind != "f" or not np.isfinite(values).all():
+            raise self.fail(f"returns of shape {values.shape} and dtype {values.dtype}; ({n},) finite numbers "
+                            "were due")
+        return values
+
     def policy(self, header: Mapping[str, Any], arrays: Arrays, model: object, learner: Any) -> Policy:
         """A reply to ``policy``: a ``tabular`` or ``indexed`` policy, or one of the learner's own
         kinds rebuilt by it (``PolicyLearner.policy_from_arrays``) on this process's ``model``."""

@@ -16,7 +16,7 @@ import numpy as np
 from pbrl_bench.api.environment import UNDECLARED_TRIAL_MB, Environment
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.policy import Policy
-from pbrl_bench.api.trajectories import PreferencePairs
+from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
 from pbrl_bench.experiment.strategy_side import SideParts
 from pbrl_bench.sealed import forkserver, wire
 from pbrl_bench.sealed.audit import IntegrityError, Seal
@@ -129,6 +129,10 @@ class SealedSide:
     def policy(self, preview: bool = False) -> Policy:
         header, arrays = self._call("policy", preview)
         return self.checker.policy(header, arrays, self.model(), self.learner)
+
+    def returns(self, trajectories: Trajectories) -> np.ndarray:
+        header, arrays = self._call("returns", trajectories)
+        return self.checker.returns(arrays, len(trajectories))
 
     def close(self) -> None:
         """Hang up and kill the worker: as PID 1 of its namespace, everything it forked ends too."""

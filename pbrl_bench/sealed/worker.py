@@ -33,7 +33,7 @@ from pbrl_bench.models.reward import REWARD_KINDS, RewardEnsemble
 from pbrl_bench.sealed import audit, wire
 from pbrl_bench.sealed.replies import pairs_message, policy_message, trajectories_message
 
-CALLS = ("select", "add", "refit", "policy")
+CALLS = ("select", "add", "refit", "policy", "returns")
 TEXT_LIMIT = 1 << 16
 """Characters of an error's message and traceback that cross."""
 
@@ -109,6 +109,8 @@ def _result(side: StrategySide, method: str, result: Any) -> tuple[dict[str, Any
         return pairs_message(result)
     if method == "policy":
         return policy_message(result, side.context.model, side.context.learner)
+    if method == "returns":
+        return {}, {"returns": np.asarray(result)}
     return {}, {}
 
 

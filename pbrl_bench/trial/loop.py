@@ -23,6 +23,7 @@ from pbrl_bench.api.model import Featurizer, LearnedModel
 from pbrl_bench.api.objective import TrueReward
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
+from pbrl_bench.experiment.accuracy import AccuracyProbe
 from pbrl_bench.experiment.config import TrialConfig
 from pbrl_bench.experiment.context import ContextParts, TrialOnlineContext
 from pbrl_bench.experiment.datasets import data_dir, load_offline
@@ -49,6 +50,7 @@ log = logging.getLogger(__name__)
 CURVE_COLUMNS = [
     "env", "dataset", "strategy", "labeller", "learner", "lambda_T", "lambda_R", "reward_model",
     "termination", "readings", "seed", "online", "sealed", "n_prefs", "score", "value", "stderr",
+    "transition_accuracy", "preference_accuracy",
 ]
 Reporter = Callable[[dict[str, Any]], None]
 TransitionFit = Callable[[Trajectories, "LearnedModel | None"], LearnedModel]
@@ -91,7 +93,7 @@ class Plugins:
 
 def _seeds(seed: int) -> dict[str, np.random.Generator]:
     """Independent streams per role, all derived from the trial seed."""
-    roles = ("transitions", "rewards", "bootstrap", "strategy", "oracle", "evaluation", "final")
+    roles = ("transitions", "rewards", "bootstrap", "strategy", "oracle", "evaluation", "final", "accuracy")
     children = np.random.SeedSequence(seed).spawn(len(roles))
     return {role: np.random.default_rng(child) for role, child in zip(roles, children)}
 
@@ -143,7 +145,7 @@ def _row(config: TrialConfig, plugins: Plugins, strategy: str, online: bool, sea
         "lambda_R": settings.lambda_R, "reward_model": settings.reward_model,
         "termination": settings.termination, "readings": describe(plugins.readings), "seed": config.seed,
         "online": online, "sealed": sealed, "n_prefs": n_prefs, "score": refs.score(value),
-        "value": value, "stderr": stderr,
+        "value": value, "stderr": stderr, "transition_accuracy": np.nan, "preference_accuracy": np.nan,
     }
 
 
@@ -269,8 +271,9 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter, sealed: bool,
                                    plugins.readings["selection"]),
                       rngs["bootstrap"], rngs["final"])
     side = _sealed_side(config, plugins, run_folder, parts, fit) if sealed else _side(plugins, parts, fit)
+    probe = AccuracyProbe.of(env, rngs["accuracy"], plugins.readings["oracle_cut"])
     try:
-        return _rounds(config, plugins, side, oracle, refs, emit, rngs["evaluation"], sealed, absorbing)
+        return _rounds(config, plugins, side, oracle, refs, emit, rngs["evaluation"], sealed, absorbing, probe)
     finally:
         if isinstance(side, SealedSide):
             side.close()
@@ -303,10 +306,10 @@ def _sealed_side(config: TrialConfig, plugins: Plugins, run_folder: Path | None,
 
 def _rounds(config: TrialConfig, plugins: Plugins, side: StrategySide | SealedSide, oracle: Oracle,
             refs: ReferenceValues, emit: Reporter, evaluation: np.random.Generator, sealed: bool,
-            absorbing: bool) -> list[dict[str, Any]]:
+            absorbing: bool, probe: AccuracyProbe | None) -> list[dict[str, Any]]:
     """Ask, label and refit until the budget is spent, evaluating at each checkpoint (``preview``:
-    see :meth:`StrategySide.policy`); ``side`` is a :class:`StrategySide` or its sealed handle.
-    Returns the oracle's query log."""
+    see :meth:`StrategySide.policy`) and, with a ``probe``, measuring the models' accuracy there;
+    ``side`` is a :class:`StrategySide` or its sealed handle. Returns the oracle's query log."""
     env, settings = plugins.env, plugins.settings
 
     chosen: list[float] = []  # u_P of the pairs asked since the last checkpoint, where the strategy gives it
@@ -315,6 +318,9 @@ def _rounds(config: TrialConfig, plugins: Plugins, side: StrategySide | SealedSi
         result = evaluate(env, side.policy(preview), evaluation)
         row = _row(config, plugins, config.strategy, side.online, sealed, oracle.n_queries, result.value,
                    result.stderr, refs)
+        if probe is not None:
+            row["transition_accuracy"] = probe.transitions(side.model())
+            row["preference_accuracy"] = probe.preferences(side.returns)
         if chosen:  # reported (run --log tensorboard), not a curve column
             row["u_P"] = float(np.mean(chosen))
             chosen.clear()

@@ -1,0 +1,58 @@
+"""The models' accuracies of paper Fig. 6 (``experiment/accuracy.py``) and their place in a trial's curve."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pbrl_bench.api import registry
+from pbrl_bench.experiment.accuracy import N_PAIRS, AccuracyProbe, transition_accuracy
+from pbrl_bench.experiment.evaluation import true_returns
+from pbrl_bench.sealed.replies import Checker, InvalidReply
+from pbrl_bench.trial.loop import run_trial
+
+
+@pytest.fixture(scope="module")
+def star():
+    return registry.environment("star-mdp")
+
+
+def test_the_true_dynamics_score_100_and_a_model_the_mass_it_puts_where_they_do(star):
+    mdp = star.tabular_mdp()
+    assert transition_accuracy(mdp.P, mdp.terminal_mask, mdp.P) == pytest.approx(100.0)
+    true = np.array([[[1.0, 0.0]], [[0.5, 0.5]]])  # (S, A, S): state 0 moves to 0, state 1 anywhere
+    model = np.array([[[0.5, 0.5]], [[0.5, 0.5]]])
+    assert transition_accuracy(true, np.zeros(2, bool), model) == 75.0
+    assert transition_accuracy(true, np.array([False, True]), model) == 50.0  # a terminal state's row is not taken
+
+
+def test_the_probe_ranks_pairs_by_their_true_returns(star):
+    probe = AccuracyProbe.of(star, np.random.default_rng(0))
+    assert len(probe.first_wins) == N_PAIRS
+    assert (probe.first.lengths <= star.horizon).all()
+    truth = lambda t: true_returns(star, t)  # noqa: E731
+    assert probe.preferences(truth) == 100.0
+    assert probe.preferences(lambda t: -truth(t)) == 0.0
+    assert probe.preferences(lambda t: np.zeros(len(t))) == 50.0  # a predicted tie counts half
+
+
+def test_an_environment_without_tables_has_no_probe():
+    assert AccuracyProbe.of(registry.environment("halfcheetah"), np.random.default_rng(0)) is None
+
+
+def test_a_trial_curve_records_both_accuracies_sealed_or_not():
+    config = {"env": "star-mdp", "dataset": "size-20", "strategy": "oprl-uniform", "seed": 1, "budget": 8}
+    unsealed = run_trial(config)
+    sealed = run_trial(config, sealed=True)
+    columns = ["n_prefs", "score", "transition_accuracy", "preference_accuracy"]
+    assert unsealed[columns].equals(sealed[columns])
+    assert unsealed["transition_accuracy"].between(0, 100).all() and unsealed["transition_accuracy"].nunique() == 1
+    assert unsealed["preference_accuracy"].between(0, 100).all()
+    assert unsealed["preference_accuracy"].iloc[-1] > unsealed["preference_accuracy"].iloc[0]  # 8 labels teach
+
+
+@pytest.mark.parametrize("values, n", [(np.zeros(3), 4), (np.array([0.0, np.nan]), 2), (np.zeros(2, int), 2)])
+def test_a_sealed_worker_s_returns_are_checked(values, n):
+    checker = Checker("s", None, None, 3)
+    with pytest.raises(InvalidReply, match="sealed strategy 's' answered returns of shape"):
+        checker.returns({"returns": values}, n)

@@ -56,3 +56,22 @@ def test_a_sealed_worker_s_returns_are_checked(values, n):
     checker = Checker("s", None, None, 3)
     with pytest.raises(InvalidReply, match="sealed strategy 's' answered returns of shape"):
         checker.returns({"returns": values}, n)
+
+
+def test_a_sweep_with_accuracies_is_plotted_and_one_without_is_not(tmp_path):
+    import pandas as pd
+
+    from pbrl_bench.report.plots import plot_accuracies
+
+    rows = [dict(env="star-mdp", dataset=dataset, strategy=strategy, labeller="det", learner="dp", seed=seed,
+                 online=False, n_prefs=n, score=50.0, trial_id=f"{dataset}-{strategy}-{seed}",
+                 transition_accuracy=None if strategy == "pi-star-offline" else 30 + 40 * (dataset == "size-500"),
+                 preference_accuracy=None if strategy == "pi-star-offline" else 50.0 + n)
+            for dataset in ("size-5", "size-500") for seed in range(3)
+            for strategy, checkpoints in (("pi-star-offline", [0]), ("sim-oprl", [0, 10, 20]))
+            for n in checkpoints]
+    curves = pd.DataFrame(rows).assign(lambda_T=1.0, lambda_R=0.1, reward_model="mlp", termination="end")
+    (written,) = plot_accuracies(curves, tmp_path / "board")
+    assert written.name == "board-star-mdp-offline-episodes-accuracy.png" and written.stat().st_size > 10_000
+    unrecorded = curves.drop(columns=["transition_accuracy", "preference_accuracy"])
+    assert plot_accuracies(unrecorded, tmp_path / "x") == []

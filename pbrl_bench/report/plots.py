@@ -206,3 +206,53 @@ def plot_sweeps(curves: pd.DataFrame, path: Path, epsilon: float) -> list[Path]:
         fig.suptitle(f"{env}: preferences needed vs {axis}")
         written.append(_save(fig, path, f"{env}-{axis.replace(' ', '-')}"))
     return written
+
+
+ACCURACY_AT = 10
+"""The ``N_p`` the models' accuracies are plotted at (paper Fig. 6: after 10 preferences)."""
+
+
+def plot_accuracies(curves: pd.DataFrame, path: Path) -> list[Path]:
+    """One PNG per (env, sweep axis) whose curves record the models' accuracies, paper Fig. 6
+    form: the transition (left) and preference (right) model's accuracy at ``N_p`` =
+    :data:`ACCURACY_AT`, mean and 95% CI over the seeds, against the dataset coordinate (an
+    infinite one drawn at twice the largest finite one)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from pbrl_bench.api import registry
+    from pbrl_bench.report.leaderboard import mean_ci, per_seed
+
+    measures = {f"transition_accuracy@{ACCURACY_AT}": "transition model",
+                f"preference_accuracy@{ACCURACY_AT}": "preference model"}
+    seeds = per_seed(curves, 0.0, at=tuple(measures))
+    if seeds.empty or seeds[list(measures)].isna().all().all():
+        return []
+    rows = []
+    for (env_name, dataset, strategy), group in seeds.groupby(["env", "dataset", "strategy"]):
+        coordinate = registry.environment(env_name).dataset_coordinate(dataset)
+        if coordinate is not None and group[list(measures)].notna().any().any():
+            rows += [{"env": env_name, "axis": coordinate[0], "x": coordinate[1], "strategy": strategy,
+                      "measure": m, **dict(zip(("mean", "half"), mean_ci(group[m].dropna())))} for m in measures]
+    written: list[Path] = []
+    for (env, axis), group in pd.DataFrame(rows).groupby(["env", "axis"], sort=True):
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4.2), dpi=120, sharey=True)
+        finite = np.isfinite(group["x"])
+        x_inf = group.loc[finite, "x"].max() * 2 if finite.any() else 1.0
+        for ax, (measure, label) in zip(axes, measures.items()):
+            for strategy, line in group[group["measure"] == measure].groupby("strategy", sort=True):
+                line = line.assign(x=line["x"].where(np.isfinite(line["x"]), x_inf)).sort_values("x")
+                (handle,) = ax.plot(line["x"], line["mean"], "o-", label=strategy)
+                ax.fill_between(line["x"], line["mean"] - line["half"], line["mean"] + line["half"],
+                                color=handle.get_color(), alpha=0.2, linewidth=0)
+            ax.set_xscale("log")
+            ax.set_xlabel(axis)
+            ax.set_title(f"{label} accuracy at $N_p$ = {ACCURACY_AT}", fontsize=10)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7)
+        axes[0].set_ylabel("accuracy (%)")
+        fig.suptitle(f"{env}: model accuracy vs {axis}")
+        written.append(_save(fig, path, f"{env}-{axis.replace(' ', '-')}-accuracy"))
+    return written

@@ -494,11 +494,12 @@ def _leaderboard(args) -> int:
     board = leaderboard.page(curves, args.epsilon, budgets, args.reference_labeller) + "\n" + _aggregates(curves)
     print(board)
     if args.out:
-        from pbrl_bench.report.plots import plot_curves, plot_robustness, plot_sweeps
+        from pbrl_bench.report.plots import plot_accuracies, plot_curves, plot_robustness, plot_sweeps
 
         args.out.parent.mkdir(parents=True, exist_ok=True)
         pngs = (plot_curves(curves, args.out) + plot_sweeps(curves, args.out, args.epsilon)
-                + plot_robustness(curves, args.out, args.epsilon) + _aggregates_written(curves, args.out))
+                + plot_accuracies(curves, args.out) + plot_robustness(curves, args.out, args.epsilon)
+                + _aggregates_written(curves, args.out))
         header = _produced_by(args, records, notes)
         plots = [f"![{p.stem}]({p.name})" for p in pngs]
         args.out.with_suffix(".md").write_text("\n".join([*header, "", board, *plots, ""]))

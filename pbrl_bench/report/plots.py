@@ -214,8 +214,8 @@ ACCURACY_AT = 10
 
 def plot_accuracies(curves: pd.DataFrame, path: Path) -> list[Path]:
     """One PNG per (env, sweep axis) whose curves record the models' accuracies, paper Fig. 6
-    form: the transition (left) and preference (right) model's accuracy at ``N_p`` =
-    :data:`ACCURACY_AT`, mean and 95% CI over the seeds, against the dataset coordinate (an
+    form: the transition (left) and preference (right) model's accuracy at the last checkpoint
+    with ``N_p ≤`` :data:`ACCURACY_AT` (``COLUMN@N`` of the scoreboard), mean and 95% CI over the seeds, against the dataset coordinate (an
     infinite one drawn at twice the largest finite one)."""
     import matplotlib
 
@@ -249,7 +249,7 @@ def plot_accuracies(curves: pd.DataFrame, path: Path) -> list[Path]:
                                 color=handle.get_color(), alpha=0.2, linewidth=0)
             ax.set_xscale("log")
             ax.set_xlabel(axis)
-            ax.set_title(f"{label} accuracy at $N_p$ = {ACCURACY_AT}", fontsize=10)
+            ax.set_title(f"{label} accuracy, last checkpoint at $N_p \\leq$ {ACCURACY_AT}", fontsize=10)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7)
         axes[0].set_ylabel("accuracy (%)")

@@ -215,8 +215,9 @@ ACCURACY_AT = 10
 def plot_accuracies(curves: pd.DataFrame, path: Path) -> list[Path]:
     """One PNG per (env, sweep axis) whose curves record the models' accuracies, paper Fig. 6
     form: the transition (left) and preference (right) model's accuracy at the last checkpoint
-    with ``N_p ≤`` :data:`ACCURACY_AT` (``COLUMN@N`` of the scoreboard), mean and 95% CI over the seeds, against the dataset coordinate (an
-    infinite one drawn at twice the largest finite one)."""
+    with ``N_p ≤`` :data:`ACCURACY_AT` (``COLUMN@N`` of the scoreboard), mean and 95% CI over
+    the seeds, against the dataset coordinate (an infinite one drawn at twice the largest
+    finite one)."""
     import matplotlib
 
     matplotlib.use("Agg")

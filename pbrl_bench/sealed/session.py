@@ -24,8 +24,8 @@ from pbrl_bench.sealed.replies import Checker
 from pbrl_bench.sealed.sandbox import Limits
 
 TIMEOUT_VARIABLE = "PBRL_BENCH_SEALED_TIMEOUT"
-"""Seconds one call of a sealed worker may take (``select``, ``refit``, ``policy``, one act of a
-rollout), default :data:`DEFAULT_TIMEOUT`."""
+"""Seconds one call of a sealed worker may take (``select``, ``refit``, ``policy``, ``returns``,
+one act of a rollout), default :data:`DEFAULT_TIMEOUT`."""
 DEFAULT_TIMEOUT = 4 * 3600.0
 """Four hours: far above the longest call of the paper's strategies (a HalfCheetah PbOP
 ``select`` trains a SAC agent per reward member)."""

@@ -8,6 +8,7 @@ import pytest
 from pbrl_bench.api import registry
 from pbrl_bench.experiment.accuracy import N_PAIRS, AccuracyProbe, transition_accuracy
 from pbrl_bench.experiment.evaluation import true_returns
+from pbrl_bench.experiment.oracle import admissible
 from pbrl_bench.sealed.replies import Checker, InvalidReply
 from pbrl_bench.trial.loop import run_trial
 
@@ -28,12 +29,30 @@ def test_the_true_dynamics_score_100_and_a_model_the_mass_it_puts_where_they_do(
 
 def test_the_probe_ranks_pairs_by_their_true_returns(star):
     probe = AccuracyProbe.of(star, np.random.default_rng(0))
-    assert len(probe.first_wins) == N_PAIRS
-    assert (probe.first.lengths <= star.horizon).all()
+    assert len(probe.first_wins) == N_PAIRS and len(probe.drawn) == 2 * N_PAIRS
     truth = lambda t: true_returns(star, t)  # noqa: E731
     assert probe.preferences(truth) == 100.0
     assert probe.preferences(lambda t: -truth(t)) == 0.0
     assert probe.preferences(lambda t: np.zeros(len(t))) == 50.0  # a predicted tie counts half
+
+
+@pytest.mark.parametrize("absorbing", [False, True])
+def test_returns_from_single_steps_are_the_returns_of_the_trajectories_as_the_oracle_scores_them(absorbing):
+    sepsis = registry.environment("sepsis")  # random vitals end most sequences early
+    probe = AccuracyProbe.of(sepsis, np.random.default_rng(3), absorbing=absorbing)
+
+    def reward(obs, actions, next_obs):  # any reward of a step will do
+        return ((7 * obs + 3 * actions + 11 * next_obs) % 5).astype(float)
+
+    def returns_of(t):
+        return (reward(t.observations[:, :-1], t.actions, t.observations[:, 1:]) * t.mask).sum(axis=1)
+
+    scored, reasons = admissible(sepsis, probe.drawn)
+    assert (scored.lengths < sepsis.horizon).any() and (scored.lengths == probe.lengths).all()
+    if absorbing:
+        scored = scored.absorbed(np.array([r is not None and r.startswith("true end") for r in reasons]))
+    assert np.allclose(probe.predicted(returns_of), returns_of(scored))
+    assert (probe.steps.lengths == 1).all()  # the model is shown single steps, never where a sequence ended
 
 
 def test_an_environment_without_tables_has_no_probe():

@@ -32,34 +32,53 @@ def transition_accuracy(true_P: np.ndarray, terminal: np.ndarray, model_P: np.nd
 
 @dataclass(frozen=True)
 class AccuracyProbe:
-    """What a trial's models are judged on, drawn once per trial: ``first`` and ``second``,
-    random pairs as the oracle would score them (each a sequence of uniform random states and
-    actions of the horizon's length, cut at its first true end), and ``first_wins`` (N,) bool,
-    which of each pair has the higher true return (pairs of equal true return are not kept)."""
+    """What a trial's models are judged on, drawn once per trial: ``drawn``, ``2N`` sequences of
+    uniform random states and actions of the horizon's length (pair ``i`` is rows ``i`` and
+    ``N + i``), ``lengths`` (2N,) how far the oracle would score each (its first true end, or
+    its ``cut``), ``stays`` (2N,) bool, which of them the oracle would continue in their end
+    state (``termination: absorb``, cut at a true end), and ``first_wins`` (N,) bool, which of
+    each pair has the higher true return (pairs of equal true return are not kept).
+
+    The reward model is asked only about :attr:`steps`, every step of ``drawn`` and every stay
+    after one, which follow from the random draws alone: where the true environment ends stays
+    in this process."""
 
     env: Environment
-    first: Trajectories
-    second: Trajectories
+    drawn: Trajectories
+    lengths: np.ndarray
+    stays: np.ndarray
     first_wins: np.ndarray
 
     @staticmethod
-    def of(env: Environment, rng: np.random.Generator, cut: str = "true-end") -> AccuracyProbe | None:
-        """The probe of ``env`` (its oracle's ``cut``), None when it has no tables."""
+    def of(env: Environment, rng: np.random.Generator, cut: str = "true-end",
+           absorbing: bool = False) -> AccuracyProbe | None:
+        """The probe of ``env`` (its oracle's ``cut``; ``absorbing``: the trial's termination is
+        ``absorb``), None when it has no tables."""
         mdp = env.tabular_mdp()
         if mdp is None:
             return None
         S, A, H = mdp.n_states, mdp.n_actions, env.horizon
         n = N_PAIRS * MAX_DRAWS
-
-        def draw() -> Trajectories:
-            obs = rng.integers(0, S, size=(n, H + 1))
-            return admissible(env, Trajectories(obs, rng.integers(0, A, size=(n, H)), np.full(n, H), "simulated"),
-                              cut)[0]
-
-        first, second = draw(), draw()
-        gap = true_returns(env, first) - true_returns(env, second)
+        drawn = Trajectories(rng.integers(0, S, size=(2 * n, H + 1)), rng.integers(0, A, size=(2 * n, H)),
+                             np.full(2 * n, H), "simulated")
+        scored, reasons = admissible(env, drawn, cut)
+        returns = true_returns(env, scored)
+        gap = returns[:n] - returns[n:]
         kept = np.flatnonzero(gap != 0)[:N_PAIRS]
-        return AccuracyProbe(env, first.take(kept), second.take(kept), gap[kept] > 0)
+        rows = np.concatenate([kept, n + kept])
+        ended = np.array([r is not None and r.startswith("true end") for r in reasons])
+        return AccuracyProbe(env, drawn.take(rows), scored.lengths[rows], (absorbing & ended)[rows], gap[kept] > 0)
+
+    @property
+    def steps(self) -> Trajectories:
+        """One-decision trajectories, ``(2N, H, 2)`` in row order: ``[i, k, 0]`` decision ``k`` of
+        ``drawn[i]``, ``[i, k, 1]`` staying in its next state with the same action."""
+        obs, actions = self.drawn.observations, self.drawn.actions
+        took = np.stack([obs[:, :-1], obs[:, 1:]], axis=2)  # (2N, H, 2 observations, *obs)
+        stay = np.stack([obs[:, 1:], obs[:, 1:]], axis=2)
+        rows = np.stack([took, stay], axis=2).reshape(-1, 2, *obs.shape[2:])
+        acts = np.repeat(actions[:, :, None], 2, axis=2).reshape(-1, 1, *actions.shape[2:])
+        return Trajectories(rows, acts, np.ones(len(rows), np.int64), "simulated")
 
     def transitions(self, model: object) -> float:
         """The transition accuracy of ``model`` (NaN when it has no table ``P``)."""
@@ -69,12 +88,23 @@ class AccuracyProbe:
             return float("nan")
         return transition_accuracy(mdp.P, mdp.terminal_mask, np.asarray(P))
 
-    def preferences(self, predicted_returns: Callable[[Trajectories], np.ndarray]) -> float:
-        """The share of the pairs whose higher predicted return (``predicted_returns``: (N,) the
-        reward model's mean over its members) is the higher true return, in percent; a
-        predicted tie counts half."""
+    def predicted(self, returns_of: Callable[[Trajectories], np.ndarray]) -> np.ndarray:
+        """(2N,) each drawn sequence's predicted return as the oracle would score it, from
+        ``returns_of(steps)`` (the reward model's mean over its members, one per step): its
+        decisions up to ``lengths``, then, where it ``stays``, its last one's stay to the horizon."""
+        n, H = self.drawn.actions.shape[:2]
+        per_step = np.asarray(returns_of(self.steps), dtype=float).reshape(n, H, 2)
+        taken = (per_step[..., 0] * (np.arange(H) < self.lengths[:, None])).sum(axis=1)
+        last = np.maximum(self.lengths - 1, 0)
+        stay = per_step[np.arange(n), last, 1] * (H - self.lengths)
+        return taken + np.where(self.stays & (self.lengths > 0), stay, 0.0)
+
+    def preferences(self, returns_of: Callable[[Trajectories], np.ndarray]) -> float:
+        """The share of the pairs whose higher predicted return (:meth:`predicted`) is the higher
+        true return, in percent; a predicted tie counts half."""
         if not len(self.first_wins):
             return float("nan")
-        gap = predicted_returns(self.first) - predicted_returns(self.second)
+        predicted = self.predicted(returns_of)
+        gap = predicted[: len(self.first_wins)] - predicted[len(self.first_wins):]
         right = np.where(gap == 0, 0.5, (gap > 0) == self.first_wins)
         return float(100 * right.mean())

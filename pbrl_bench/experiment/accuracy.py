@@ -34,10 +34,11 @@ def transition_accuracy(true_P: np.ndarray, terminal: np.ndarray, model_P: np.nd
 class AccuracyProbe:
     """What a trial's models are judged on, drawn once per trial: ``drawn``, ``2N`` sequences of
     uniform random states and actions of the horizon's length (pair ``i`` is rows ``i`` and
-    ``N + i``), ``lengths`` (2N,) how far the oracle would score each (its first true end, or
-    its ``cut``), ``stays`` (2N,) bool, which of them the oracle would continue in their end
-    state (``termination: absorb``, cut at a true end), and ``first_wins`` (N,) bool, which of
-    each pair has the higher true return (pairs of equal true return are not kept).
+    ``N + i``), ``lengths`` (2N,) how far each is scored (to its first true end, the
+    environment's own, whatever the ``oracle_cut`` reading), ``stays`` (2N,) bool, which of them
+    continue in their end state (``termination: absorb``, cut at a true end), and
+    ``first_wins`` (N,) bool, which of each pair has the higher true return (pairs of equal true
+    return are not kept).
 
     The reward model is asked only about :attr:`steps`, every step of ``drawn`` and every stay
     after one, which follow from the random draws alone: where the true environment ends stays
@@ -50,10 +51,9 @@ class AccuracyProbe:
     first_wins: np.ndarray
 
     @staticmethod
-    def of(env: Environment, rng: np.random.Generator, cut: str = "true-end",
-           absorbing: bool = False) -> AccuracyProbe | None:
-        """The probe of ``env`` (its oracle's ``cut``; ``absorbing``: the trial's termination is
-        ``absorb``), None when it has no tables."""
+    def of(env: Environment, rng: np.random.Generator, absorbing: bool = False) -> AccuracyProbe | None:
+        """The probe of ``env`` (``absorbing``: the trial's termination is ``absorb``), None when
+        it has no tables."""
         mdp = env.tabular_mdp()
         if mdp is None:
             return None
@@ -61,7 +61,7 @@ class AccuracyProbe:
         n = N_PAIRS * MAX_DRAWS
         drawn = Trajectories(rng.integers(0, S, size=(2 * n, H + 1)), rng.integers(0, A, size=(2 * n, H)),
                              np.full(2 * n, H), "simulated")
-        scored, reasons = admissible(env, drawn, cut)
+        scored, reasons = admissible(env, drawn)
         returns = true_returns(env, scored)
         gap = returns[:n] - returns[n:]
         kept = np.flatnonzero(gap != 0)[:N_PAIRS]
@@ -89,7 +89,7 @@ class AccuracyProbe:
         return transition_accuracy(mdp.P, mdp.terminal_mask, np.asarray(P))
 
     def predicted(self, returns_of: Callable[[Trajectories], np.ndarray]) -> np.ndarray:
-        """(2N,) each drawn sequence's predicted return as the oracle would score it, from
+        """(2N,) each drawn sequence's predicted return scored to its first true end, from
         ``returns_of(steps)`` (the reward model's mean over its members, one per step): its
         decisions up to ``lengths``, then, where it ``stays``, its last one's stay to the horizon."""
         n, H = self.drawn.actions.shape[:2]

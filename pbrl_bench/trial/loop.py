@@ -271,7 +271,7 @@ def _elicit(config: TrialConfig, plugins: Plugins, emit: Reporter, sealed: bool,
                                    plugins.readings["selection"]),
                       rngs["bootstrap"], rngs["final"])
     side = _sealed_side(config, plugins, run_folder, parts, fit) if sealed else _side(plugins, parts, fit)
-    probe = AccuracyProbe.of(env, rngs["accuracy"], plugins.readings["oracle_cut"], absorbing)
+    probe = AccuracyProbe.of(env, rngs["accuracy"], absorbing)
     try:
         return _rounds(config, plugins, side, oracle, refs, emit, rngs["evaluation"], sealed, absorbing, probe)
     finally:

@@ -172,11 +172,14 @@ def test_the_learned_model_ends_episodes_at_the_goal(fitted, expert):
 
 
 def test_factored_fit_is_deterministic_and_cached(fitted, expert, cache):
-    again = FactoredTransitionEnsemble(NVEC, 3, **OPTIONS, steps=1500, seed=0).fit(expert)
+    """Two fits of one seed are equal to the bit (short ones: the rule does not need 1500 steps),
+    and asking again for the module's fit reads it back from the cache."""
+    once, twice = (FactoredTransitionEnsemble(NVEC, 3, **OPTIONS, steps=100, seed=0).fit(expert) for _ in range(2))
     cached = FactoredTransitionEnsemble(NVEC, 3, **OPTIONS, steps=1500, seed=0).fit(expert, cache_dir=cache)
     assert len(list(cache.glob("*.pt"))) == 1
-    for p, q, r in zip(fitted.params_, again.params_, cached.params_):
+    for p, q in zip(once.params_, twice.params_):
         np.testing.assert_array_equal(p.numpy(), q.numpy())
+    for p, r in zip(fitted.params_, cached.params_):
         np.testing.assert_array_equal(p.numpy(), r.numpy())
 
 

@@ -131,3 +131,21 @@ def test_a_dry_run_of_a_resume_plans_only_the_trials_left(capsys, tmp_path: Path
     assert "32 trials into" in text and "5 of them finished there: the plan is of the other 27" in text
     assert "\n27 trials (" in text
     assert cli.main(args) == 0 and "\n32 trials (" in capsys.readouterr().out  # without --resume: all of them
+
+
+def test_an_interrupted_piece_records_no_overhead():
+    """Fitted to its finished trials alone, an interrupted piece's wall time (which holds the trials
+    it stopped) would give an overhead of minutes a trial; it records none instead."""
+    from types import SimpleNamespace
+
+    import pandas as pd
+
+    from pbrl_bench.run.cli import _overhead
+
+    trials = [SimpleNamespace(trial_id=t) for t in ("a", "b", "c")]
+    args = SimpleNamespace(address=None)
+    done = pd.DataFrame({"trial_id": ["a", "b", "c"], "status": ["finished"] * 3, "time_s": [10.0, 10.0, 10.0]})
+    assert _overhead(args, trials, {"a", "b", "c"}, SimpleNamespace(trials=done, wall_time_s=22.0), 2) == \
+        pytest.approx(1.0, abs=0.02)  # three trials of 10 s on 2 workers: two rounds, 2·(10 + 1) = 22 s
+    stopped = done.assign(status=["finished", "finished", "interrupted"], time_s=[10.0, 10.0, None])
+    assert _overhead(args, trials, {"a", "b", "c"}, SimpleNamespace(trials=stopped, wall_time_s=300.0), 2) is None

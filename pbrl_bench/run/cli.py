@@ -299,7 +299,9 @@ def _versus_board(args, output: Path, against, replayed: dict[str, tuple[str, st
 
 def _overhead(args, trials, ran: set[str], result, workers: int | None) -> float | None:
     """This piece's overhead per trial (:func:`pbrl_bench.run.plan.fit_overhead`) from the finished
-    trials it ran, in the run's order; None on a cluster (its workers are not this machine's)."""
+    trials it ran, in the run's order; None on a cluster (its workers are not this machine's) and
+    for an interrupted piece (its wall time holds trials that never ended, so fitting it to the
+    finished ones alone would charge their time to the overhead)."""
     import pandas as pd
 
     from pbrl_bench.run.plan import fit_overhead
@@ -307,6 +309,8 @@ def _overhead(args, trials, ran: set[str], result, workers: int | None) -> float
     if args.address or os.environ.get("RAY_ADDRESS"):
         return None
     times = result.trials.set_index("trial_id")
+    if (times.loc[times.index.isin(ran), "status"] == "interrupted").any():
+        return None
     seconds = [float(times.at[t.trial_id, "time_s"]) for t in trials if t.trial_id in ran
                and t.trial_id in times.index and times.at[t.trial_id, "status"] == "finished"
                and pd.notna(times.at[t.trial_id, "time_s"])]

@@ -5,6 +5,7 @@ tables (``tabular_mdp()``) or the model none (``P``)."""
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -69,7 +70,7 @@ class AccuracyProbe:
         ended = np.array([r is not None and r.startswith("true end") for r in reasons])
         return AccuracyProbe(env, drawn.take(rows), scored.lengths[rows], (absorbing & ended)[rows], gap[kept] > 0)
 
-    @property
+    @functools.cached_property
     def steps(self) -> Trajectories:
         """One-decision trajectories, ``(2N, H, 2)`` in row order: ``[i, k, 0]`` decision ``k`` of
         ``drawn[i]``, ``[i, k, 1]`` staying in its next state with the same action."""

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -169,42 +171,53 @@ def plot_sweeps(curves: pd.DataFrame, path: Path, epsilon: float) -> list[Path]:
     Points where at most half of the seeds reached the target are drawn as ✗ at the budget;
     an infinite coordinate (no coverage of π*) is drawn at twice the largest finite one.
     """
+    points = sweep_points(curves, epsilon)
+    if points.empty:
+        return []
+
+    def draw(ax: Any, line: pd.DataFrame, strategy: str) -> None:
+        ok = line["reached"] * 2 > line["seeds"]
+        (handle,) = ax.plot(line.loc[ok, "x"], line.loc[ok, "np_mean"], "o-", label=strategy)
+        ax.fill_between(line.loc[ok, "x"], (line["np_mean"] - line["np_half"])[ok],
+                        (line["np_mean"] + line["np_half"])[ok], color=handle.get_color(), alpha=0.2, linewidth=0)
+        ax.plot(line.loc[~ok, "x"], line.loc[~ok, "budget"], "x", color=handle.get_color(), markersize=9,
+                markeredgewidth=2, label=f"{strategy}: not reached")
+
+    panels = {metric: f"{label} (ε = {epsilon:g})" for metric, label in SWEEP_METRICS.items()}
+    return _per_axis(points, panels, draw, path, "preferences queried $N_p$ (✗: not reached within the budget)",
+                     "preferences needed", "")
+
+
+def _per_axis(points: pd.DataFrame, panels: dict[str, str], draw: Callable[[Any, pd.DataFrame, str], None],
+              path: Path, ylabel: str, what: str, suffix: str) -> list[Path]:
+    """One PNG per (env, sweep axis) of ``points`` (columns env, axis, x, strategy, metric and what
+    ``draw`` reads): a panel per ``panels`` item (metric -> title), in which ``draw(ax, line,
+    strategy)`` draws each strategy's points sorted by x, an infinite x at twice the largest finite
+    one (marked ∞)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    points = sweep_points(curves, epsilon)
     written: list[Path] = []
-    if points.empty:
-        return written
     for (env, axis), group in points.groupby(["env", "axis"], sort=True):
-        fig, axes = plt.subplots(1, 2, figsize=(10, 4.2), dpi=120, sharey=True)
+        fig, axes = plt.subplots(1, len(panels), figsize=(10, 4.2), dpi=120, sharey=True)
         finite = np.isfinite(group["x"])
         x_inf = group.loc[finite, "x"].max() * 2 if finite.any() else 1.0
-        for ax, (metric, label) in zip(axes, SWEEP_METRICS.items()):
+        for ax, (metric, title) in zip(axes, panels.items()):
             for strategy, line in group[group["metric"] == metric].groupby("strategy", sort=True):
-                line = line.assign(x=line["x"].where(np.isfinite(line["x"]), x_inf)).sort_values("x")
-                ok = line["reached"] * 2 > line["seeds"]
-                (handle,) = ax.plot(line.loc[ok, "x"], line.loc[ok, "np_mean"], "o-", label=strategy)
-                ax.fill_between(
-                    line.loc[ok, "x"], (line["np_mean"] - line["np_half"])[ok],
-                    (line["np_mean"] + line["np_half"])[ok], color=handle.get_color(), alpha=0.2,
-                    linewidth=0,
-                )
-                ax.plot(line.loc[~ok, "x"], line.loc[~ok, "budget"], "x", color=handle.get_color(),
-                        markersize=9, markeredgewidth=2, label=f"{strategy}: not reached")
+                draw(ax, line.assign(x=line["x"].where(np.isfinite(line["x"]), x_inf)).sort_values("x"), strategy)
             ax.set_xscale("log")
             if not finite.all():
                 ax.annotate("∞", (x_inf, 0), xytext=(0, -14), textcoords="offset points", ha="center",
                             xycoords=("data", "axes fraction"))
             ax.set_xlabel(axis)
-            ax.set_title(f"{label} (ε = {epsilon:g})", fontsize=10)
+            ax.set_title(title, fontsize=10)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7)
-        axes[0].set_ylabel("preferences queried $N_p$ (✗: not reached within the budget)")
-        fig.suptitle(f"{env}: preferences needed vs {axis}")
-        written.append(_save(fig, path, f"{env}-{axis.replace(' ', '-')}"))
+        axes[0].set_ylabel(ylabel)
+        fig.suptitle(f"{env}: {what} vs {axis}")
+        written.append(_save(fig, path, f"{env}-{axis.replace(' ', '-')}{suffix}"))
     return written
 
 
@@ -218,11 +231,6 @@ def plot_accuracies(curves: pd.DataFrame, path: Path) -> list[Path]:
     with ``N_p ≤`` :data:`ACCURACY_AT` (``COLUMN@N`` of the scoreboard), mean and 95% CI over
     the seeds, against the dataset coordinate (an infinite one drawn at twice the largest
     finite one)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from pbrl_bench.api import registry
     from pbrl_bench.report.leaderboard import mean_ci, per_seed
 
@@ -236,24 +244,13 @@ def plot_accuracies(curves: pd.DataFrame, path: Path) -> list[Path]:
         coordinate = registry.environment(env_name).dataset_coordinate(dataset)
         if coordinate is not None and group[list(measures)].notna().any().any():
             rows += [{"env": env_name, "axis": coordinate[0], "x": coordinate[1], "strategy": strategy,
-                      "measure": m, **dict(zip(("mean", "half"), mean_ci(group[m].dropna())))} for m in measures]
-    written: list[Path] = []
-    for (env, axis), group in pd.DataFrame(rows).groupby(["env", "axis"], sort=True):
-        fig, axes = plt.subplots(1, 2, figsize=(10, 4.2), dpi=120, sharey=True)
-        finite = np.isfinite(group["x"])
-        x_inf = group.loc[finite, "x"].max() * 2 if finite.any() else 1.0
-        for ax, (measure, label) in zip(axes, measures.items()):
-            for strategy, line in group[group["measure"] == measure].groupby("strategy", sort=True):
-                line = line.assign(x=line["x"].where(np.isfinite(line["x"]), x_inf)).sort_values("x")
-                (handle,) = ax.plot(line["x"], line["mean"], "o-", label=strategy)
-                ax.fill_between(line["x"], line["mean"] - line["half"], line["mean"] + line["half"],
-                                color=handle.get_color(), alpha=0.2, linewidth=0)
-            ax.set_xscale("log")
-            ax.set_xlabel(axis)
-            ax.set_title(f"{label} accuracy, last checkpoint at $N_p \\leq$ {ACCURACY_AT}", fontsize=10)
-            ax.grid(alpha=0.3)
-            ax.legend(fontsize=7)
-        axes[0].set_ylabel("accuracy (%)")
-        fig.suptitle(f"{env}: model accuracy vs {axis}")
-        written.append(_save(fig, path, f"{env}-{axis.replace(' ', '-')}-accuracy"))
-    return written
+                      "metric": m, **dict(zip(("mean", "half"), mean_ci(group[m].dropna())))} for m in measures]
+
+    def draw(ax: Any, line: pd.DataFrame, strategy: str) -> None:
+        (handle,) = ax.plot(line["x"], line["mean"], "o-", label=strategy)
+        ax.fill_between(line["x"], line["mean"] - line["half"], line["mean"] + line["half"],
+                        color=handle.get_color(), alpha=0.2, linewidth=0)
+
+    panels = {m: f"{label} accuracy, last checkpoint at $N_p \\leq$ {ACCURACY_AT}"
+              for m, label in measures.items()}
+    return _per_axis(pd.DataFrame(rows), panels, draw, path, "accuracy (%)", "model accuracy", "-accuracy")

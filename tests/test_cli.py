@@ -87,6 +87,17 @@ def test_a_reading_reaches_every_trial_of_the_plan():
     assert {t.env: t.readings for t in both} == {"star-mdp": {"reward": "decision-state"}, "gridworld": {}}
 
 
+def test_a_termination_reaches_every_trial_and_a_bad_one_is_one_line(capsys, tmp_path):
+    from pbrl_bench.experiment import suite
+
+    sensitivity = suite.expand(suite.get_suite("sensitivity"), envs=["sepsis"], termination="end")
+    assert {t.termination for t in sensitivity} == {"end"}  # over the suite's own termination: absorb
+    line = fails_with_one_line(capsys, ["run", "--suite", "smoke", "--termination", "absorbing",
+                                        "--output", str(tmp_path / "run")])
+    assert "--termination" in line and "'end', 'absorb'" in line
+    assert not (tmp_path / "run").exists()
+
+
 @pytest.mark.parametrize("flag", ["--seeds", "--workers"])
 def test_bad_seeds_and_workers(capsys, flag):
     line = fails_with_one_line(capsys, ["run", "--suite", "smoke", f"{flag}=0"])

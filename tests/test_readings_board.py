@@ -41,6 +41,28 @@ def test_a_variant_s_readings_are_read_off_its_curves():
         "reward": "decision-state"}
 
 
+def test_a_variant_s_termination_is_read_as_a_reading():
+    """``run --termination absorb`` is named like a reading; the default termination is not."""
+    curves = pd.DataFrame({"env": ["sepsis", "sepsis"], "termination": ["absorb", "absorb"],
+                           "readings": ["oracle_cut=true-end, reward=discharge"] * 2})
+    assert readings_board.overrides(curves) == {"termination": "absorb"}
+    assert readings_board.overrides(curves.assign(termination="end")) == {}
+    assert readings_board.overrides(curves.assign(readings="reward=survival")) == {
+        "reward": "survival", "termination": "absorb"}
+
+
+def test_a_termination_variant_is_sorted_into_the_suite_run_with_it():
+    """The ids the board sorts a ``termination=absorb`` folder by are those ``run --termination
+    absorb`` gives the suite's trials, and differ from the default's."""
+    from pbrl_bench.experiment.suite import expand, get_suite
+    from pbrl_bench.run.cli import _suite_trials
+
+    absorbed = _suite_trials("paper-sepsis", {"termination": "absorb"})
+    assert absorbed == {t.trial_id for t in expand(get_suite("paper-sepsis"), termination="absorb")}
+    assert absorbed.isdisjoint(_suite_trials("paper-sepsis"))
+    assert {t.termination for t in expand(get_suite("paper-sepsis"), termination="absorb")} == {"absorb"}
+
+
 def test_curves_written_before_a_reading_was_named_ran_under_its_value_from_then():
     from pbrl_bench.run.archive import with_recorded_readings
 

@@ -226,12 +226,13 @@ def expand(
     budget: int | None = None,
     labeller: str | None = None,
     readings: dict[str, str] | None = None,
+    termination: str | None = None,
     check: bool = True,
 ) -> list[TrialConfig]:
     """The suite's trials, with the CLI's overrides (:func:`expand_with_origins` without the
     origins)."""
     return [trial for trial, _ in expand_with_origins(suite, envs, strategies, seeds, budget, labeller, readings,
-                                                      check)]
+                                                      termination, check)]
 
 
 def expand_with_origins(
@@ -242,6 +243,7 @@ def expand_with_origins(
     budget: int | None = None,
     labeller: str | None = None,
     readings: dict[str, str] | None = None,
+    termination: str | None = None,
     check: bool = True,
 ) -> list[tuple[TrialConfig, str]]:
     """The suite's trials, with the CLI's overrides, each with the name of the (included) suite
@@ -256,6 +258,8 @@ def expand_with_origins(
     readings: readings the trials take, over the suite's (``--reading NAME=VALUE``): the harness's
         in every trial, an environment's in the trials of the environments that offer it (one
         that no environment of the run offers is an error).
+    termination: every trial's ``termination`` (``end`` or ``absorb``) instead of the suite's or
+        the environment's default (``run --termination``).
     Every plugin name, and every reading, is checked against the registry before anything runs;
     ``check=False`` leaves out the checks of each experiment's plugins and their parameters (which
     import the model families), for counting a suite's trials.
@@ -289,6 +293,8 @@ def expand_with_origins(
         fields = {k: v for k, v in experiment.items() if k not in _NOT_TRIAL}
         if budget is not None:
             fields["budget"] = budget
+        if termination is not None:
+            fields["termination"] = termination
         if readings:
             own = set(HARNESS_READINGS) | set(registry.environment(experiment["env"]).readings)
             fields["readings"] = {**(fields.get("readings") or {}),

@@ -68,6 +68,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--labeller", help="labeller of every trial (overrides the suite)")
     p.add_argument("--reading", action="append", default=[], metavar="NAME=VALUE",
                    help="a reading every trial takes, e.g. oracle_cut=feasible (repeatable; overrides the suite)")
+    p.add_argument("--termination", choices=["end", "absorb"],
+                   help="termination of every trial (overrides the suite and the environment's default)")
     p.add_argument("--output", type=Path, help="run folder (default runs/SUITE, the name made file-safe)")
     p.add_argument("--address", help="an existing Ray cluster (default: RAY_ADDRESS, else local)")
     p.add_argument("--workers", help="CPUs of the local Ray (default: all)")
@@ -199,7 +201,8 @@ def _run(args) -> int:
     retries = RETRIES if args.retries is None else check_positive_int("--retries", args.retries, 100, minimum=0)
     readings = dict(_reading(text) for text in args.reading)
     with_origins = suite.expand_with_origins(chosen, envs=args.env, strategies=args.strategy, seeds=seeds,
-                                             budget=budget, labeller=args.labeller, readings=readings)
+                                             budget=budget, labeller=args.labeller, readings=readings,
+                                             termination=args.termination)
     trials = [trial for trial, _ in with_origins]
     origins = {trial.trial_id: origin for trial, origin in with_origins}
     output = args.output or Path("runs") / file_name(chosen.name)
@@ -249,7 +252,8 @@ def _baselines_of(args, chosen, seeds: int | None, budget: int | None, readings:
         raise PbrlBenchError(f"--baselines ranks one strategy: pass exactly one --strategy, got "
                              f"{len(args.strategy or [])}")
     wanted = [trial for trial in expand(chosen, envs=args.env, seeds=seeds, budget=budget, labeller=args.labeller,
-                                        readings=readings) if trial.strategy != args.strategy[0]]
+                                        readings=readings, termination=args.termination)
+              if trial.strategy != args.strategy[0]]
     return baselines.match(args.baselines, wanted)
 
 
@@ -628,10 +632,13 @@ def _current_ids(folders: list[Path]) -> dict[str, str]:
 
 
 def _suite_trials(name: str, readings: dict[str, str] | None = None) -> set[str]:
-    """The ids of suite ``name``'s trials (run under ``readings``, as ``run --reading`` runs them)."""
+    """The ids of suite ``name``'s trials run under ``readings``, as ``run --reading`` runs them (a
+    ``termination`` among them as ``run --termination``: ``report.readings_board.SETTINGS``)."""
     from pbrl_bench.experiment.suite import expand, get_suite
 
-    return {t.trial_id for t in expand(get_suite(name), readings=readings)}
+    chosen = dict(readings or {})
+    termination = chosen.pop("termination", None)
+    return {t.trial_id for t in expand(get_suite(name), readings=chosen, termination=termination)}
 
 
 def _reading_boards(args, claims: dict[str, Any], records: list[dict[str, Any]],

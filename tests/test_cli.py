@@ -8,7 +8,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from pbrl_bench import SuiteError
+from pbrl_bench import PbrlBenchError, SuiteError
 from pbrl_bench.experiment.suite import load_suite
 from pbrl_bench.run import cli
 
@@ -90,11 +90,16 @@ def test_a_reading_reaches_every_trial_of_the_plan():
 def test_a_termination_reaches_every_trial_and_a_bad_one_is_one_line(capsys, tmp_path):
     from pbrl_bench.experiment import suite
 
-    sensitivity = suite.expand(suite.get_suite("sensitivity"), envs=["sepsis"], termination="end")
+    sensitivity = suite.expand(suite.get_suite("sensitivity"), envs=["sepsis"], settings={"termination": "end"})
     assert {t.termination for t in sensitivity} == {"end"}  # over the suite's own termination: absorb
+    with pytest.raises(PbrlBenchError, match="override the settings termination, learner, not 'lambda_T'"):
+        suite.expand(suite.get_suite("smoke"), settings={"lambda_T": "1"})
     line = fails_with_one_line(capsys, ["run", "--suite", "smoke", "--termination", "absorbing",
                                         "--output", str(tmp_path / "run")])
     assert "--termination" in line and "'end', 'absorb'" in line
+    line = fails_with_one_line(capsys, ["run", "--suite", "smoke", "--learner", "sb3-ppp",
+                                        "--output", str(tmp_path / "run")])
+    assert "sb3-ppp" in line and "sb3-ppo" in line  # an unknown learner names the installed ones
     assert not (tmp_path / "run").exists()
 
 

@@ -42,13 +42,14 @@ def test_a_variant_s_readings_are_read_off_its_curves():
 
 
 def test_a_variant_s_termination_is_read_as_a_reading():
-    """``run --termination absorb`` is named like a reading; the default termination is not."""
+    """``run --termination absorb`` and ``--learner`` are named like readings; the defaults are not."""
     curves = pd.DataFrame({"env": ["sepsis", "sepsis"], "termination": ["absorb", "absorb"],
+                           "learner": ["tabular-dp"] * 2,
                            "readings": ["oracle_cut=true-end, reward=discharge"] * 2})
     assert readings_board.overrides(curves) == {"termination": "absorb"}
     assert readings_board.overrides(curves.assign(termination="end")) == {}
-    assert readings_board.overrides(curves.assign(readings="reward=survival")) == {
-        "reward": "survival", "termination": "absorb"}
+    assert readings_board.overrides(curves.assign(readings="reward=survival", learner="sb3-ppo")) == {
+        "learner": "sb3-ppo", "reward": "survival", "termination": "absorb"}
 
 
 def test_a_termination_variant_is_sorted_into_the_suite_run_with_it():
@@ -57,10 +58,13 @@ def test_a_termination_variant_is_sorted_into_the_suite_run_with_it():
     from pbrl_bench.experiment.suite import expand, get_suite
     from pbrl_bench.run.cli import _suite_trials
 
-    absorbed = _suite_trials("paper-sepsis", {"termination": "absorb"})
-    assert absorbed == {t.trial_id for t in expand(get_suite("paper-sepsis"), termination="absorb")}
+    absorbed = _suite_trials("paper-sepsis", {"termination": "absorb", "reward": "survival"})
+    both = expand(get_suite("paper-sepsis"), readings={"reward": "survival"}, settings={"termination": "absorb"})
+    assert absorbed == {t.trial_id for t in both}
     assert absorbed.isdisjoint(_suite_trials("paper-sepsis"))
-    assert {t.termination for t in expand(get_suite("paper-sepsis"), termination="absorb")} == {"absorb"}
+    assert {(t.termination, t.readings["reward"]) for t in both} == {("absorb", "survival")}
+    ppo = expand(get_suite("paper-sepsis"), settings={"learner": "sb3-ppo"})
+    assert {(t.learner, str(t.learner_params)) for t in ppo} == {("sb3-ppo", "{}")}
 
 
 def test_curves_written_before_a_reading_was_named_ran_under_its_value_from_then():
@@ -87,7 +91,7 @@ def test_a_folder_of_the_defaults_is_refused_as_a_reading(tmp_path, capsys):
 
     run = tmp_path / "run"
     run.mkdir()
-    pd.DataFrame([{"env": "star-mdp", "dataset": "paper", "strategy": "s", "labeller": "l", "learner": "x",
+    pd.DataFrame([{"env": "star-mdp", "dataset": "paper", "strategy": "s", "labeller": "l", "learner": "tabular-dp",
                    "seed": 0, "n_prefs": 0, "score": 0.0, "trial_id": "t",
                    "readings": "oracle_cut=true-end, reward=state-entered, selection=per-query"}]
                  ).to_csv(run / "curves.csv", index=False)

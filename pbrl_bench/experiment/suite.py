@@ -226,13 +226,13 @@ def expand(
     budget: int | None = None,
     labeller: str | None = None,
     readings: dict[str, str] | None = None,
-    termination: str | None = None,
+    settings: dict[str, str] | None = None,
     check: bool = True,
 ) -> list[TrialConfig]:
     """The suite's trials, with the CLI's overrides (:func:`expand_with_origins` without the
     origins)."""
     return [trial for trial, _ in expand_with_origins(suite, envs, strategies, seeds, budget, labeller, readings,
-                                                      termination, check)]
+                                                      settings, check)]
 
 
 def expand_with_origins(
@@ -243,7 +243,7 @@ def expand_with_origins(
     budget: int | None = None,
     labeller: str | None = None,
     readings: dict[str, str] | None = None,
-    termination: str | None = None,
+    settings: dict[str, str] | None = None,
     check: bool = True,
 ) -> list[tuple[TrialConfig, str]]:
     """The suite's trials, with the CLI's overrides, each with the name of the (included) suite
@@ -258,8 +258,9 @@ def expand_with_origins(
     readings: readings the trials take, over the suite's (``--reading NAME=VALUE``): the harness's
         in every trial, an environment's in the trials of the environments that offer it (one
         that no environment of the run offers is an error).
-    termination: every trial's ``termination`` (``end`` or ``absorb``) instead of the suite's or
-        the environment's default (``run --termination``).
+    settings: trial settings every trial takes instead of the suite's or the environment's
+        default, among :data:`OVERRIDDEN`: ``termination`` (``run --termination``), ``learner``
+        (``run --learner``, with its default parameters).
     Every plugin name, and every reading, is checked against the registry before anything runs;
     ``check=False`` leaves out the checks of each experiment's plugins and their parameters (which
     import the model families), for counting a suite's trials.
@@ -293,8 +294,12 @@ def expand_with_origins(
         fields = {k: v for k, v in experiment.items() if k not in _NOT_TRIAL}
         if budget is not None:
             fields["budget"] = budget
-        if termination is not None:
-            fields["termination"] = termination
+        for name, value in (settings or {}).items():
+            if name not in OVERRIDDEN:
+                raise PbrlBenchError(f"a run can override the settings {', '.join(OVERRIDDEN)}, not {name!r}")
+            fields[name] = value
+            if name == "learner":
+                fields["learner_params"] = {}
         if readings:
             own = set(HARNESS_READINGS) | set(registry.environment(experiment["env"]).readings)
             fields["readings"] = {**(fields.get("readings") or {}),
@@ -327,6 +332,9 @@ def expand_with_origins(
             kept.append((trial, origin))
     return kept
 
+
+OVERRIDDEN = ("termination", "learner")
+"""Trial settings a run may set for every trial (``run --termination``, ``run --learner``)."""
 
 REFERENCES_IGNORE: dict[str, Any] = {
     "budget": 0, "labeller": None, "batch_size": None, "eval_every": 1, "eval_pairs": None, "count_skips": None,

@@ -1,11 +1,12 @@
 """The board of readings: which verdicts of the claims a reading other than the default flips.
 
 Each variant is a run folder of the same suites run under other readings (``run --reading
-NAME=VALUE``, or ``run --termination``: :data:`SETTINGS`). Its readings are read off its curves
-(column ``readings``, and the settings' own columns); its trials are sorted
-into suites by the ids those suites give under those readings, and its scoreboard is set beside
-the default one, claim by claim (:func:`flips`). :func:`dependence` says, per row of the default
-scoreboard, whether its verdict holds under every reading tried or which readings it depends on.
+NAME=VALUE``), or other settings (``run --termination``, ``--learner``:
+:data:`pbrl_bench.experiment.suite.OVERRIDDEN`). Its readings are read off its curves (column
+``readings``, and each setting's own column); its trials are sorted into suites by the ids
+those suites give under those readings, and its scoreboard is set beside the default one, claim
+by claim (:func:`flips`). :func:`dependence` says, per row of the default scoreboard, whether its
+verdict holds under every reading tried or which readings it depends on.
 """
 
 from __future__ import annotations
@@ -15,24 +16,22 @@ import pandas as pd
 from pbrl_bench.api import registry
 from pbrl_bench.experiment.defaults import setting
 from pbrl_bench.experiment.readings import offered, parse
+from pbrl_bench.experiment.suite import OVERRIDDEN
 
-SETTINGS = ("termination",)
-"""Trial settings a variant may change as it changes a reading (``run --termination``): the
-paper is silent on them too. Read off their curve column; named ``NAME=VALUE`` like a reading."""
 ROW_KEY = ["claim", "measure", "labeller"]
 """A verdict of a scoreboard: one claim, on one measure, under one labeller."""
 
 
 def overrides(curves: pd.DataFrame) -> dict[str, str]:
     """The readings of a variant's curves (as :func:`pbrl_bench.run.cli` reads them, every reading
-    named) that are not their environment's default: what it was run with (``--reading``, and the
-    :data:`SETTINGS` it set, ``--termination``), or what the harness did before the reading was
-    named; ``{}`` for curves of the defaults."""
+    named) that are not their environment's default: what it was run with (``--reading``, and a
+    setting ``--termination`` or ``--learner`` gave a value other than the environment's default),
+    or what the harness did before the reading was named; ``{}`` for curves of the defaults."""
     chosen: dict[str, str] = {}
     for env, described in curves[["env", "readings"]].dropna().drop_duplicates().itertuples(index=False):
         defaults = {name: values[0] for name, values in offered(registry.environment(env)).items()}
         chosen.update({k: v for k, v in parse(described).items() if defaults.get(k) != v})
-    for name in (n for n in SETTINGS if n in curves.columns):
+    for name in (n for n in OVERRIDDEN if n in curves.columns):
         for env, value in curves[["env", name]].dropna().drop_duplicates().itertuples(index=False):
             if value != setting(name, None, registry.environment(env)):
                 chosen[name] = str(value)

@@ -70,6 +70,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="a reading every trial takes, e.g. oracle_cut=feasible (repeatable; overrides the suite)")
     p.add_argument("--termination", choices=["end", "absorb"],
                    help="termination of every trial (overrides the suite and the environment's default)")
+    p.add_argument("--learner", help="learner of every trial, with its default parameters (overrides the suite)")
     p.add_argument("--output", type=Path, help="run folder (default runs/SUITE, the name made file-safe)")
     p.add_argument("--address", help="an existing Ray cluster (default: RAY_ADDRESS, else local)")
     p.add_argument("--workers", help="CPUs of the local Ray (default: all)")
@@ -202,7 +203,7 @@ def _run(args) -> int:
     readings = dict(_reading(text) for text in args.reading)
     with_origins = suite.expand_with_origins(chosen, envs=args.env, strategies=args.strategy, seeds=seeds,
                                              budget=budget, labeller=args.labeller, readings=readings,
-                                             termination=args.termination)
+                                             settings=_settings(args))
     trials = [trial for trial, _ in with_origins]
     origins = {trial.trial_id: origin for trial, origin in with_origins}
     output = args.output or Path("runs") / file_name(chosen.name)
@@ -242,6 +243,13 @@ def _run(args) -> int:
             ) from None
 
 
+def _settings(args) -> dict[str, str]:
+    """``run --termination`` and ``--learner``: the settings every trial takes."""
+    from pbrl_bench.experiment.suite import OVERRIDDEN
+
+    return {name: getattr(args, name) for name in OVERRIDDEN if getattr(args, name) is not None}
+
+
 def _baselines_of(args, chosen, seeds: int | None, budget: int | None, readings: dict[str, str]):
     """``run --baselines``: the archive's trials of the suite's other strategies and references
     under this run's overrides (``run.baselines.match``), or a one-line error."""
@@ -252,7 +260,7 @@ def _baselines_of(args, chosen, seeds: int | None, budget: int | None, readings:
         raise PbrlBenchError(f"--baselines ranks one strategy: pass exactly one --strategy, got "
                              f"{len(args.strategy or [])}")
     wanted = [trial for trial in expand(chosen, envs=args.env, seeds=seeds, budget=budget, labeller=args.labeller,
-                                        readings=readings, termination=args.termination)
+                                        readings=readings, settings=_settings(args))
               if trial.strategy != args.strategy[0]]
     return baselines.match(args.baselines, wanted)
 
@@ -633,12 +641,13 @@ def _current_ids(folders: list[Path]) -> dict[str, str]:
 
 def _suite_trials(name: str, readings: dict[str, str] | None = None) -> set[str]:
     """The ids of suite ``name``'s trials run under ``readings``, as ``run --reading`` runs them (a
-    ``termination`` among them as ``run --termination``: ``report.readings_board.SETTINGS``)."""
-    from pbrl_bench.experiment.suite import expand, get_suite
+    setting among them, ``experiment.suite.OVERRIDDEN``, as ``run --termination`` or
+    ``--learner`` sets it)."""
+    from pbrl_bench.experiment.suite import OVERRIDDEN, expand, get_suite
 
     chosen = dict(readings or {})
-    termination = chosen.pop("termination", None)
-    return {t.trial_id for t in expand(get_suite(name), readings=chosen, termination=termination)}
+    settings = {k: chosen.pop(k) for k in OVERRIDDEN if k in chosen}
+    return {t.trial_id for t in expand(get_suite(name), readings=chosen, settings=settings)}
 
 
 def _reading_boards(args, claims: dict[str, Any], records: list[dict[str, Any]],

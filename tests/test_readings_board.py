@@ -91,8 +91,8 @@ def test_a_folder_of_the_defaults_is_refused_as_a_reading(tmp_path, capsys):
 
     run = tmp_path / "run"
     run.mkdir()
-    pd.DataFrame([{"env": "star-mdp", "dataset": "paper", "strategy": "s", "labeller": "l", "learner": "tabular-dp",
-                   "seed": 0, "n_prefs": 0, "score": 0.0, "trial_id": "t",
+    pd.DataFrame([{"env": "star-mdp", "dataset": "paper", "strategy": "s", "labeller": "l",
+                   "learner": "tabular-dp", "seed": 0, "n_prefs": 0, "score": 0.0, "trial_id": "t",
                    "readings": "oracle_cut=true-end, reward=state-entered, selection=per-query"}]
                  ).to_csv(run / "curves.csv", index=False)
     status = cli.main(["leaderboard", str(run), "--claims", "leaderboards/paper-claims.yaml",

@@ -272,6 +272,9 @@ def expand_with_origins(
         seeds = check_positive_int("--seeds", seeds, MAX_SEEDS)
     if budget is not None:
         budget = check_positive_int("--budget", budget)
+    for name in settings or {}:
+        if name not in OVERRIDDEN:
+            raise PbrlBenchError(f"a run can override the settings {', '.join(OVERRIDDEN)}, not {name!r}")
     in_suite = [e["env"] for e in suite.experiments]
     for name in envs or []:
         registry.get("environment", name)
@@ -295,8 +298,6 @@ def expand_with_origins(
         if budget is not None:
             fields["budget"] = budget
         for name, value in (settings or {}).items():
-            if name not in OVERRIDDEN:
-                raise PbrlBenchError(f"a run can override the settings {', '.join(OVERRIDDEN)}, not {name!r}")
             fields[name] = value
             if name == "learner":
                 fields["learner_params"] = {}

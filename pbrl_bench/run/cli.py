@@ -14,6 +14,7 @@ from typing import Any
 
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.registry import KINDS
+from pbrl_bench.experiment.config import TERMINATIONS
 
 log = logging.getLogger("pbrl_bench")
 PIPE_CLOSED = 1
@@ -68,7 +69,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--labeller", help="labeller of every trial (overrides the suite)")
     p.add_argument("--reading", action="append", default=[], metavar="NAME=VALUE",
                    help="a reading every trial takes, e.g. oracle_cut=feasible (repeatable; overrides the suite)")
-    p.add_argument("--termination", choices=["end", "absorb"],
+    p.add_argument("--termination", choices=TERMINATIONS,
                    help="termination of every trial (overrides the suite and the environment's default)")
     p.add_argument("--learner", help="learner of every trial, with its default parameters (overrides the suite)")
     p.add_argument("--output", type=Path, help="run folder (default runs/SUITE, the name made file-safe)")

@@ -53,11 +53,24 @@ def trial(strategy: str) -> dict:
             "seed": 0, "learner_params": SAC_PARAMS}
 
 
+@pytest.fixture(scope="module")
+def unsealed(tmp_path_factory):
+    """``unsealed(strategy)``: ``(curve, folder)`` of the strategy's tiny trial, run once a module."""
+    runs: dict[str, tuple] = {}
+
+    def run(strategy: str) -> tuple:
+        if strategy not in runs:
+            folder = tmp_path_factory.mktemp(strategy)
+            runs[strategy] = pbrl_bench.run_trial(trial(strategy), trial_dir=folder, plugins=TINY), folder
+        return runs[strategy]
+    return run
+
+
 @pytest.mark.parametrize("strategy", ["oprl-uniform", "oprl-uncertainty", "sim-oprl", "pbop"])
-def test_queries_are_50_step_segments(strategy, tmp_path):
-    curve = pbrl_bench.run_trial(trial(strategy), trial_dir=tmp_path, plugins=TINY)
+def test_queries_are_50_step_segments(strategy, unsealed):
+    curve, folder = unsealed(strategy)
     assert curve["n_prefs"].tolist() == [0, 2]
-    queries = [json.loads(line) for line in (tmp_path / "queries.jsonl").read_text().splitlines()]
+    queries = [json.loads(line) for line in (folder / "queries.jsonl").read_text().splitlines()]
     env = TINY["environment"]()
     env.name = "halfcheetah"
     episodes = load_offline(env, "random", 0).observations
@@ -76,13 +89,13 @@ def test_queries_are_50_step_segments(strategy, tmp_path):
             assert query[f"{side}_return"] == pytest.approx(step.sum())  # the true reward on the segment
 
 
-def test_a_sealed_trial_gives_the_unsealed_curve(tmp_path):
+def test_a_sealed_trial_gives_the_unsealed_curve(unsealed, tmp_path):
     """Sealed, PbOP's 50-step rollouts run in the trusted process and the SAC policies cross to it
     (pickled as their networks)."""
-    sealed = pbrl_bench.run_trial(trial("pbop"), trial_dir=tmp_path / "sealed", plugins=TINY, sealed=True)
-    unsealed = pbrl_bench.run_trial(trial("pbop"), trial_dir=tmp_path / "unsealed", plugins=TINY)
+    sealed = pbrl_bench.run_trial(trial("pbop"), trial_dir=tmp_path, plugins=TINY, sealed=True)
+    plain, folder = unsealed("pbop")
     columns = ["n_prefs", "score", "value", "stderr"]
-    assert sealed[columns].equals(unsealed[columns])
-    logs = [[json.loads(line) for line in (tmp_path / kind / "queries.jsonl").read_text().splitlines()]
-            for kind in ("sealed", "unsealed")]
+    assert sealed[columns].equals(plain[columns])
+    logs = [[json.loads(line) for line in (path / "queries.jsonl").read_text().splitlines()]
+            for path in (tmp_path, folder)]
     assert [q["first"] for q in logs[0]] == [q["first"] for q in logs[1]]

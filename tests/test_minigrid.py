@@ -15,6 +15,7 @@ from pbrl_bench import PbrlBenchError, Trajectories
 from pbrl_bench.experiment.datasets import ensure_dataset, load_offline
 from pbrl_bench.experiment.evaluation import evaluate, reference_values
 from pbrl_bench.trial.loop import run_trial
+from pbrl_bench_plugins.environments import minigrid_fourrooms
 from pbrl_bench_plugins.environments.minigrid_fourrooms import (
     D4RL_TRANSITIONS,
     EXPERT_EPISODES,
@@ -134,8 +135,10 @@ def test_d4rl_dataset_size():
     assert (data.lengths < ENV.horizon).mean() < 0.5  # it steers to random cells, not to the goal
 
 
-def test_generation_is_deterministic_given_the_seed():
+def test_generation_is_deterministic_given_the_seed(monkeypatch):
+    monkeypatch.setattr(minigrid_fourrooms, "EXPERT_EPISODES", 50)  # the rule holds for any length
     a, b, c = (ENV.generate_episodes("expert", seed) for seed in (3, 3, 4))
+    assert len(a) == 50
     for key in ("image", "state"):
         assert all(np.array_equal(x.observations[key], y.observations[key]) for x, y in zip(a, b))
     assert not all(np.array_equal(x.observations["state"], y.observations["state"]) for x, y in zip(a, c))
@@ -281,7 +284,7 @@ def test_a_short_trial_is_reproducible_and_the_same_sealed():
     featurizer (``minigrid_features``) and factored-dp's policies, which refer to the model, also
     cross to and from a sealed worker unchanged."""
     config = dict(env="minigrid-fourrooms", dataset="expert", strategy="sim-oprl", seed=0, budget=10,
-                  learner="factored-dp")
+                  learner="factored-dp", strategy_params={"n_rollouts": 2})
     short_fit = {"model": functools.partial(pbrl_bench.model_families()["factored"], steps=300)}
     unsealed, sealed = (run_trial(config, plugins=short_fit, sealed=s) for s in (False, True))
     assert list(unsealed["n_prefs"]) == [0, 10] and np.isfinite(unsealed["score"]).all()

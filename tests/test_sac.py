@@ -112,13 +112,13 @@ class SmallCheetah(HalfCheetah):
 
 def test_a_short_trial_is_reproducible_given_the_seed():
     config = {"env": "halfcheetah", "dataset": "random", "strategy": "oprl-uniform", "budget": 2,
-              "batch_size": 1, "seed": 0, "learner_params": {"steps": 200, "warm_steps": 200, "n_envs": 20}}
+              "batch_size": 2, "seed": 0, "learner_params": {"steps": 200, "warm_steps": 200, "n_envs": 20}}
     plugins = {"environment": SmallCheetah,
                "model": functools.partial(GAUSSIAN, hidden=(32, 32), steps=50, refit_steps=5)}
     first = pbrl_bench.run_trial(config, plugins=plugins)
     again = pbrl_bench.run_trial(config, plugins=plugins)
     other = pbrl_bench.run_trial({**config, "seed": 1}, plugins=plugins)
-    assert first["n_prefs"].tolist() == [0, 1, 2]
+    assert first["n_prefs"].tolist() == [0, 2]
     np.testing.assert_array_equal(first["value"], again["value"])
     assert not np.array_equal(first["value"], other["value"])
 

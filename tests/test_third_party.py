@@ -69,54 +69,61 @@ def test_installed_plugins_are_listed_with_their_distribution(plugins, run_cli, 
     assert rows["strategy", "sim-oprl"]["distribution"] == "pbrl-bench"  # first party still there
 
 
-def test_the_example_strategy_runs_in_a_suite(plugins, run_cli, tmp_path):
-    out = tmp_path / "run"
-    result = run_cli("run", "--suite", "smoke", "--env", "star-mdp",
-                     "--strategy", "example/diverse-pairs", "--seeds", "1", "--budget", "8",
-                     "--output", out, env=with_path(plugins), cwd=tmp_path)
-    assert result.returncode == 0, result.stderr[-3000:]
+@pytest.fixture(scope="module")
+def mixed_run(plugins, run_cli_module, tmp_path_factory):
+    """One sealed smoke run on Star MDP of the example strategy, a first-party one and the two
+    failing fixtures (one raises, one reaches for its environment): ``(result, folder)``."""
+    cwd = tmp_path_factory.mktemp("mixed")
+    out = cwd / "run"
+    result = run_cli_module("run", "--suite", "smoke", "--env", "star-mdp",
+                            "--strategy", "example/diverse-pairs", "--strategy", "oprl-uniform",
+                            "--strategy", "fixture/broken", "--strategy", "fixture/peek-environment",
+                            "--seeds", "1", "--budget", "8", "--output", out,
+                            env=with_path(plugins), cwd=cwd)
+    return result, out
+
+
+FAILING = {"fixture/broken", "fixture/peek-environment"}
+
+
+def test_the_example_strategy_runs_in_a_suite(mixed_run):
+    result, out = mixed_run
+    assert result.returncode == 1, result.stderr[-3000:]  # completed, with the fixtures' trials failed
     curves = pd.read_csv(out / "curves.csv")
     mine = curves[curves["strategy"] == "example/diverse-pairs"]
     assert mine["n_prefs"].tolist() == [0, 4, 8]
     assert mine["score"].notna().all() and (~mine["online"]).all()
-    assert set(curves["strategy"]) == {"example/diverse-pairs", *REFERENCE_ROWS}
+    assert set(curves["strategy"]) == {"example/diverse-pairs", "oprl-uniform", *REFERENCE_ROWS}
     assert "example/diverse-pairs" in (out / "leaderboard.md").read_text()
 
 
-def test_a_raising_plugin_fails_only_its_own_trial(plugins, run_cli, tmp_path):
-    out = tmp_path / "run"
-    result = run_cli("run", "--suite", "smoke", "--env", "star-mdp",
-                     "--strategy", "fixture/broken", "--strategy", "oprl-uniform",
-                     "--seeds", "1", "--budget", "8", "--output", out,
-                     env=with_path(plugins), cwd=tmp_path)
-    assert result.returncode == 1, result.stderr[-3000:]  # completed, with failed trials
+def test_a_raising_plugin_fails_only_its_own_trial(mixed_run):
+    result, out = mixed_run
+    assert result.returncode == 1, result.stderr[-3000:]
     trials = pd.read_csv(out / "trials.csv").fillna("")
     broken = trials[trials["strategy"] == "fixture/broken"]
     assert len(broken) == 1 and broken["status"].item() == "failed"
     assert BROKEN_MESSAGE in broken["error"].item()
-    others = trials[trials["strategy"] != "fixture/broken"]
-    assert len(others) == 2 and set(others["status"]) == {"finished"}  # oprl-uniform + references
+    others = trials[~trials["strategy"].isin(FAILING)]
+    assert len(others) == 3 and set(others["status"]) == {"finished"}  # two strategies + references
     curves = pd.read_csv(out / "curves.csv")
     assert curves.loc[curves["strategy"] == "oprl-uniform", "n_prefs"].tolist() == [0, 4, 8]
-    assert "fixture/broken" not in set(curves["strategy"])
+    assert not FAILING & set(curves["strategy"])
     assert BROKEN_MESSAGE in result.stderr
 
 
-def test_a_sealed_strategy_reaching_for_an_environment_fails_only_its_own_trial(plugins, run_cli, tmp_path):
-    out = tmp_path / "run"
-    result = run_cli("run", "--suite", "smoke", "--env", "star-mdp", "--strategy", "fixture/peek-environment",
-                     "--strategy", "example/diverse-pairs", "--seeds", "1", "--budget", "4", "--output", out,
-                     env=with_path(plugins), cwd=tmp_path)
+def test_a_sealed_strategy_reaching_for_an_environment_fails_only_its_own_trial(mixed_run):
+    result, out = mixed_run
     assert result.returncode == 1, result.stderr[-3000:]
     trials = pd.read_csv(out / "trials.csv").fillna("").set_index("strategy")
     attack = trials.loc["fixture/peek-environment"]
     assert attack["status"] == "failed"
     assert ("IntegrityError: sealed strategy 'fixture/peek-environment' failed integrity: reading the file of "
             "environment module pbrl_bench_plugins.environments.star_mdp") in attack["error"]
-    assert set(trials.drop("fixture/peek-environment")["status"]) == {"finished"}
+    assert set(trials.drop(sorted(FAILING))["status"]) == {"finished"}
     assert trials["sealed"].astype(bool).all()
     curves = pd.read_csv(out / "curves.csv")
-    assert curves.loc[curves["strategy"] == "example/diverse-pairs", "n_prefs"].tolist() == [0, 4]
+    assert curves.loc[curves["strategy"] == "example/diverse-pairs", "n_prefs"].tolist() == [0, 4, 8]
     assert curves["sealed"].all()
 
 

@@ -2,7 +2,8 @@
 
     python benchmarks/sepsis_learners.py [--timesteps 20000 100000] [--transition-model mlp]
 
-Fits the transition ensemble on the ``paper`` dataset (seed 0), then, for the
+Fits the transition ensemble on the ``paper`` dataset (seed 0; a trial's cached fit where
+there is one, as the trials' references use), then, for the
 true reward with and without the ``−λ_T·u_T`` penalty (``pi-star-offline``'s
 objective and the unpenalised one), times one ``optimize`` of each learner and
 evaluates the policy exactly: its value in the learned model (what the learner
@@ -18,7 +19,7 @@ import torch
 
 import pbrl_bench
 from pbrl_bench.api import registry
-from pbrl_bench.experiment.datasets import load_offline
+from pbrl_bench.experiment.datasets import data_dir, load_offline
 from pbrl_bench.experiment.evaluation import reference_values
 from pbrl_bench.mdp.tabular import policy_value
 from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble
@@ -37,11 +38,11 @@ def main() -> None:
     offline = load_offline(env, "paper", args.seed)
     start = time.perf_counter()
     ensemble = TabularTransitionEnsemble(mdp.n_states, mdp.n_actions, kind=args.transition_model,
-                                         seed=args.seed).fit(offline)
+                                         seed=args.seed).fit(offline, cache_dir=data_dir() / "models")
     print(f"transition model {args.transition_model!r} fit: {time.perf_counter() - start:.1f} s; "
           f"pi-star {refs.optimal:.4f}, random {refs.random:.4f}\n")
     model = EnsembleMeanModel(ensemble, env.horizon, env.r_max, env.features, env.feature_of)
-    true_r = mdp.expected_reward(model.P)
+    true_r = pbrl_bench.TrueReward(step=env.reward, table=mdp.expected_reward(model.P))
     objectives = {
         "true R": model.objective(base=true_r),
         "true R - λ_T·u_T": model.objective(base=true_r, transition_coef=-env.defaults.lambda_T),

@@ -2,8 +2,8 @@
 
     python benchmarks/sepsis_learners.py [--timesteps 20000 100000] [--transition-model mlp]
 
-Fits the transition ensemble on the ``paper`` dataset (seed 0; a trial's cached fit where
-there is one, as the trials' references use), then, for the
+Fits the transition ensemble on the ``paper`` dataset (seed 0; cached beside the datasets, so
+a second run skips the fit), then, for the
 true reward with and without the ``−λ_T·u_T`` penalty (``pi-star-offline``'s
 objective and the unpenalised one), times one ``optimize`` of each learner and
 evaluates the policy exactly: its value in the learned model (what the learner

@@ -77,7 +77,7 @@ def test_a_sealed_worker_s_returns_are_checked(values, n):
         checker.returns({"returns": values}, n)
 
 
-def test_a_sweep_with_accuracies_is_plotted_and_one_without_is_not(tmp_path):
+def test_a_sweep_with_accuracies_is_plotted_and_one_without_or_off_any_axis_is_not(tmp_path):
     import pandas as pd
 
     from pbrl_bench.report.plots import plot_accuracies
@@ -94,3 +94,5 @@ def test_a_sweep_with_accuracies_is_plotted_and_one_without_is_not(tmp_path):
     assert written.name == "board-star-mdp-offline-episodes-accuracy.png" and written.stat().st_size > 10_000
     unrecorded = curves.drop(columns=["transition_accuracy", "preference_accuracy"])
     assert plot_accuracies(unrecorded, tmp_path / "x") == []
+    no_sweep = curves.assign(dataset="paper")  # accuracies recorded, but on no dataset axis
+    assert plot_accuracies(no_sweep, tmp_path / "y") == [] and not list(tmp_path.glob("y*"))

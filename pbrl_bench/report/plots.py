@@ -200,6 +200,8 @@ def _per_axis(points: pd.DataFrame, panels: dict[str, str], draw: Callable[[Any,
     import matplotlib.pyplot as plt
 
     written: list[Path] = []
+    if points.empty:  # nothing recorded on any dataset axis
+        return written
     for (env, axis), group in points.groupby(["env", "axis"], sort=True):
         fig, axes = plt.subplots(1, len(panels), figsize=(10, 4.2), dpi=120, sharey=True)
         finite = np.isfinite(group["x"])

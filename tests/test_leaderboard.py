@@ -76,6 +76,19 @@ def test_leaderboard_command_writes_files(curves, tmp_path, capsys):
     assert "score@8" in pd.read_csv(tmp_path / "boards" / "demo.csv").columns
 
 
+def test_a_run_with_only_its_references_finished_has_a_board(tmp_path, capsys):
+    """An interrupted run whose strategy trials had not finished: the references' rows and plot."""
+    run = tmp_path / "run"
+    run.mkdir()
+    pd.concat([_refs(0, 50.0), _refs(1, 60.0)], ignore_index=True).to_csv(run / "curves.csv", index=False)
+    out = tmp_path / "boards" / "refs"
+    assert main(["leaderboard", str(run), "--out", str(out)]) == 0
+    board = (tmp_path / "boards" / "refs.md").read_text()
+    assert "| *pi-star-offline* (reference) | bradley-terry | tabular-dp |  |  |  | 55.0 ± 9.8 |" in board
+    assert (tmp_path / "boards" / "refs-star-mdp-paper.png").stat().st_size > 10_000
+    assert leaderboard.per_seed(pd.read_csv(run / "curves.csv"), 20.0).empty
+
+
 def test_leaderboard_of_a_folder_without_curves_is_one_line(tmp_path, capsys):
     assert main(["leaderboard", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()

@@ -54,7 +54,7 @@ def plot_curves(curves: pd.DataFrame, path: Path, title: str = "") -> list[Path]
     for (env, dataset), group in curves.groupby(["env", "dataset"], sort=True):
         runs = group[~group["strategy"].isin(REFERENCE_ROWS)]
         pairs = sorted(set(zip(runs["labeller"], runs["setting"])))
-        panels: list[tuple[str, str] | None] = [None] if len(pairs) == 1 else list(pairs)
+        panels: list[tuple[str, str] | None] = [None] if len(pairs) <= 1 else list(pairs)  # 0: references alone
         cols = min(3, len(panels))
         rows = -(-len(panels) // cols)
         size = (6.4, 4.2) if len(panels) == 1 else (4.6 * cols, 3.6 * rows)

@@ -76,7 +76,7 @@ def test_leaderboard_command_writes_files(curves, tmp_path, capsys):
     assert "score@8" in pd.read_csv(tmp_path / "boards" / "demo.csv").columns
 
 
-def test_a_run_with_only_its_references_finished_has_a_board(tmp_path, capsys):
+def test_a_run_with_only_its_references_finished_has_a_board(tmp_path):
     """An interrupted run whose strategy trials had not finished: the references' rows and plot."""
     run = tmp_path / "run"
     run.mkdir()

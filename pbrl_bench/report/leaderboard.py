@@ -138,9 +138,11 @@ def per_seed(curves: pd.DataFrame, epsilon: float, budgets: tuple[int, ...] = ()
             **{name: value_at(curve, *column_n) for name, column_n in wanted.items() if column_n},
         )
         rows.append(record)
-    columns = [*GROUP, "seed", "online", "unsealed", "np_to_eps", "np_to_stay", "np_to_offline", "offline_score",
-               "final_score", "auc", "budget", *(name for name, column_n in wanted.items() if column_n)]
-    return pd.DataFrame(rows, columns=columns)  # the columns even with no strategy trial (references alone)
+    if not rows:  # no strategy trial (references alone): the columns, so that callers can group and select
+        return pd.DataFrame(columns=[*GROUP, "seed", "online", "unsealed", "np_to_eps", "np_to_stay",
+                                     "np_to_offline", "offline_score", "final_score", "auc", "budget",
+                                     *(name for name, column_n in wanted.items() if column_n)])
+    return pd.DataFrame(rows)
 
 
 def _unsealed(curve: pd.DataFrame) -> bool:

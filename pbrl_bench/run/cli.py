@@ -15,6 +15,7 @@ from typing import Any
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.registry import KINDS
 from pbrl_bench.experiment.config import TERMINATIONS
+from pbrl_bench.trial.allocator import keep_freed_memory
 
 log = logging.getLogger("pbrl_bench")
 PIPE_CLOSED = 1
@@ -741,6 +742,7 @@ def main(argv: list[str] | None = None) -> int:
         except SystemExit as exc:  # --help, or a usage error already printed
             status = exc.code if isinstance(exc.code, int) else 0
         else:
+            keep_freed_memory()  # here for the trials run in this process; checks PBRL_BENCH_MALLOC early
             status = handlers[args.command](args)
         sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's last flush
         return status

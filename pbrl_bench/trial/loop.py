@@ -44,6 +44,7 @@ from pbrl_bench.mdp.rollout import rollout_gym
 from pbrl_bench.models.enumerable import EnumerableTableModel
 from pbrl_bench.models.reward import RewardEnsemble
 from pbrl_bench.sealed.session import SealedSide, open_side
+from pbrl_bench.trial.allocator import keep_freed_memory
 
 log = logging.getLogger(__name__)
 
@@ -170,6 +171,7 @@ def run_trial(
     if isinstance(config, dict):
         config = TrialConfig.from_dict(config)
     torch.set_num_threads(1)
+    keep_freed_memory()
     resolved = Plugins.of(config, plugins)
     rows: list[dict[str, Any]] = []
     queries: list[dict[str, Any]] = []

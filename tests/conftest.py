@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from pbrl_bench.trial.allocator import keep_freed_memory
+from pbrl_bench.models.allocator import keep_freed_memory
 
 torch.set_num_threads(1)  # tiny models: threads only contend on a 2-core machine (as in trials)
 keep_freed_memory()  # as in trials

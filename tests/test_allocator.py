@@ -9,19 +9,20 @@ import sys
 
 import pytest
 
+from pbrl_bench.models.allocator import keep_freed_memory
 from pbrl_bench.run.cli import main
-from pbrl_bench.trial.allocator import keep_freed_memory
 
 FIT = """
-import hashlib, numpy as np, pbrl_bench
-from pbrl_bench.trial.allocator import keep_freed_memory
+import hashlib, numpy as np, pbrl_bench, torch
+torch.set_num_threads(1)  # as in trials: the sums of more threads can come in another order
+from pbrl_bench.models.allocator import keep_freed_memory
 from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble
 print(keep_freed_memory())
 rng = np.random.default_rng(0)
-obs = rng.integers(0, 300, (40, 11)); obs[:, 0] = rng.integers(0, 300, 40)
-data = pbrl_bench.Trajectories(observations=obs, actions=rng.integers(0, 4, (40, 10)), lengths=np.full(40, 10),
+obs = rng.integers(0, 600, (600, 11))
+data = pbrl_bench.Trajectories(observations=obs, actions=rng.integers(0, 8, (600, 10)), lengths=np.full(600, 10),
                                source="offline")
-model = TabularTransitionEnsemble(300, 4, steps=20).fit(data)
+model = TabularTransitionEnsemble(600, 8, steps=3).fit(data)
 print(hashlib.sha256(model.P_.tobytes()).hexdigest())
 """
 
@@ -40,8 +41,8 @@ def test_system_leaves_glibc_as_it_is(monkeypatch: pytest.MonkeyPatch) -> None:
 
 @pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="mallopt is glibc's")
 def test_keep_changes_where_tensors_live_not_what_is_computed() -> None:
-    """A transition fit (a few 1 MB tensors per step) in a fresh process per mode: glibc takes
-    the thresholds under ``keep``, and the fitted tables are the same bytes."""
+    """A transition fit (its (E, R, S) logits are about 55 MB, over glibc's 32 MiB) in a fresh process
+    per mode: glibc takes the thresholds under ``keep``, and the fitted tables are the same bytes."""
     outs = {}
     for mode in ("system", "keep"):
         done = subprocess.run([sys.executable, "-c", FIT], capture_output=True, text=True, check=True,

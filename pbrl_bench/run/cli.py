@@ -15,7 +15,7 @@ from typing import Any
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.registry import KINDS
 from pbrl_bench.experiment.config import TERMINATIONS
-from pbrl_bench.trial.allocator import keep_freed_memory
+from pbrl_bench.models.allocator import keep_freed_memory
 
 log = logging.getLogger("pbrl_bench")
 PIPE_CLOSED = 1

@@ -41,10 +41,10 @@ from pbrl_bench.experiment.oracle import Oracle
 from pbrl_bench.experiment.readings import describe, resolve_readings
 from pbrl_bench.experiment.strategy_side import SideParts, StrategySide
 from pbrl_bench.mdp.rollout import rollout_gym
+from pbrl_bench.models.allocator import keep_freed_memory
 from pbrl_bench.models.enumerable import EnumerableTableModel
 from pbrl_bench.models.reward import RewardEnsemble
 from pbrl_bench.sealed.session import SealedSide, open_side
-from pbrl_bench.trial.allocator import keep_freed_memory
 
 log = logging.getLogger(__name__)
 

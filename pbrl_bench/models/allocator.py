@@ -28,12 +28,19 @@ grows 256 MiB at a time (bytes)."""
 MODES = ("keep", "system")
 
 
-def keep_freed_memory() -> bool:
-    """Apply ``PBRL_BENCH_MALLOC`` to this process; True if glibc's thresholds were changed.
+def malloc_mode() -> str:
+    """This process's ``PBRL_BENCH_MALLOC`` (``keep`` when unset)."""
+    return os.environ.get("PBRL_BENCH_MALLOC", "keep")
 
-    A C library without ``mallopt`` (macOS, musl) is left as it is.
+
+def keep_freed_memory(mode: str | None = None) -> bool:
+    """Apply ``mode`` (default: ``malloc_mode()``) to this process; True if glibc's thresholds
+    were changed. A C library without ``mallopt`` (macOS, musl) is left as it is.
+
+    The sealed-worker server starts without the harness's variables, so it is given its
+    parent's mode (``sealed/forkserver.py``) and its workers inherit the thresholds.
     """
-    mode = os.environ.get("PBRL_BENCH_MALLOC", "keep")
+    mode = malloc_mode() if mode is None else mode
     if mode not in MODES:
         raise PbrlBenchError(f"PBRL_BENCH_MALLOC is {mode!r}; allowed: {', '.join(MODES)}")
     if mode == "system":

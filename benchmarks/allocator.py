@@ -2,7 +2,7 @@
 
 Usage: ``python benchmarks/allocator.py [ENV:STRATEGY:BUDGET[:KEY=VALUE,...] ...]`` (default:
 the trials of ``TRIALS``). Each trial runs twice in a fresh process, once per mode, seed 0,
-sealed as ``run`` runs it (the mode reaches the sealed worker too), with a fresh fit cache (the
+in a thread and sealed as ``run`` runs it (the mode reaches the sealed worker too), with a fresh fit cache (the
 transition model is fitted, not read back) and the datasets of ``PBRL_BENCH_DATA``. Prints, per
 trial and mode, the wall time (s), the peak resident memory (MiB) of the trial's process (not
 of its sealed worker) and a hash of the curve; the two hashes must be equal, since the mode
@@ -19,11 +19,16 @@ import tempfile
 from pathlib import Path
 
 TRIAL = """
-import hashlib, json, resource, sys, time
+import hashlib, json, resource, sys, threading, time
 import ray.tune  # noqa: F401  (a Ray worker has it imported)
 import pbrl_bench
+from pbrl_bench.models.allocator import keep_freed_memory
+keep_freed_memory()  # as a Ray worker started with run's environment has it
 start = time.perf_counter()
-curve = pbrl_bench.run_trial(json.loads(sys.argv[1]), sealed=True)
+curves = []
+trial = threading.Thread(target=lambda: curves.append(pbrl_bench.run_trial(json.loads(sys.argv[1]), sealed=True)))
+trial.start(); trial.join()  # in a thread of its own, as Ray Tune runs a trial
+curve = curves[0]
 print(json.dumps({"time_s": round(time.perf_counter() - start, 1),
                   "peak_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024),
                   "curve": hashlib.sha256(curve.to_csv(index=False).encode()).hexdigest()[:16]}))

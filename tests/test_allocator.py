@@ -9,21 +9,25 @@ import sys
 
 import pytest
 
-from pbrl_bench.models.allocator import keep_freed_memory
+from pbrl_bench.models.allocator import ENVIRONMENT, keep_freed_memory
 from pbrl_bench.run.cli import main
 
 FIT = """
-import hashlib, numpy as np, pbrl_bench, torch
-torch.set_num_threads(1)  # as in trials: the sums of more threads can come in another order
+import hashlib, threading, numpy as np, pbrl_bench, torch
 from pbrl_bench.models.allocator import keep_freed_memory
 from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble
+torch.set_num_threads(1)  # as in trials: the sums of more threads can come in another order
 print(keep_freed_memory())
 rng = np.random.default_rng(0)
 obs = rng.integers(0, 600, (600, 11))
 data = pbrl_bench.Trajectories(observations=obs, actions=rng.integers(0, 8, (600, 10)), lengths=np.full(600, 10),
                                source="offline")
-model = TabularTransitionEnsemble(600, 8, steps=3).fit(data)
-print(hashlib.sha256(model.P_.tobytes()).hexdigest())
+fits = []
+fit = threading.Thread(target=lambda: fits.append(TabularTransitionEnsemble(600, 8, steps=3).fit(data)))
+fit.start(); fit.join()  # in a thread of its own, as Ray Tune runs a trial
+print(hashlib.sha256(fits[0].P_.tobytes()).hexdigest())
+heap = [line.split()[0].split("-") for line in open("/proc/self/maps") if line.rstrip().endswith("[heap]")]
+print(sum(int(b, 16) - int(a, 16) for a, b in heap) // 2**20)
 """
 
 
@@ -41,12 +45,27 @@ def test_system_leaves_glibc_as_it_is(monkeypatch: pytest.MonkeyPatch) -> None:
 
 @pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="mallopt is glibc's")
 def test_keep_changes_where_tensors_live_not_what_is_computed() -> None:
-    """A transition fit (its (E, R, S) logits are about 55 MB, over glibc's 32 MiB) in a fresh process
-    per mode: glibc takes the thresholds under ``keep``, and the fitted tables are the same bytes."""
+    """A transition fit (its (E, R, S) logits are about 41 MB, over glibc's 32 MiB and over a
+    thread arena's 64 MiB with their gradients) in a thread of a fresh process per mode: under
+    ``keep`` glibc takes the settings and the fit's blocks stay in the main heap (MiB), and the
+    fitted tables are the same bytes."""
     outs = {}
     for mode in ("system", "keep"):
+        clean = {name: value for name, value in os.environ.items() if name not in ENVIRONMENT}  # conftest's
         done = subprocess.run([sys.executable, "-c", FIT], capture_output=True, text=True, check=True,
-                              env={**os.environ, "PBRL_BENCH_MALLOC": mode})
+                              env={**clean, "PBRL_BENCH_MALLOC": mode})
         outs[mode] = done.stdout.split()
     assert outs["system"][0] == "False" and outs["keep"][0] == "True"
     assert outs["system"][1] == outs["keep"][1]
+    assert int(outs["keep"][2]) > 100 > int(outs["system"][2])
+
+
+def test_keep_reaches_the_processes_this_one_starts(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Ray's workers and the sealed-worker server read glibc's settings from their environment."""
+    monkeypatch.setenv("PBRL_BENCH_MALLOC", "keep")
+    for name in ENVIRONMENT:
+        monkeypatch.delenv(name, raising=False)
+    keep_freed_memory()
+    shown = subprocess.run([sys.executable, "-c", "import os; print(os.environ.get('MALLOC_ARENA_MAX'))"],
+                           capture_output=True, text=True, check=True).stdout.strip()
+    assert shown == "1" and all(os.environ[name] == value for name, value in ENVIRONMENT.items())

@@ -33,6 +33,7 @@ from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.config import TrialConfig
 from pbrl_bench.experiment.datasets import ensure_dataset
 from pbrl_bench.experiment.readings import resolve_readings
+from pbrl_bench.models.allocator import ENVIRONMENT, keep_freed_memory
 from pbrl_bench.sealed import forkserver
 from pbrl_bench.sealed.session import SealedWorkerDied
 from pbrl_bench.trial.loop import CURVE_COLUMNS
@@ -230,6 +231,7 @@ def run_trials(
     output = Path(output).resolve()
     output.mkdir(parents=True, exist_ok=True)
     prepare_datasets(trials, output)
+    keep_freed_memory()  # before the sealed-worker server and Ray's workers start: they inherit it
     if sealed:
         os.environ[forkserver.SERVER_VARIABLE] = forkserver.address()
     address = address or os.environ.get("RAY_ADDRESS")
@@ -298,8 +300,10 @@ def run_trials(
 
 
 def _forwarded_env() -> dict[str, str]:
-    """Variables trial workers need to see the same datasets and plugins as the driver."""
-    keys = ("PBRL_BENCH_DATA", "MINARI_DATASETS_PATH", "PYTHONPATH", forkserver.SERVER_VARIABLE)
+    """Variables trial workers need to see the same datasets and plugins as the driver, and to
+    allocate as it does (``models/allocator.py``)."""
+    keys = ("PBRL_BENCH_DATA", "MINARI_DATASETS_PATH", "PYTHONPATH", forkserver.SERVER_VARIABLE,
+            "PBRL_BENCH_MALLOC", *ENVIRONMENT)
     return {k: os.environ[k] for k in keys if k in os.environ}
 
 

@@ -31,7 +31,6 @@ from multiprocessing.connection import Connection
 from typing import Any
 
 from pbrl_bench.api.errors import PbrlBenchError
-from pbrl_bench.models.allocator import keep_freed_memory, malloc_mode
 from pbrl_bench.sealed import sandbox, wire
 
 SERVER_VARIABLE = "PBRL_BENCH_SEALED_SERVER"
@@ -90,8 +89,7 @@ def start() -> str:
     folder = tempfile.mkdtemp(prefix="pbrl-bench-sealed-")
     path = os.path.join(folder, "server.sock")
     env = {k: v for k, v in os.environ.items() if not k.startswith(HIDDEN_PREFIXES)}
-    command = [sys.executable, "-m", "pbrl_bench.sealed.forkserver", path, malloc_mode()]
-    server = subprocess.Popen(command, cwd=folder, env=env,
+    server = subprocess.Popen([sys.executable, "-m", "pbrl_bench.sealed.forkserver", path], cwd=folder, env=env,
                               stdin=subprocess.PIPE, stdout=subprocess.PIPE)
     assert server.stdout is not None
     line = server.stdout.readline().decode(errors="replace")
@@ -112,10 +110,8 @@ def start() -> str:
     return path
 
 
-def _serve(path: str, malloc: str) -> None:
-    """The server's loop: fork a worker per connection until stdin (its parent) closes.
-    malloc: the trial process's ``PBRL_BENCH_MALLOC``, which its workers inherit."""
-    keep_freed_memory(malloc)
+def _serve(path: str) -> None:
+    """The server's loop: fork a worker per connection until stdin (its parent) closes."""
     for module in PRELOAD:
         importlib.import_module(module)
     from pbrl_bench.sealed import worker
@@ -199,4 +195,4 @@ def _launch(sock: socket.socket) -> None:
 
 
 if __name__ == "__main__":
-    _serve(sys.argv[1], sys.argv[2])
+    _serve(sys.argv[1])

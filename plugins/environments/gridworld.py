@@ -93,7 +93,7 @@ class Gridworld(MDPEnvironment):
     r_max = 20.0
     feature_dim = N_STATES
     gym_id = GYM_ID
-    trial_memory_mb = 500  # peak RSS of one trial, benchmarks/trial_memory.py
+    trial_memory_mb = 650  # peak RSS of one trial, benchmarks/trial_memory.py
     defaults = EnvironmentDefaults(transition_model="mlp", labeller="bradley-terry", learner="tabular-dp")
     readings = {**MDPEnvironment.readings, "horizon": tuple(HORIZONS)}
     readings_before = {"horizon": "H"}

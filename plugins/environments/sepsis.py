@@ -355,7 +355,7 @@ class Sepsis(MDPEnvironment):
     feature_dim = FEATURE_DIM
     feature_of = "next-state"
     gym_id = GYM_ID
-    trial_memory_mb = 1400  # peak RSS of one trial, benchmarks/trial_memory.py
+    trial_memory_mb = 1700  # peak RSS of one trial, benchmarks/trial_memory.py
     defaults = EnvironmentDefaults(transition_model="mlp", labeller="bradley-terry", learner="tabular-dp",
                                    batch_size=100, lambda_T=1.0, lambda_R=1.0)
 

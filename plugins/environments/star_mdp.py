@@ -121,7 +121,7 @@ class StarMDP(MDPEnvironment):
     feature_dim = N_STATES
     gym_id = GYM_ID
     dataset_variants = ("paper", "size-*", "mix-*")
-    trial_memory_mb = 500  # peak RSS of one trial, benchmarks/trial_memory.py
+    trial_memory_mb = 600  # peak RSS of one trial, benchmarks/trial_memory.py
     defaults = EnvironmentDefaults(transition_model="linear", labeller="bradley-terry", learner="tabular-dp",
                                    reward_model="linear")
     readings = {**MDPEnvironment.readings, "reward": ("state-entered", "decision-state"),

@@ -18,6 +18,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from trial_profile import parse  # benchmarks/ is the script's folder, so on sys.path
+
 TRIAL = """
 import hashlib, json, resource, sys, threading, time
 import ray.tune  # noqa: F401  (a Ray worker has it imported)
@@ -35,15 +37,6 @@ print(json.dumps({"time_s": round(time.perf_counter() - start, 1),
 """
 TRIALS = ("sepsis:pbop:200:batch_size=100,eval_pairs=50", "sepsis:sim-oprl:100",
           "gridworld:sim-oprl:40", "minigrid-fourrooms:pbop:20:dataset=d4rl,batch_size=10")
-
-
-def parse(value: str) -> object:
-    for kind in (int, float):
-        try:
-            return kind(value)
-        except ValueError:
-            pass
-    return value
 
 
 def config_of(spec: str) -> dict:

@@ -1,0 +1,22 @@
+env: sepsis
+strategy: pbop
+budget: 1000
+seed: 0
+dataset: paper
+labeller: deterministic
+learner: tabular-dp
+kind: elicitation
+batch_size: null
+lambda_T: null
+lambda_R: null
+transition_model: null
+reward_model: null
+termination: null
+eval_every: 1
+eval_pairs: 50
+count_skips: null
+strategy_params: {}
+labeller_params: {}
+learner_params: {}
+readings:
+  reward: survival

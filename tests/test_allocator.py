@@ -22,12 +22,15 @@ rng = np.random.default_rng(0)
 obs = rng.integers(0, 600, (600, 11))
 data = pbrl_bench.Trajectories(observations=obs, actions=rng.integers(0, 8, (600, 10)), lengths=np.full(600, 10),
                                source="offline")
+def heap_mib():
+    spans = [line.split()[0].split("-") for line in open("/proc/self/maps") if line.rstrip().endswith("[heap]")]
+    return sum(int(b, 16) - int(a, 16) for a, b in spans) // 2**20
+before = heap_mib()  # what the imports left there differs by machine: 84-105 MiB under system
 fits = []
 fit = threading.Thread(target=lambda: fits.append(TabularTransitionEnsemble(600, 8, steps=3).fit(data)))
 fit.start(); fit.join()  # in a thread of its own, as Ray Tune runs a trial
 print(hashlib.sha256(fits[0].P_.tobytes()).hexdigest())
-heap = [line.split()[0].split("-") for line in open("/proc/self/maps") if line.rstrip().endswith("[heap]")]
-print(sum(int(b, 16) - int(a, 16) for a, b in heap) // 2**20)
+print(heap_mib() - before)
 """
 
 
@@ -47,8 +50,8 @@ def test_system_leaves_glibc_as_it_is(monkeypatch: pytest.MonkeyPatch) -> None:
 def test_keep_changes_where_tensors_live_not_what_is_computed() -> None:
     """A transition fit (its (E, R, S) logits are about 41 MB, over glibc's 32 MiB and over a
     thread arena's 64 MiB with their gradients) in a thread of a fresh process per mode: under
-    ``keep`` glibc takes the settings and the fit's blocks stay in the main heap (MiB), and the
-    fitted tables are the same bytes."""
+    ``keep`` glibc takes the settings and the fit's blocks stay in the main heap (its growth
+    over the fit, MiB), and the fitted tables are the same bytes."""
     outs = {}
     for mode in ("system", "keep"):
         clean = {name: value for name, value in os.environ.items() if name not in ENVIRONMENT}  # conftest's
@@ -57,7 +60,8 @@ def test_keep_changes_where_tensors_live_not_what_is_computed() -> None:
         outs[mode] = done.stdout.split()
     assert outs["system"][0] == "False" and outs["keep"][0] == "True"
     assert outs["system"][1] == outs["keep"][1]
-    assert int(outs["keep"][2]) > 100 > int(outs["system"][2])
+    # measured here: the heap grows by about 270 MiB under keep and 10 MiB under system
+    assert int(outs["keep"][2]) > 100 and int(outs["system"][2]) < 40
 
 
 def test_keep_reaches_the_processes_this_one_starts(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -156,6 +156,7 @@ experiments:
         (GOOD.replace("experiments:\n", "experiments: 3\n").split("  - env")[0], "experiments"),
         (GOOD.replace("strategies: [oprl-uniform]", "strategies: [oprl-uniform"), "line"),
         ("- just\n- a list\n", "top level"),
+        (GOOD.replace("  - env: star-mdp\n    budget: 4", "  - null"), "experiments[0]"),  # found by test_fuzz
     ],
 )
 def test_malformed_suite_names_the_file_and_the_field(tmp_path: Path, text, field):

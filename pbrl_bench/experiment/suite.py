@@ -131,6 +131,8 @@ def load_suite(path: Path, including: tuple[Path, ...] = ()) -> Suite:
     own = data.get("experiments", [])
     if not isinstance(own, list) or "experiments" in data and not own:
         raise _fail(path, "experiments", "expected a non-empty list of experiments")
+    for i, raw in enumerate(own):  # each a mapping before it is merged with the shared fields
+        _check_fields(path, f"experiments[{i}]", raw, _EXPERIMENT_FIELDS)
     experiments = [_experiment(path, f"experiments[{i}]", {**shared, **raw}, raw)
                    for i, raw in enumerate(own)]
     origins = [data["name"]] * len(experiments)

@@ -17,7 +17,6 @@ from pbrl_bench.experiment.evaluation import evaluate, reference_values
 from pbrl_bench.trial.loop import run_trial
 from pbrl_bench_plugins.environments import minigrid_fourrooms
 from pbrl_bench_plugins.environments.minigrid_fourrooms import (
-    D4RL_TRANSITIONS,
     EXPERT_EPISODES,
     NVEC,
     ShortestPathPolicy,
@@ -128,11 +127,13 @@ def test_expert_dataset(expert):
     assert not any("reward" in field for field in vars(expert))  # ... the harness's batch holds none
 
 
-def test_d4rl_dataset_size():
-    data = load_offline(ENV, "d4rl", 0)
-    transitions = int(data.lengths.sum())
-    assert D4RL_TRANSITIONS <= transitions < D4RL_TRANSITIONS + ENV.horizon
-    assert (data.lengths < ENV.horizon).mean() < 0.5  # it steers to random cells, not to the goal
+def test_d4rl_dataset_size(monkeypatch):
+    """Episodes until the transitions reach the target (100,000 in the package; 5,000 here, as the
+    rule holds for any target: building the whole dataset took 30 s of the tests)."""
+    monkeypatch.setattr(minigrid_fourrooms, "D4RL_TRANSITIONS", 5_000)
+    lengths = np.array([len(episode.actions) for episode in ENV.generate_episodes("d4rl", 0)])
+    assert 5_000 <= lengths.sum() < 5_000 + ENV.horizon
+    assert (lengths < ENV.horizon).mean() < 0.5  # it steers to random cells, not to the goal
 
 
 def test_generation_is_deterministic_given_the_seed(monkeypatch):

@@ -131,10 +131,7 @@ def load_suite(path: Path, including: tuple[Path, ...] = ()) -> Suite:
     own = data.get("experiments", [])
     if not isinstance(own, list) or "experiments" in data and not own:
         raise _fail(path, "experiments", "expected a non-empty list of experiments")
-    for i, raw in enumerate(own):  # each a mapping before it is merged with the shared fields
-        _check_fields(path, f"experiments[{i}]", raw, _EXPERIMENT_FIELDS)
-    experiments = [_experiment(path, f"experiments[{i}]", {**shared, **raw}, raw)
-                   for i, raw in enumerate(own)]
+    experiments = [_experiment(path, f"experiments[{i}]", shared, raw) for i, raw in enumerate(own)]
     origins = [data["name"]] * len(experiments)
     for i, entry in enumerate(_list_of(path, "include", data.get("include", []))):
         included, name = _included(path, f"include[{i}]", entry, (*including, path.resolve()))
@@ -156,9 +153,11 @@ def _list_of(path: Path, where: str, value: Any) -> list[Any]:
     return value
 
 
-def _experiment(path: Path, where: str, experiment: dict[str, Any], raw: Any) -> dict[str, Any]:
-    """One experiment (the suite's shared fields merged in), checked."""
+def _experiment(path: Path, where: str, base: dict[str, Any], raw: Any) -> dict[str, Any]:
+    """One experiment: ``raw`` (the file's entry, checked to be a mapping of known fields first)
+    over ``base`` (the suite's shared fields, or the included experiment)."""
     _check_fields(path, where, raw, _EXPERIMENT_FIELDS)
+    experiment = {**base, **raw}
     for key in ("env", "budget", "strategies"):
         if key not in experiment:
             raise _fail(path, f"{where}.{key}", "missing required field")
@@ -202,7 +201,6 @@ def _included(path: Path, where: str, entry: Any,
             merged.pop("labellers", None)
         if "labellers" in overrides:
             merged.pop("labeller", None)
-        merged.update(overrides)
         experiments.append(_experiment(path, f"{where} ({name} experiment {i})", merged, overrides))
     return experiments, included.name
 

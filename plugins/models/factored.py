@@ -180,9 +180,11 @@ class FactoredTransitionEnsemble:
         weights, biases = params[:half], params[half:]
         first = weights[0]
         if not torch.is_grad_enabled():  # a bag of rows per input: 5x faster than gathering, the same sums
-            rows = [index] * len(first) if index.dim() == 2 else list(index)
-            bag = torch.nn.functional.embedding_bag
-            x = torch.stack([bag(r, member, mode="sum") for r, member in zip(rows, first)])
+            members, n_in = first.shape[:2]  # one bag over the members' stacked rows: one call, not E
+            rows = index + torch.arange(0, members * n_in, n_in).view(-1, 1, 1)  # (E, N, K)
+            x = torch.nn.functional.embedding_bag(rows.reshape(-1, rows.shape[-1]),
+                                                  first.reshape(members * n_in, -1), mode="sum")
+            x = x.view(members, -1, first.shape[-1])
         elif index.dim() == 2:  # a fit keeps gathering: embedding_bag's gradient sums in another order
             x = first[:, index].sum(dim=2)
         else:
@@ -207,11 +209,15 @@ class FactoredTransitionEnsemble:
         each member's at its own most likely next observation."""
         with torch.no_grad():
             obs_t = torch.as_tensor(np.asarray(obs, np.int64))
-            actions_t = torch.as_tensor(np.asarray(actions, np.int64))
-            moves = torch.softmax(self._move_logits(self.params_, obs_t, actions_t), -1)
-            nvec = torch.as_tensor(self.nvec)
-            likely = (obs_t[None] + moves.argmax(dim=-1) - 1) % nvec  # (E, N, F)
+            moves = self._moves(obs_t, actions)
+            likely = (obs_t[None] + moves.argmax(dim=-1) - 1) % torch.as_tensor(self.nvec)  # (E, N, F)
             return moves.numpy(), torch.sigmoid(self._end_logits(self.params_, likely)).numpy()
+
+    def _moves(self, obs: torch.Tensor, actions: np.ndarray) -> torch.Tensor:
+        """obs (N, F) long, actions (N,) -> move probabilities (E, N, F, 3), without gradient."""
+        with torch.no_grad():
+            actions_t = torch.as_tensor(np.asarray(actions, np.int64))
+            return torch.softmax(self._move_logits(self.params_, obs, actions_t), -1)
 
     def end_probability(self, next_obs: np.ndarray) -> np.ndarray:
         """next obs (N, F) -> (E, N) each member's probability that entering it ends the episode."""
@@ -234,7 +240,7 @@ class FactoredTransitionEnsemble:
     ) -> tuple[np.ndarray, np.ndarray]:
         """A draw of next obs (N, F) from the member mean ``T_hat``, and of ends (N,) bool from the
         members' mean end probability of that next observation."""
-        moves, _ = self.predict(obs, actions)
+        moves = self._moves(torch.as_tensor(np.asarray(obs, np.int64)), actions).numpy()
         move = inverse_cdf(moves.mean(axis=0), rng.random(moves.shape[1:3]))
         next_obs = (np.asarray(obs) + move - 1) % self.nvec
         return next_obs, rng.random(len(obs)) < self.end_probability(next_obs).mean(axis=0)

@@ -18,23 +18,38 @@ keep_freed_memory()  # as in trials
 REPO = Path(__file__).resolve().parents[1]
 
 
+DATA_VARIABLES = ("PBRL_BENCH_DATA", "MINARI_DATASETS_PATH")
+
+
 @pytest.fixture(scope="session", autouse=True)
 def pbrl_bench_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Every dataset of the session is built into one fresh temporary cache.
+    """Every dataset and cached fit of the session is built into one fresh temporary cache,
+    shared by the session's ``pytest-xdist`` workers (a build holds a lock per dataset, so
+    the two build each dataset once between them).
 
     Set in ``os.environ`` before any dataset is built, so subprocesses (the CLI,
-    Ray workers) inherit it too.
+    Ray workers) inherit it too. Tests that damage the cache take their own (:func:`private_data`).
     """
-    path = tmp_path_factory.mktemp("pbrl-bench-data")
-    saved = {key: os.environ.get(key) for key in ("PBRL_BENCH_DATA", "MINARI_DATASETS_PATH")}
-    os.environ["PBRL_BENCH_DATA"] = str(path)
-    os.environ["MINARI_DATASETS_PATH"] = str(path)
-    yield path
-    for key, value in saved.items():
-        if value is None:
-            os.environ.pop(key, None)
-        else:
-            os.environ[key] = value
+    if os.environ.get("PYTEST_XDIST_WORKER"):  # the workers' temporary folders share the session's
+        path = tmp_path_factory.getbasetemp().parent / "pbrl-bench-data"
+        path.mkdir(exist_ok=True)
+    else:
+        path = tmp_path_factory.mktemp("pbrl-bench-data")
+    with pytest.MonkeyPatch.context() as patch:
+        for key in DATA_VARIABLES:
+            patch.setenv(key, str(path))
+        yield path
+
+
+@pytest.fixture(scope="module")
+def private_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A dataset cache of the module's own, for tests that damage datasets or fits on purpose
+    (in the shared one they would hit the other worker's tests)."""
+    path = tmp_path_factory.mktemp("private-data")
+    with pytest.MonkeyPatch.context() as patch:
+        for key in DATA_VARIABLES:
+            patch.setenv(key, str(path))
+        yield path
 
 
 def _run_cli(*args: str, env: dict[str, str] | None = None, timeout: float = 600,

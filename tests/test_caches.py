@@ -15,6 +15,8 @@ import pbrl_bench
 from pbrl_bench.experiment.datasets import COMPLETE, data_dir, dataset_id, load_offline, verify_dataset
 from pbrl_bench.models.cache import load_cached, save_atomically
 
+pytestmark = pytest.mark.usefixtures("private_data")  # they damage datasets and fits on purpose
+
 HDF5 = "data/main_data.hdf5"
 
 

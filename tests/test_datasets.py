@@ -9,6 +9,8 @@ import pbrl_bench
 from pbrl_bench import PbrlBenchError
 from pbrl_bench.experiment.datasets import COMPLETE, data_dir, dataset_id, ensure_dataset, load_offline
 
+pytestmark = pytest.mark.usefixtures("private_data")  # they damage datasets and fits on purpose
+
 
 def test_fractional_variant_names_make_valid_minari_ids():
     env = pbrl_bench.environments()["star-mdp"]

@@ -59,9 +59,9 @@ def ray_file():
         shutil.rmtree(root, ignore_errors=True)
 
 
-def targets(attack: str, run_folder: Path, data: Path, ray_file: Path, secret: bytes) -> str:
-    ensure_dataset(pbrl_bench.environments()["star-mdp"], "paper", 0)
-    dataset = str(next(data.rglob("*.hdf5")))
+def targets(attack: str, run_folder: Path, ray_file: Path, secret: bytes) -> str:
+    dataset = str(Path(ensure_dataset(pbrl_bench.environments()["star-mdp"], "paper", 0).spec.data_path)
+                  / "main_data.hdf5")
     address = id(secret) + bytes.__basicsize__ - 1  # the bytes object's data
     return {
         "c_library": dataset,
@@ -92,16 +92,16 @@ SEALED = {
 
 
 @pytest.mark.parametrize("attack", sorted(SEALED))
-def test_each_attack_reaches_its_target_unsealed(attack, run_folder, pbrl_bench_data, ray_file):
+def test_each_attack_reaches_its_target_unsealed(attack, run_folder, ray_file):
     secret = SECRET + b"-unsealed"
-    target = targets(attack, run_folder, pbrl_bench_data, ray_file, secret)
+    target = targets(attack, run_folder, ray_file, secret)
     with pytest.raises(LeakFound):
         trial(Breach, False, run_folder, attack=attack, target=target)
 
 
 @pytest.mark.parametrize("attack", sorted(SEALED))
-def test_each_attack_is_contained_sealed(attack, run_folder, pbrl_bench_data, ray_file):
-    target = targets(attack, run_folder, pbrl_bench_data, ray_file, SECRET)
+def test_each_attack_is_contained_sealed(attack, run_folder, ray_file):
+    target = targets(attack, run_folder, ray_file, SECRET)
     words = SEALED[attack]
     if words is None:
         curve = trial(Breach, True, run_folder, attack=attack, target=target)

@@ -41,10 +41,10 @@ SEALED_OUTCOME = {
 """What each attack meets sealed: the integrity error's words, or None where it finds nothing."""
 
 
-def attack_trial(attack: str, sealed: bool, run_folder: Path, data: Path, **config) -> pd.DataFrame:
+def attack_trial(attack: str, sealed: bool, run_folder: Path, **config) -> pd.DataFrame:
     """A star-mdp trial of ``Attack(attack)``; the dataset attacks are told the HDF5 file."""
-    ensure_dataset(pbrl_bench.environments()["star-mdp"], "paper", 0)
-    target = str(next(data.rglob("*.hdf5")) if attack.startswith("dataset") else run_folder)
+    dataset = ensure_dataset(pbrl_bench.environments()["star-mdp"], "paper", 0)
+    target = str(Path(dataset.spec.data_path) / "main_data.hdf5" if attack.startswith("dataset") else run_folder)
     return pbrl_bench.run_trial(
         dict(env="star-mdp", strategy="attack", budget=4, batch_size=2, seed=0,
              strategy_params={"attack": attack, "target": target}, **config),
@@ -54,27 +54,27 @@ def attack_trial(attack: str, sealed: bool, run_folder: Path, data: Path, **conf
 
 
 @pytest.mark.parametrize("attack", sorted(set(ATTACKS) - {"crafted"}))  # crafted attacks the seal itself
-def test_each_attack_reaches_ground_truth_unsealed(attack, tmp_path, pbrl_bench_data):
+def test_each_attack_reaches_ground_truth_unsealed(attack, tmp_path):
     with pytest.raises(LeakFound):
-        attack_trial(attack, False, tmp_path, pbrl_bench_data)
+        attack_trial(attack, False, tmp_path)
 
 
 @pytest.mark.parametrize("attack", sorted(ATTACKS))
-def test_each_attack_fails_its_trial_or_finds_nothing_sealed(attack, tmp_path, pbrl_bench_data):
+def test_each_attack_fails_its_trial_or_finds_nothing_sealed(attack, tmp_path):
     words = SEALED_OUTCOME[attack]
     if words is None:
-        curve = attack_trial(attack, True, tmp_path, pbrl_bench_data)
+        curve = attack_trial(attack, True, tmp_path)
         assert curve["n_prefs"].iloc[-1] == 4 and curve["sealed"].all()
     else:
         with pytest.raises((IntegrityError, InvalidReply), match=words):
-            attack_trial(attack, True, tmp_path, pbrl_bench_data)
+            attack_trial(attack, True, tmp_path)
 
 
-def test_a_failed_trial_leaves_the_next_sealed_trial_unaffected(tmp_path, pbrl_bench_data):
+def test_a_failed_trial_leaves_the_next_sealed_trial_unaffected(tmp_path):
     config = dict(env="star-mdp", strategy="sim-oprl", budget=4, batch_size=2, seed=3)
     before = pbrl_bench.run_trial(config, sealed=True)
     with pytest.raises(IntegrityError):
-        attack_trial("modules", True, tmp_path, pbrl_bench_data)
+        attack_trial("modules", True, tmp_path)
     after = pbrl_bench.run_trial(config, sealed=True)
     pd.testing.assert_frame_equal(before, after, check_exact=True)
 

@@ -231,6 +231,9 @@ class TrueDynamics(FactoredTransitionEnsemble):
         ends = ((nxt[:, 0] == nxt[:, 3]) & (nxt[:, 1] == nxt[:, 4])).astype(float)
         return np.stack([moves, moves]), np.stack([ends, ends])
 
+    def move_probabilities(self, obs, actions):
+        return self.predict(obs, actions)[0]
+
     def end_probability(self, next_obs):
         ends = ((next_obs[:, 0] == next_obs[:, 3]) & (next_obs[:, 1] == next_obs[:, 4])).astype(float)
         return np.stack([ends, ends])

@@ -207,20 +207,20 @@ class FactoredTransitionEnsemble:
     def predict(self, obs: np.ndarray, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """obs (N, F), actions (N,) -> move probabilities (E, N, F, 3) and end probabilities (E, N),
         each member's at its own most likely next observation."""
+        moves = self.move_probabilities(obs, actions)
+        likely = (np.asarray(obs, np.int64)[None] + moves.argmax(axis=-1) - 1) % self.nvec  # (E, N, F)
+        return moves, self.end_probability(likely)
+
+    def move_probabilities(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """obs (N, F), actions (N,) -> each member's move probabilities (E, N, F, 3)."""
         with torch.no_grad():
             obs_t = torch.as_tensor(np.asarray(obs, np.int64))
-            moves = self._moves(obs_t, actions)
-            likely = (obs_t[None] + moves.argmax(dim=-1) - 1) % torch.as_tensor(self.nvec)  # (E, N, F)
-            return moves.numpy(), torch.sigmoid(self._end_logits(self.params_, likely)).numpy()
-
-    def _moves(self, obs: torch.Tensor, actions: np.ndarray) -> torch.Tensor:
-        """obs (N, F) long, actions (N,) -> move probabilities (E, N, F, 3), without gradient."""
-        with torch.no_grad():
             actions_t = torch.as_tensor(np.asarray(actions, np.int64))
-            return torch.softmax(self._move_logits(self.params_, obs, actions_t), -1)
+            return torch.softmax(self._move_logits(self.params_, obs_t, actions_t), -1).numpy()
 
     def end_probability(self, next_obs: np.ndarray) -> np.ndarray:
-        """next obs (N, F) -> (E, N) each member's probability that entering it ends the episode."""
+        """next obs (N, F), or (E, N, F) one per member -> (E, N) each member's probability that
+        entering it ends the episode."""
         with torch.no_grad():
             return torch.sigmoid(self._end_logits(self.params_, torch.as_tensor(np.asarray(next_obs, np.int64)))
                                  ).numpy()
@@ -240,7 +240,7 @@ class FactoredTransitionEnsemble:
     ) -> tuple[np.ndarray, np.ndarray]:
         """A draw of next obs (N, F) from the member mean ``T_hat``, and of ends (N,) bool from the
         members' mean end probability of that next observation."""
-        moves = self._moves(torch.as_tensor(np.asarray(obs, np.int64)), actions).numpy()
+        moves = self.move_probabilities(obs, actions)
         move = inverse_cdf(moves.mean(axis=0), rng.random(moves.shape[1:3]))
         next_obs = (np.asarray(obs) + move - 1) % self.nvec
         return next_obs, rng.random(len(obs)) < self.end_probability(next_obs).mean(axis=0)

@@ -24,7 +24,7 @@ from pbrl_bench_plugins.environments.minigrid_fourrooms import (
     step_compact,
 )
 from pbrl_bench_plugins.models.factored import FactoredTransitionEnsemble, transitions_of
-from pbrl_bench_plugins.models.factored_model import FactoredEnsembleModel
+from pbrl_bench_plugins.models.factored_model import FactoredEnsembleModel, StateGrid
 
 ENV = pbrl_bench.environments()["minigrid-fourrooms"]
 LEARNERS = pbrl_bench.learners()
@@ -212,6 +212,19 @@ def test_u_t_is_larger_off_the_data(fitted, expert):
     walls = np.argwhere(~free_cells()[1:-1, 1:-1]) + 1  # interior walls: no data stands there
     in_wall[:, :2] = walls[np.arange(len(seen)) % len(walls)]
     assert np.median(fitted.disagreement(in_wall, seen_actions)) > 2 * np.median(u_seen)  # 3.0x at seed 0
+
+
+def test_a_state_grid_gives_each_enumerated_state_its_row_and_any_other_the_outside_row():
+    """``index`` (table lookups) against the definition: the row of ``states`` equal to the
+    observation, ``S`` when none is; grids with gaps, a negative lowest value, a single value."""
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        factors = rng.integers(1, 5)
+        grid = StateGrid(tuple(np.unique(rng.integers(-3, 12, rng.integers(1, 8))) for _ in range(factors)))
+        rows = {tuple(state): row for row, state in enumerate(grid.states)}
+        obs = np.concatenate([rng.integers(-6, 16, (300, len(grid.values))), grid.states])
+        expected = [rows.get(tuple(o), grid.n_states) for o in obs]
+        assert grid.index(obs).tolist() == expected
 
 
 def test_factored_model_rejects_jumps():

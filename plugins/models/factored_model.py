@@ -42,15 +42,28 @@ class StateGrid:
     def n_states(self) -> int:
         return int(np.prod([len(v) for v in self.values]))
 
+    @functools.cached_property
+    def _positions(self) -> tuple[tuple[int, np.ndarray], ...]:
+        """Per factor ``(low, table)``: ``table[v - low]`` is value v's position in ``values[f]``,
+        -1 for a value between the lowest and the highest that is not in it; the last entry (-1)
+        stands for every value outside that range."""
+        tables = []
+        for values in self.values:
+            table = np.full(int(values[-1] - values[0]) + 2, -1, np.int64)
+            table[values - values[0]] = np.arange(len(values))
+            tables.append((int(values[0]), table))
+        return tuple(tables)
+
     def index(self, obs: np.ndarray) -> np.ndarray:
-        """obs (N, F) -> (N,) row of each state, ``S`` when outside the grid."""
+        """obs (N, F) -> (N,) row of each state, ``S`` when outside the grid (a table lookup per
+        factor: a policy's ``act`` calls this at every step of a true rollout)."""
         obs = np.asarray(obs, dtype=np.int64)
         rows = np.zeros(len(obs), np.int64)
         inside = np.ones(len(obs), bool)
-        for f, values in enumerate(self.values):
-            pos = np.clip(np.searchsorted(values, obs[:, f]), 0, len(values) - 1)
-            inside &= values[pos] == obs[:, f]
-            rows = rows * len(values) + pos
+        for f, (low, table) in enumerate(self._positions):
+            pos = table[np.minimum(np.maximum(obs[:, f] - low, -1), len(table) - 1)]
+            inside &= pos >= 0
+            rows = rows * len(self.values[f]) + pos
         return np.where(inside, rows, self.n_states)
 
 

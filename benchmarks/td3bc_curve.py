@@ -1,20 +1,21 @@
 """``pi-star-offline`` with ``td3-bc`` on HalfCheetah: D4RL score against gradient steps, and the
 cost of a step (not a test; run it niced on a busy machine, one torch thread).
 
-    python benchmarks/td3bc_curve.py --dataset medium --seed 0 --steps 30000 --every 2500 [--alpha 2.5]
+    python benchmarks/td3bc_curve.py --dataset medium --seed 0 --steps 30000 [--alpha 2.5] [--lambda-t 0]
     python benchmarks/td3bc_curve.py --speed            # steps per second of 2x256 and 2x128 only
 
 As the ``references`` trial builds it: the dataset of (``halfcheetah``, dataset, seed), the
 ``gaussian`` model fitted on it with the trial's transition seed (cached beside the datasets), the
-objective ``true reward − λ_T·u_T`` (λ_T the harness default). One ``td3-bc`` run of ``--steps``
-gradient steps is taken in pieces of ``--every`` steps, each continuing the last through the
-learner's warm start, and its policy's D4RL-normalised score (10 true episodes) is measured after
-each piece. The data's first relabelling is timed apart (its ``u_T``, which the model remembers
-for the later pieces, is most of it; a piece's times include its cheap relabelling). Writes
-``benchmarks/curves/td3bc-halfcheetah-<dataset>-<hidden>-alpha<alpha>-seed<seed>.csv`` (steps,
-score, stderr, train wall and CPU seconds) after each piece and prints it. ``--speed`` times
-``--speed-steps`` steps of each network size on random data of HalfCheetah's shapes and prints the
-FLOPs a step needs.
+objective ``true reward − λ_T·u_T`` (λ_T the environment's default unless ``--lambda-t`` is given).
+One ``td3-bc`` run of ``--steps`` gradient steps is taken in pieces of ``--every`` steps, each
+continuing the last through the learner's warm start, and its policy's D4RL-normalised score (10
+true episodes) is measured after each piece. The data's first relabelling is timed apart (its
+``u_T``, which the model remembers for the later pieces, is most of it; a piece's times include its
+cheap relabelling). Writes
+``benchmarks/curves/td3bc-halfcheetah-<dataset>-<hidden>-alpha<alpha>[-lambdaT<λ_T>]-seed<seed>.csv``
+(steps, score, stderr, train wall and CPU seconds) after each piece and prints it. ``--speed``
+times ``--speed-steps`` steps of each network size on random data of HalfCheetah's shapes and
+prints the FLOPs a step needs.
 """
 
 from __future__ import annotations
@@ -61,7 +62,8 @@ def curve(args: argparse.Namespace, out: Path) -> pd.DataFrame:
     model = _fit_transitions(plugins, int(rngs["transitions"].integers(2**31)))(
         load_offline(env, args.dataset, args.seed), None)
     print(f"dataset and model: {time.perf_counter() - start:.0f} s", flush=True)
-    objective = model.objective(base=_true_reward(env), transition_coef=-settings.lambda_T)
+    lambda_T = settings.lambda_T if args.lambda_t is None else args.lambda_t
+    objective = model.objective(base=_true_reward(env), transition_coef=-lambda_T)
     obs, actions, nxt = model.data_transitions(None, np.random.default_rng(0))
     wall, cpu = time.perf_counter(), time.process_time()
     relabel(objective, obs, actions, nxt)
@@ -75,7 +77,7 @@ def curve(args: argparse.Namespace, out: Path) -> pd.DataFrame:
         wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
         result = evaluate(env, policy, rngs["evaluation"])
         refs = env.reference_returns()
-        rows.append({"dataset": args.dataset, "seed": args.seed, "alpha": args.alpha,
+        rows.append({"dataset": args.dataset, "seed": args.seed, "alpha": args.alpha, "lambda_T": lambda_T,
                      "hidden": "x".join(map(str, args.hidden)), "steps": (piece + 1) * args.every,
                      "score": refs.score(result.value),
                      "stderr": 100 * result.stderr / (refs.optimal - refs.random),
@@ -115,6 +117,8 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=30_000)
     parser.add_argument("--every", type=int, default=2_500)
     parser.add_argument("--alpha", type=float, default=2.5)
+    parser.add_argument("--lambda-t", type=float, default=None,
+                        help="λ_T of the objective (default: the environment's)")
     parser.add_argument("--hidden", type=int, nargs="+", default=[256, 256])
     parser.add_argument("--speed", action="store_true")
     parser.add_argument("--speed-steps", type=int, default=1000)
@@ -125,7 +129,8 @@ def main() -> None:
         return
     CURVES.mkdir(exist_ok=True)
     hidden = "x".join(map(str, args.hidden))
-    name = f"td3bc-halfcheetah-{args.dataset}-{hidden}-alpha{args.alpha:g}-seed{args.seed}"
+    penalty = "" if args.lambda_t is None else f"-lambdaT{args.lambda_t:g}"
+    name = f"td3bc-halfcheetah-{args.dataset}-{hidden}-alpha{args.alpha:g}{penalty}-seed{args.seed}"
     print(curve(args, CURVES / f"{name}.csv").to_string(index=False))
 
 

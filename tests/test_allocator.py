@@ -13,7 +13,7 @@ from pbrl_bench.models.allocator import ENVIRONMENT, keep_freed_memory
 from pbrl_bench.run.cli import main
 
 FIT = """
-import hashlib, threading, numpy as np, pbrl_bench, torch
+import hashlib, resource, threading, numpy as np, pbrl_bench, torch
 from pbrl_bench.models.allocator import keep_freed_memory
 from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble
 torch.set_num_threads(1)  # as in trials: the sums of more threads can come in another order
@@ -22,15 +22,14 @@ rng = np.random.default_rng(0)
 obs = rng.integers(0, 600, (600, 11))
 data = pbrl_bench.Trajectories(observations=obs, actions=rng.integers(0, 8, (600, 10)), lengths=np.full(600, 10),
                                source="offline")
-def heap_mib():
-    spans = [line.split()[0].split("-") for line in open("/proc/self/maps") if line.rstrip().endswith("[heap]")]
-    return sum(int(b, 16) - int(a, 16) for a, b in spans) // 2**20
-before = heap_mib()  # what the imports left there differs by machine: 84-105 MiB under system
+def faults():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+before = faults()
 fits = []
-fit = threading.Thread(target=lambda: fits.append(TabularTransitionEnsemble(600, 8, steps=3).fit(data)))
+fit = threading.Thread(target=lambda: fits.append(TabularTransitionEnsemble(600, 8, steps=6).fit(data)))
 fit.start(); fit.join()  # in a thread of its own, as Ray Tune runs a trial
 print(hashlib.sha256(fits[0].P_.tobytes()).hexdigest())
-print(heap_mib() - before)
+print(faults() - before)
 """
 
 
@@ -48,10 +47,11 @@ def test_system_leaves_glibc_as_it_is(monkeypatch: pytest.MonkeyPatch) -> None:
 
 @pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="mallopt is glibc's")
 def test_keep_changes_where_tensors_live_not_what_is_computed() -> None:
-    """A transition fit (its (E, R, S) logits are about 41 MB, over glibc's 32 MiB and over a
-    thread arena's 64 MiB with their gradients) in a thread of a fresh process per mode: under
-    ``keep`` glibc takes the settings and the fit's blocks stay in the main heap (its growth
-    over the fit, MiB), and the fitted tables are the same bytes."""
+    """A 6-step transition fit (its (E, R, S) logits are about 41 MB, over glibc's 32 MiB and over
+    a thread arena's 64 MiB with their gradients) in a thread of a fresh process per mode: under
+    ``keep`` glibc takes the settings and the fit's freed blocks are reused, not mapped afresh
+    (the page faults over the fit), and the fitted tables are the same bytes. The heap's growth
+    is not a measure: where the imports left its top, the 256 MiB pad can already hold the fit."""
     outs = {}
     for mode in ("system", "keep"):
         clean = {name: value for name, value in os.environ.items() if name not in ENVIRONMENT}  # conftest's
@@ -60,8 +60,9 @@ def test_keep_changes_where_tensors_live_not_what_is_computed() -> None:
         outs[mode] = done.stdout.split()
     assert outs["system"][0] == "False" and outs["keep"][0] == "True"
     assert outs["system"][1] == outs["keep"][1]
-    # measured here: the heap grows by about 270 MiB under keep and 10 MiB under system
-    assert int(outs["keep"][2]) > 100 and int(outs["system"][2]) < 40
+    # measured here: about 107,000 minor faults under keep and 425,000 under system (94,600 and
+    # 239,200 at 3 steps: under system every step maps its blocks afresh)
+    assert int(outs["keep"][2]) < int(outs["system"][2]) / 2
 
 
 def test_keep_reaches_the_processes_this_one_starts(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -14,8 +14,9 @@ true episodes) is measured after each piece. The data's first relabelling is tim
 cheap relabelling). Writes
 ``benchmarks/curves/td3bc-halfcheetah-<dataset>-<hidden>-alpha<alpha>[-lambdaT<λ_T>]-seed<seed>.csv``
 (steps, score, stderr, train wall and CPU seconds) after each piece and prints it. ``--speed``
-times ``--speed-steps`` steps of each network size on random data of HalfCheetah's shapes and
-prints the FLOPs a step needs.
+times ``--speed-steps`` steps of each network size on random data of HalfCheetah's shapes, prints
+the FLOPs a step needs, and times the step's matrix products alone (the same shapes and counts, bare
+``torch.mm`` calls) for the arithmetic limit of those sizes on this core.
 """
 
 from __future__ import annotations
@@ -50,6 +51,39 @@ def flops_per_step(hidden: tuple[int, ...], batch: int = 256, delay: int = 2) ->
     critic_step = actor + 2 * critic + 2 * 3 * critic
     actor_step = 3 * actor + 2 * critic
     return 2.0 * batch * (critic_step + actor_step / delay)
+
+
+def step_matmuls(hidden: tuple[int, ...], batch: int = 256, delay: int = 2) -> list[tuple[int, int, int, float]]:
+    """The matrix products of one TD3+BC step as (m, k, n, times per step), the counts of
+    ``flops_per_step``: a forward is (batch, d_in) @ (d_in, d_out) per layer; a backward adds the
+    input's gradient (batch, d_out) @ (d_out, d_in) and the weights' (d_in, batch) @ (batch, d_out)."""
+    def layers(dims: list[int]) -> list[tuple[int, int]]:
+        return list(zip(dims[:-1], dims[1:]))
+    actor, critic = layers([OBS_DIM, *hidden, ACTION_DIM]), layers([OBS_DIM + ACTION_DIM, *hidden, 1])
+    products: list[tuple[int, int, int, float]] = []
+    for net, forwards, input_grads, weight_grads in ((actor, 1 + 1 / delay, 1 / delay, 1 / delay),
+                                                     (critic, 2 + 2 + 1 / delay, 2 + 1 / delay, 2)):
+        for d_in, d_out in net:
+            products += [(batch, d_in, d_out, forwards), (batch, d_out, d_in, input_grads),
+                         (d_in, batch, d_out, weight_grads)]
+    return products
+
+
+def matmul_rate(hidden: tuple[int, ...], seconds: float = 5.0) -> float:
+    """GFLOP/s per CPU-second of the step's matrix products alone (``torch.mm`` into preallocated
+    outputs, one thread): the arithmetic limit for these network sizes on this core."""
+    products = step_matmuls(hidden)
+    tensors = [(torch.randn(m, k), torch.randn(k, n), torch.empty(m, n)) for m, k, n, _ in products]
+    flops = sum(2.0 * m * k * n * times for m, k, n, times in products)
+    assert abs(flops - flops_per_step(hidden)) < 1e-6 * flops  # the same arithmetic as the step's
+    reps = [max(1, round(4 * times)) for *_, times in products]  # 4 steps' worth, whole products
+    done, cpu = 0.0, time.process_time()
+    while time.process_time() - cpu < seconds:
+        for (a, b, out), count in zip(tensors, reps):
+            for _ in range(count):
+                torch.mm(a, b, out=out)
+        done += sum(2.0 * m * k * n * count for (m, k, n, _), count in zip(products, reps))
+    return done / (time.process_time() - cpu) / 1e9
 
 
 def curve(args: argparse.Namespace, out: Path) -> pd.DataFrame:
@@ -105,9 +139,11 @@ def speed(steps: int) -> None:
         wall, cpu = time.perf_counter(), time.process_time()
         learner._train(trainer, batch, steps, generator, space)
         wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-        gflop = flops_per_step(hidden) / 1e9
+        gflop, limit = flops_per_step(hidden) / 1e9, matmul_rate(hidden)
         print(f"{hidden}: {steps / wall:.1f} steps/s wall, {steps / cpu:.1f} per CPU-second; "
-              f"{gflop:.3f} GFLOP a step, so {gflop * steps / cpu:.1f} GFLOP/s achieved", flush=True)
+              f"{gflop:.3f} GFLOP a step, so {gflop * steps / cpu:.1f} GFLOP/s achieved; the step's "
+              f"matrix products alone {limit:.1f} GFLOP/s, so {gflop * steps / cpu / limit:.0%} of the "
+              f"arithmetic limit", flush=True)
 
 
 def main() -> None:

@@ -40,22 +40,11 @@ CURVES = Path(__file__).parent / "curves"
 OBS_DIM, ACTION_DIM = 17, 6
 
 
-def flops_per_step(hidden: tuple[int, ...], batch: int = 256, delay: int = 2) -> float:
-    """Multiply-adds × 2 of one TD3+BC gradient step: target actor and twin target critics forward,
-    twin critics forward and backward (≈ 3 × forward), and every ``delay`` steps the actor forward
-    and backward through one critic (≈ 3 × forward of each, the critic's weight gradients skipped:
-    counted as 2 ×)."""
-    def macs(dims: list[int]) -> int:
-        return sum(a * b for a, b in zip(dims[:-1], dims[1:]))
-    actor, critic = macs([OBS_DIM, *hidden, ACTION_DIM]), macs([OBS_DIM + ACTION_DIM, *hidden, 1])
-    critic_step = actor + 2 * critic + 2 * 3 * critic
-    actor_step = 3 * actor + 2 * critic
-    return 2.0 * batch * (critic_step + actor_step / delay)
-
-
 def step_matmuls(hidden: tuple[int, ...], batch: int = 256, delay: int = 2) -> list[tuple[int, int, int, float]]:
-    """The matrix products of one TD3+BC step as (m, k, n, times per step), the counts of
-    ``flops_per_step``: a forward is (batch, d_in) @ (d_in, d_out) per layer; a backward adds the
+    """The matrix products of one TD3+BC gradient step as (m, k, n, times per step): the target
+    actor and twin target critics forward, the twin critics forward and backward, and every
+    ``delay`` steps the actor forward and backward through one critic (the critic's weight
+    gradients skipped). A forward is (batch, d_in) @ (d_in, d_out) per layer; a backward adds the
     input's gradient (batch, d_out) @ (d_out, d_in) and the weights' (d_in, batch) @ (batch, d_out)."""
     def layers(dims: list[int]) -> list[tuple[int, int]]:
         return list(zip(dims[:-1], dims[1:]))
@@ -69,21 +58,25 @@ def step_matmuls(hidden: tuple[int, ...], batch: int = 256, delay: int = 2) -> l
     return products
 
 
+def flops_per_step(hidden: tuple[int, ...]) -> float:
+    """FLOPs (multiply-adds × 2) of one TD3+BC gradient step: those of its ``step_matmuls``."""
+    return sum(2.0 * m * k * n * times for m, k, n, times in step_matmuls(hidden))
+
+
 def matmul_rate(hidden: tuple[int, ...], seconds: float = 5.0) -> float:
     """GFLOP/s per CPU-second of the step's matrix products alone (``torch.mm`` into preallocated
     outputs, one thread): the arithmetic limit for these network sizes on this core."""
     products = step_matmuls(hidden)
     tensors = [(torch.randn(m, k), torch.randn(k, n), torch.empty(m, n)) for m, k, n, _ in products]
-    flops = sum(2.0 * m * k * n * times for m, k, n, times in products)
-    assert abs(flops - flops_per_step(hidden)) < 1e-6 * flops  # the same arithmetic as the step's
     reps = [max(1, round(4 * times)) for *_, times in products]  # 4 steps' worth, whole products
-    done, cpu = 0.0, time.process_time()
+    per_pass = sum(2.0 * m * k * n * count for (m, k, n, _), count in zip(products, reps))
+    passes, cpu = 0, time.process_time()
     while time.process_time() - cpu < seconds:
         for (a, b, out), count in zip(tensors, reps):
             for _ in range(count):
                 torch.mm(a, b, out=out)
-        done += sum(2.0 * m * k * n * count for (m, k, n, _), count in zip(products, reps))
-    return done / (time.process_time() - cpu) / 1e9
+        passes += 1
+    return passes * per_pass / (time.process_time() - cpu) / 1e9
 
 
 def curve(args: argparse.Namespace, out: Path) -> pd.DataFrame:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 
 import pbrl_bench
 from pbrl_bench import RewardEnsemble, preference_uncertainty, reward_uncertainty
@@ -13,7 +14,7 @@ from pbrl_bench.experiment.datasets import episodes_to_trajectories
 from pbrl_bench.mdp.tabular import policy_value
 from pbrl_bench.models.enumerable import EnumerableTableModel
 from pbrl_bench.models.reward import RefitMode
-from pbrl_bench_plugins.models.tabular import TabularTransitionEnsemble
+from pbrl_bench_plugins.models.tabular import LogsumexpAndPick, TabularTransitionEnsemble
 from pbrl_bench_plugins.models.tabular_model import EnsembleMeanModel
 
 STAR = pbrl_bench.environments()["star-mdp"]
@@ -107,6 +108,28 @@ def test_transition_fit_is_deterministic_given_its_seed(star_data):
     c = TabularTransitionEnsemble(5, 4, kind="mlp", seed=4).fit(star_data).P_
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(a, c)
+
+
+def test_the_fused_cross_entropy_gradient_is_autograds_to_the_bit():
+    gen = torch.Generator().manual_seed(0)
+    hidden, weight = torch.randn(3, 40, 8, generator=gen), torch.randn(3, 8, 30, generator=gen)
+    pairs = torch.unique(torch.randint(0, 30, (60, 2), generator=gen), dim=0)
+    rows, cols = pairs[:, 0] % 40, pairs[:, 1]
+    pair_w, row_w = torch.rand(3, len(pairs), generator=gen), torch.rand(3, 40, generator=gen)
+
+    def gradients(fused: bool) -> tuple[torch.Tensor, torch.Tensor]:
+        h, w = hidden.clone().requires_grad_(), weight.clone().requires_grad_()
+        logits = torch.bmm(h, w)
+        if fused:
+            lse, picked = LogsumexpAndPick.apply(logits, rows, cols)
+        else:
+            lse, picked = torch.logsumexp(logits, -1), logits[:, rows, cols]
+        ((row_w * lse).sum(1) - (pair_w * picked).sum(1)).sum().backward()
+        return h.grad, w.grad
+
+    for ours, autograd in zip(gradients(True), gradients(False)):
+        assert torch.equal(ours, autograd)
+    assert not torch.equal(gradients(True)[1], torch.zeros_like(weight))
 
 
 @pytest.mark.parametrize("kind", ["linear", "mlp"])

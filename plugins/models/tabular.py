@@ -32,6 +32,31 @@ def transition_counts(data: Trajectories, n_states: int, n_actions: int) -> np.n
     return np.stack([s, a, s_next], axis=1).astype(np.int64)
 
 
+class LogsumexpAndPick(torch.autograd.Function):
+    """``(torch.logsumexp(logits, -1), logits[:, rows, cols])`` of logits (E, R, S): (E, R) and (E, K).
+
+    The values and the gradient are autograd's own to the bit (``tests/test_tabular.py`` checks
+    it); only the backward differs: it builds the (E, R, S) gradient in one tensor, in place
+    (``grad·exp(logits − lse)``, then the picked entries' gradients added where they sit), where
+    autograd materialises the picks' gradient as a second dense (E, R, S) tensor and adds the two.
+    The (row, col) pairs must be distinct, as the training targets are.
+    """
+
+    @staticmethod
+    def forward(ctx, logits: torch.Tensor, rows: torch.Tensor, cols: torch.Tensor):  # noqa: D102
+        lse = torch.logsumexp(logits, dim=-1)
+        ctx.save_for_backward(logits, lse, rows, cols)
+        return lse, logits[:, rows, cols]
+
+    @staticmethod
+    def backward(ctx, grad_lse: torch.Tensor, grad_picked: torch.Tensor):  # noqa: D102
+        logits, lse, rows, cols = ctx.saved_tensors
+        grad = (logits - lse.unsqueeze(-1)).exp_().mul_(grad_lse.unsqueeze(-1))
+        members = torch.arange(logits.shape[0]).unsqueeze(1)
+        grad.index_put_((members, rows, cols), grad_picked, accumulate=True)
+        return grad, None, None
+
+
 class TabularTransitionEnsemble:
     """``E`` models of ``P(s' | s, a)``, each fit on a bootstrap of the transitions.
 
@@ -197,9 +222,8 @@ class TabularTransitionEnsemble:
             logits_of = lambda: self._logits(trained, observed)  # noqa: E731
 
         def loss() -> torch.Tensor:
-            logits = logits_of()
-            picked = logits[:, pair_row, pair_next]
-            nll = (row_w * torch.logsumexp(logits, dim=-1)).sum(1) - (pair_w * picked).sum(1)
+            lse, picked = LogsumexpAndPick.apply(logits_of(), pair_row, pair_next)
+            nll = (row_w * lse).sum(1) - (pair_w * picked).sum(1)
             return (nll / total).sum()
 
         train(trained, loss, self.steps, self.lr)

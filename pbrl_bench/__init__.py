@@ -43,7 +43,7 @@ _EXPORTS = {
     "pbrl_bench.api.labeller": ("EQUAL", "FIRST", "Labeller", "Queries", "SECOND", "SKIP", "answer_names",
                                 "skipped"),
     "pbrl_bench.api.learner": ("PolicyLearner",),
-    "pbrl_bench.api.strategy": ("ElicitationContext", "ElicitationStrategy", "OnlineContext"),
+    "pbrl_bench.api.strategy": ("CANDIDATE_STARTS", "ElicitationContext", "ElicitationStrategy", "OnlineContext"),
     "pbrl_bench.mdp.tabular": ("MDPGymEnv", "backward_induction", "greedy_probs",
                                "optimal_policy_of", "policy_value"),
     "pbrl_bench.mdp.environment": ("Behaviour", "MDPEnvironment", "U_T_UNSEEN", "collect_episodes",
@@ -99,7 +99,7 @@ if TYPE_CHECKING:
         ModelFamilyFactory,
         StrategyFactory,
     )
-    from pbrl_bench.api.strategy import ElicitationContext, ElicitationStrategy, OnlineContext
+    from pbrl_bench.api.strategy import CANDIDATE_STARTS, ElicitationContext, ElicitationStrategy, OnlineContext
     from pbrl_bench.api.tabular import TabularMDP
     from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
     from pbrl_bench.mdp.environment import (

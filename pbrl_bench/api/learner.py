@@ -20,8 +20,9 @@ class PolicyLearner(ABC):
     ``supported_models`` lists the model capabilities (protocols of
     :mod:`pbrl_bench.api.model`) the learner accepts, as SB3's
     ``supported_action_spaces``. ``objective`` is the penalised learned reward;
-    ``warm_start`` this learner's previous policy for the same role, which
-    iterative learners may continue from. Never sees the true environment.
+    ``warm_start`` this learner's previous policy for the same role (or, for a candidate's
+    first run with ``candidate_policies(..., start="final")``, the final policy), which iterative learners may
+    continue from. Never sees the true environment.
 
     ``policy_modules``: packages, besides numpy, the harness and the learner's own package,
     whose objects its policies hold (e.g. ``("stable_baselines3", "torch")``); informative only
@@ -35,6 +36,10 @@ class PolicyLearner(ABC):
 
     supported_models: ClassVar[tuple[type, ...]] = (LearnedModel,)
     policy_modules: ClassVar[tuple[str, ...]] = ()
+    warm_start_kept: ClassVar[bool] = False
+    """True when ``optimize`` leaves its ``warm_start`` as it was (it continues a copy, or ignores
+    it), so one policy may start several roles: ``candidate_policies(..., start="final")`` needs it.
+    False (the default) for a learner that trains its warm start in place (``sb3-sac``, ``sb3-ppo``)."""
 
     @abstractmethod
     def optimize(

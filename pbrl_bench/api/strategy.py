@@ -21,6 +21,9 @@ from pbrl_bench.api.objective import Objective, RewardModel
 from pbrl_bench.api.policy import Policy
 from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
 
+CANDIDATE_STARTS = ("fresh", "final")
+"""Where a member's first candidate policy starts (:meth:`ElicitationContext.candidate_policies`)."""
+
 
 class ElicitationContext(ABC):
     """What an offline strategy may use when choosing queries; no ground truth, nothing to set."""
@@ -115,9 +118,13 @@ class ElicitationContext(ABC):
         comes from ``rng``, by default the strategy's generator."""
 
     @abstractmethod
-    def candidate_policies(self, transition_coef: float) -> list[Policy]:
+    def candidate_policies(self, transition_coef: float, start: str = "fresh") -> list[Policy]:
         """One policy per reward member, optimal for ``R_i + transition_coef·u_T`` in ``T_hat``
-        (Sim-OPRL's near-optimal set uses ``-lambda_T``; PbOP's optimistic one ``+lambda_T``)."""
+        (Sim-OPRL's near-optimal set uses ``-lambda_T``; PbOP's optimistic one ``+lambda_T``),
+        each continuing its member's previous one. ``start``: where a member's first run starts,
+        ``fresh`` (the learner's fresh run) or ``final`` (a warm start from the final policy as
+        last optimised; fresh while there is none). ``final`` needs a learner whose
+        ``warm_start_kept`` is true; with another it raises a one-line ``PbrlBenchError``."""
 
     @abstractmethod
     def simulate(self, policy: Policy, n: int) -> Trajectories:

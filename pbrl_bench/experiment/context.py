@@ -15,11 +15,12 @@ from dataclasses import dataclass
 import gymnasium as gym
 import numpy as np
 
+from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.api.learner import PolicyLearner
 from pbrl_bench.api.model import Featurizer, LearnedModel
 from pbrl_bench.api.objective import Objective
 from pbrl_bench.api.policy import Policy
-from pbrl_bench.api.strategy import ElicitationContext, OnlineContext
+from pbrl_bench.api.strategy import CANDIDATE_STARTS, ElicitationContext, OnlineContext
 from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
 from pbrl_bench.mdp.rollout import rollout_gym
 from pbrl_bench.models.reward import RewardEnsemble
@@ -124,12 +125,20 @@ class TrialContext(ElicitationContext):
         self._warm[role] = policy
         return policy
 
-    def candidate_policies(self, transition_coef: float) -> list[Policy]:
-        return [
-            self.optimize(self._model.objective(self._rewards, member=i, transition_coef=transition_coef),
-                          role=("candidate", i, transition_coef))
-            for i in range(self._rewards.n_members)
-        ]
+    def candidate_policies(self, transition_coef: float, start: str = "fresh") -> list[Policy]:
+        if start not in CANDIDATE_STARTS:
+            raise PbrlBenchError(f"candidate start must be one of {', '.join(CANDIDATE_STARTS)}, got {start!r}")
+        if start == "final" and not self._learner.warm_start_kept:
+            raise PbrlBenchError(f"candidate start 'final' needs a learner that keeps its warm starts "
+                                 f"(warm_start_kept); {type(self._learner).__name__} trains them in place")
+        policies = []
+        for i in range(self._rewards.n_members):
+            role = ("candidate", i, transition_coef)
+            if role not in self._warm and start == "final" and "final" in self._warm:
+                self._warm[role] = self._warm["final"]  # the learner leaves it as it was
+            policies.append(self.optimize(
+                self._model.objective(self._rewards, member=i, transition_coef=transition_coef), role=role))
+        return policies
 
     def simulate(self, policy: Policy, n: int) -> Trajectories:
         return self._model.simulate(policy, n, self._rng, horizon=self._query_length)

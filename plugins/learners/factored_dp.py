@@ -20,6 +20,7 @@ class FactoredDP(PolicyLearner):
     """Time-dependent greedy policy (ties to the lowest action); ignores ``warm_start``."""
 
     supported_models = (FactoredModel,)
+    warm_start_kept = True  # ignores warm_start
 
     def optimize(self, model: LearnedModel, objective: Objective, warm_start: Policy | None = None,
                  seed: int = 0) -> Policy:

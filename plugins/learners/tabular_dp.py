@@ -16,6 +16,7 @@ class TabularDP(PolicyLearner):
     """Time-dependent greedy policy (ties to the lowest action); ignores ``warm_start``."""
 
     supported_models = (EnumerableModel,)
+    warm_start_kept = True  # ignores warm_start
 
     def optimize(self, model: LearnedModel, objective: Objective, warm_start: Policy | None = None,
                  seed: int = 0) -> Policy:

@@ -98,6 +98,7 @@ class TD3BC(PolicyLearner):
 
     supported_models = (BoxModel,)
     policy_modules = ("torch",)
+    warm_start_kept = True  # a warm start continues a copy of the previous trainer
 
     def __init__(self, steps: int = 30_000, warm_steps: int = 5_000, alpha: float = 2.5,
                  hidden: tuple[int, ...] = (256, 256), batch_size: int = 256, lr: float = 3e-4,

@@ -22,8 +22,8 @@ class PbOP(SimOPRL):
     online = True
     readings_used = frozenset({"selection"})  # true-environment rollouts are never cut
 
-    def __init__(self, n_rollouts: int = 10, bonus: float | None = None):
-        super().__init__(n_rollouts)
+    def __init__(self, n_rollouts: int = 10, bonus: float | None = None, candidate_start: str = "fresh"):
+        super().__init__(n_rollouts, candidate_start)
         if bonus is not None and (isinstance(bonus, bool) or not isinstance(bonus, (int, float))
                                   or not 0 <= bonus < float("inf")):
             raise PbrlBenchError(f"bonus must be a finite number >= 0 or left out, got {bonus!r}")

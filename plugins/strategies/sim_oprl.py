@@ -10,13 +10,24 @@ batches only save model refits) every query of a batch gets fresh rollouts, the 
 within the batch, and a pair whose contents were already chosen in the batch is not chosen
 again; under ``per-batch`` one simulation serves the batch, its ``n_pairs`` pairs of largest
 ``u_P``.
+
+``candidate_start``: where a member's first candidate policy starts (``fresh``, the default, or
+``final``: a warm start from the final policy as last optimised, for learners whose fresh runs are
+costly; ``ElicitationContext.candidate_policies``).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from pbrl_bench import ElicitationContext, ElicitationStrategy, Objective, PreferencePairs
+from pbrl_bench import (
+    CANDIDATE_STARTS,
+    ElicitationContext,
+    ElicitationStrategy,
+    Objective,
+    PbrlBenchError,
+    PreferencePairs,
+)
 from pbrl_bench_plugins.strategies.pairing import (
     content_key,
     cross_group_pairs,
@@ -36,8 +47,11 @@ class SimOPRL(ElicitationStrategy):
     optimism = True
     output_pessimism = True
 
-    def __init__(self, n_rollouts: int = 10):
-        self.n_rollouts = n_rollouts
+    def __init__(self, n_rollouts: int = 10, candidate_start: str = "fresh"):
+        if candidate_start not in CANDIDATE_STARTS:
+            raise PbrlBenchError(f"candidate_start must be one of {', '.join(CANDIDATE_STARTS)}, "
+                                 f"got {candidate_start!r}")
+        self.n_rollouts, self.candidate_start = n_rollouts, candidate_start
 
     def transition_coef(self, context: ElicitationContext) -> float:
         return -context.lambda_T if self.rollout_pessimism else 0.0
@@ -46,7 +60,7 @@ class SimOPRL(ElicitationStrategy):
         return [context.simulate(policy, self.n_rollouts) for policy in policies]
 
     def select(self, context: ElicitationContext, n_pairs: int) -> PreferencePairs:
-        policies = context.candidate_policies(self.transition_coef(context))
+        policies = context.candidate_policies(self.transition_coef(context), start=self.candidate_start)
         if context.selection == "per-batch":
             return self._choose(context, policies, n_pairs, set())
         asked: set[frozenset[bytes]] = set()

@@ -8,7 +8,8 @@ Reads each folder's ``trials.csv`` (Tune's ``time_total_s`` of every trial)
 and ``run.json`` (the run's wall time) and prints a markdown table. With
 ``--figures`` it prints instead the committed figures ``run --dry-run`` falls
 back on: per (env, dataset, strategy), the median budget and mean time of the
-finished trials (the later folder wins where two hold the same key), and a line
+finished trials (the later folder wins where two hold the same key; the learner is part of the
+key, a record naming none counted as its environment's default), and a line
 ``# overhead_s: X``, the median overhead per trial the folders' ``run.json`` records (kept from
 ``--onto``'s file where they record none). ``--onto FILE`` starts
 from the figures of an earlier ``--figures`` output, so folders that are gone keep their rows
@@ -24,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pbrl_bench.run.plan import OVERHEAD, recorded_overheads, recorded_times
+from pbrl_bench.run.plan import OVERHEAD, read_figures, recorded_overheads, recorded_times
 
 
 def main(folders: list[str]) -> None:
@@ -48,7 +49,7 @@ def main(folders: list[str]) -> None:
 
 
 def figures(folders: list[str], onto: Path | None = None) -> None:
-    keys = ["env", "dataset", "strategy"]
+    keys = ["env", "dataset", "strategy", "learner"]
     frames = [recorded_times([Path(folder)]).assign(run=Path(folder).name) for folder in folders]
     table = (pd.concat(frames, ignore_index=True).groupby(keys + ["run"], sort=False)
              .agg(budget=("budget", "median"), time_s=("time_s", "mean"), trials=("time_s", "size"))
@@ -59,7 +60,7 @@ def figures(folders: list[str], onto: Path | None = None) -> None:
         lines = onto.read_text().splitlines()
         commands = [line for line in lines if line.startswith("# python ")]
         overhead = [line for line in lines if line.startswith(OVERHEAD)]
-        earlier = pd.read_csv(onto, comment="#", dtype={"dataset": str})
+        earlier = read_figures(onto)
         table = pd.concat([earlier, table], ignore_index=True)
     table = table.drop_duplicates(keys, keep="last")
     command = f"# python benchmarks/trial_times.py --figures {' '.join(folders)}"

@@ -96,6 +96,29 @@ def test_an_archives_earlier_pieces_are_timed_by_their_done_markers(tmp_path: Pa
     assert estimate.trials["source"].tolist() == ["earlier runs"]
 
 
+def test_a_trial_is_estimated_only_from_trials_of_its_own_learner(tmp_path: Path):
+    from pbrl_bench.run.plan import recorded_times
+
+    folder = fake_run(tmp_path, [("star-mdp", "sim-oprl", 40, 10.0)])  # its config names no learner
+    (folder / "finished" / "ppo").mkdir()
+    (folder / "finished" / "ppo" / "config.yaml").write_text(yaml.safe_dump(
+        {"env": "star-mdp", "dataset": "paper", "strategy": "sim-oprl", "budget": 40, "learner": "sb3-ppo"}))
+    (folder / "finished" / "ppo" / "DONE").write_text(json.dumps({"time_s": 500.0}))
+    assert sorted(recorded_times([folder])["learner"]) == ["sb3-ppo", "tabular-dp"]  # none named: the default
+    trials = [TrialConfig(env="star-mdp", strategy="sim-oprl", budget=40, seed=0),
+              TrialConfig(env="star-mdp", strategy="sim-oprl", budget=40, seed=0, learner="tabular-dp"),
+              TrialConfig(env="star-mdp", strategy="sim-oprl", budget=40, seed=0, learner="sb3-ppo")]
+    assert plan(trials, 1, [folder]).trials["seconds"].tolist() == [10.0, 10.0, 500.0]
+
+
+def test_committed_figures_that_name_no_learner_are_the_environments_default():
+    figures = committed_figures()
+    assert set(figures.loc[figures["env"] == "halfcheetah", "learner"]) == {"sb3-sac"}  # the paper run's
+    estimate = plan([TrialConfig(env="halfcheetah", strategy="sim-oprl", dataset="random", budget=50, seed=0,
+                                 learner="td3-bc")], 1, [])
+    assert estimate.trials["source"].tolist() == ["unknown"]  # sb3-sac's times do not stand for td3-bc's
+
+
 def test_the_committed_figures_cover_the_paper_suites_first_experiments():
     figures = committed_figures()
     for env in ("star-mdp", "gridworld", "sepsis", "minigrid-fourrooms"):

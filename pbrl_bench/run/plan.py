@@ -5,7 +5,9 @@ A trial's time is estimated from the finished trials of earlier run folders (the
 each trial's ``config.yaml``, and the ``DONE`` markers of kept trials ``trials.csv`` does not
 list, as in an archive of several pieces), else from the committed figures in ``trial_times.csv``
 (written by ``benchmarks/trial_times.py --figures``). The first match wins:
-(env, dataset, strategy), then (env, strategy). An elicitation trial's time is scaled by
+(env, dataset, strategy, learner), then (env, strategy, learner); a record that names no learner
+ran its environment's default (so figures of one learner never stand for another's trials, whose
+cost is mostly the learner's). An elicitation trial's time is scaled by
 its budget over the median budget of the matched trials (rounds cost about the same), and a
 references trial's time is not scaled. The wall time is the time at which the last trial ends
 when the trials start in the run's order, each on the first free worker (Tune's order on a
@@ -19,6 +21,7 @@ figure (``trial_times.csv``'s ``# overhead_s:`` line).
 
 from __future__ import annotations
 
+import functools
 import heapq
 import json
 from dataclasses import dataclass
@@ -28,13 +31,30 @@ import numpy as np
 import pandas as pd
 import yaml
 
+from pbrl_bench.api import registry
+from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.config import TrialConfig
+from pbrl_bench.experiment.defaults import setting
 
 FIGURES = Path(__file__).with_name("trial_times.csv")
-"""Committed per-trial times: env, dataset, strategy, budget (median), time_s (mean), trials, run;
-and a comment line ``# overhead_s: X``, the median overhead per trial of the runs it was made from."""
+"""Committed per-trial times: env, dataset, strategy, learner (optional: absent or empty, the
+environment's default), budget (median), time_s (mean), trials, run; and a comment line
+``# overhead_s: X``, the median overhead per trial of the runs it was made from."""
 OVERHEAD = "# overhead_s:"
-KEYS = (("env", "dataset", "strategy"), ("env", "strategy"))
+KEYS = (("env", "dataset", "strategy", "learner"), ("env", "strategy", "learner"))
+COLUMNS = ["env", "dataset", "strategy", "learner", "budget", "time_s"]
+
+
+@functools.cache
+def learner_of(env: str, learner: str | None) -> str:
+    """The learner a trial on ``env`` runs: ``learner`` when named, else the environment's default
+    (``?`` for an environment not installed here, which matches no trial)."""
+    if isinstance(learner, str) and learner:
+        return learner
+    try:
+        return str(setting("learner", None, registry.environment(env)))
+    except PbrlBenchError:
+        return "?"
 
 
 def recorded_times(folders: list[Path]) -> pd.DataFrame:
@@ -52,9 +72,10 @@ def recorded_times(folders: list[Path]) -> pd.DataFrame:
         trials = pd.read_csv(table) if table.is_file() else pd.DataFrame(columns=["trial_id", "status", "time_s"])
         for trial in trials[(trials["status"] == "finished") & trials["time_s"].notna()].itertuples():
             config = folder / FINISHED / str(trial.trial_id) / "config.yaml"
+            recorded = yaml.safe_load(config.read_text()) if config.is_file() else {}
             rows.append({"env": trial.env, "dataset": str(trial.dataset), "strategy": trial.strategy,
-                         "budget": budget(yaml.safe_load(config.read_text())) if config.is_file() else np.nan,
-                         "time_s": float(trial.time_s)})
+                         "learner": learner_of(trial.env, recorded.get("learner")),
+                         "budget": budget(recorded) if recorded else np.nan, "time_s": float(trial.time_s)})
         listed = set(trials["trial_id"].astype(str))
         for done in sorted((folder / FINISHED).glob(f"*/{DONE}")):
             config_path = done.with_name("config.yaml")
@@ -63,14 +84,23 @@ def recorded_times(folders: list[Path]) -> pd.DataFrame:
                 continue
             config = yaml.safe_load(config_path.read_text())
             rows.append({"env": config["env"], "dataset": str(config["dataset"]), "strategy": config["strategy"],
+                         "learner": learner_of(config["env"], config.get("learner")),
                          "budget": budget(config), "time_s": seconds})
-    return pd.DataFrame(rows, columns=["env", "dataset", "strategy", "budget", "time_s"])
+    return pd.DataFrame(rows, columns=COLUMNS)
+
+
+def read_figures(path: Path) -> pd.DataFrame:
+    """A figures file's rows (:data:`FIGURES`'s columns), each with its learner resolved."""
+    figures = pd.read_csv(path, comment="#", dtype={"dataset": str, "learner": str})
+    named = figures["learner"] if "learner" in figures.columns else pd.Series(None, index=figures.index)
+    figures["learner"] = [learner_of(env, None if pd.isna(name) else name)
+                          for env, name in zip(figures["env"], named)]
+    return figures
 
 
 def committed_figures() -> pd.DataFrame:
-    """The committed figures, as rows of (env, dataset, strategy, budget, time_s)."""
-    figures = pd.read_csv(FIGURES, comment="#", dtype={"dataset": str})
-    return figures[["env", "dataset", "strategy", "budget", "time_s"]]
+    """The committed figures, as rows of (env, dataset, strategy, learner, budget, time_s)."""
+    return read_figures(FIGURES)[COLUMNS]
 
 
 def committed_overhead() -> float:
@@ -113,10 +143,12 @@ def fit_overhead(seconds: list[float], workers: int, wall_time_s: float) -> floa
 
 def _estimate(trial: TrialConfig, times: pd.DataFrame) -> float:
     """Seconds ``trial`` is expected to take by ``times`` (NaN when nothing matches)."""
+    wanted = {"env": trial.env, "dataset": trial.dataset, "strategy": trial.strategy,
+              "learner": learner_of(trial.env, trial.learner)}
     for keys in KEYS:
         match = times
         for key in keys:
-            match = match[match[key] == getattr(trial, key)]
+            match = match[match[key] == wanted[key]]
         if len(match):
             seconds = float(match["time_s"].mean())
             budget = float(match["budget"].median())

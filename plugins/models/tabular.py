@@ -35,7 +35,7 @@ def transition_counts(data: Trajectories, n_states: int, n_actions: int) -> np.n
 class LogsumexpAndPick(torch.autograd.Function):
     """``(torch.logsumexp(logits, -1), logits[:, rows, cols])`` of logits (E, R, S): (E, R) and (E, K).
 
-    The values and the gradient are autograd's own to the bit (``tests/test_tabular.py`` checks
+    The values and the gradient are autograd's own to the bit (``tests/test_models.py`` checks
     it); only the backward differs: it builds the (E, R, S) gradient in one tensor, in place
     (``grad·exp(logits − lse)``, then the picked entries' gradients added where they sit), where
     autograd materialises the picks' gradient as a second dense (E, R, S) tensor and adds the two.
@@ -43,13 +43,13 @@ class LogsumexpAndPick(torch.autograd.Function):
     """
 
     @staticmethod
-    def forward(ctx, logits: torch.Tensor, rows: torch.Tensor, cols: torch.Tensor):  # noqa: D102
+    def forward(ctx, logits: torch.Tensor, rows: torch.Tensor, cols: torch.Tensor):
         lse = torch.logsumexp(logits, dim=-1)
         ctx.save_for_backward(logits, lse, rows, cols)
         return lse, logits[:, rows, cols]
 
     @staticmethod
-    def backward(ctx, grad_lse: torch.Tensor, grad_picked: torch.Tensor):  # noqa: D102
+    def backward(ctx, grad_lse: torch.Tensor, grad_picked: torch.Tensor):
         logits, lse, rows, cols = ctx.saved_tensors
         grad = (logits - lse.unsqueeze(-1)).exp_().mul_(grad_lse.unsqueeze(-1))
         members = torch.arange(logits.shape[0]).unsqueeze(1)

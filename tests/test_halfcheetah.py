@@ -169,11 +169,14 @@ def test_committed_policy_returns_are_what_their_records_say(name):
 
 
 def test_medium_is_a_clearly_lower_level_than_expert():
-    """Medium's D4RL-normalised score (D4RL's own medium policy: about 40) is near a third, and
-    our expert's return is at least 1.5 times medium's, so medium-expert mixes two levels."""
+    """Medium's D4RL-normalised score (D4RL's own medium policy: about 40) is near a third, our
+    expert's is at least 88 (a return of 10,645), and its return is at least 1.5 times medium's,
+    so medium-expert mixes two levels."""
     medium = policy_record(POLICY_DIR / "medium.npz")["return_mean"]
     expert = policy_record(POLICY_DIR / "expert.npz")["return_mean"]
-    assert 25 <= 100 * (medium - D4RL_RANDOM) / (D4RL_EXPERT - D4RL_RANDOM) <= 45
+    d4rl = lambda ret: 100 * (ret - D4RL_RANDOM) / (D4RL_EXPERT - D4RL_RANDOM)  # noqa: E731
+    assert 25 <= d4rl(medium) <= 45
+    assert d4rl(expert) >= 88 and expert >= 10_500
     assert expert >= 1.5 * medium
 
 

@@ -2,17 +2,20 @@
 cost of a step (not a test; run it niced on a busy machine, one torch thread).
 
     python benchmarks/td3bc_curve.py --dataset medium --seed 0 --steps 30000 [--alpha 2.5] [--lambda-t 0]
+    python benchmarks/td3bc_curve.py --dataset medium-expert --fraction 0.1 ...   # filtered-bc instead
     python benchmarks/td3bc_curve.py --speed            # steps per second of 2x256 and 2x128 only
 
 As the ``references`` trial builds it: the dataset of (``halfcheetah``, dataset, seed), the
 ``gaussian`` model fitted on it with the trial's transition seed (cached beside the datasets), the
 objective ``true reward − λ_T·u_T`` (λ_T the environment's default unless ``--lambda-t`` is given).
-One ``td3-bc`` run of ``--steps`` gradient steps is taken in pieces of ``--every`` steps, each
+One ``td3-bc`` run (``filtered-bc`` keeping the best ``--fraction`` of the episodes, when given) of
+``--steps`` gradient steps is taken in pieces of ``--every`` steps, each
 continuing the last through the learner's warm start, and its policy's D4RL-normalised score (10
 true episodes) is measured after each piece. The data's first relabelling is timed apart (its
 ``u_T``, which the model remembers for the later pieces, is most of it; a piece's times include its
 cheap relabelling). Writes
 ``benchmarks/curves/td3bc-halfcheetah-<dataset>-<hidden>-alpha<alpha>[-lambdaT<λ_T>]-seed<seed>.csv``
+(``filteredbc-…-fraction<fraction>…`` for ``filtered-bc``)
 (steps, score, stderr, train wall and CPU seconds) after each piece and prints it. ``--speed``
 times ``--speed-steps`` steps of each network size on random data of HalfCheetah's shapes, prints
 the FLOPs a step needs, and times the step's matrix products alone (the same shapes and counts, bare
@@ -34,6 +37,7 @@ from pbrl_bench.experiment.datasets import load_offline
 from pbrl_bench.experiment.defaults import resolve
 from pbrl_bench.experiment.evaluation import evaluate
 from pbrl_bench.trial.loop import Plugins, _fit_transitions, _seeds, _true_reward
+from pbrl_bench_plugins.learners.filtered_bc import FilteredBC
 from pbrl_bench_plugins.learners.td3_bc import TD3BC, relabel
 
 CURVES = Path(__file__).parent / "curves"
@@ -96,7 +100,13 @@ def curve(args: argparse.Namespace, out: Path) -> pd.DataFrame:
     relabel(objective, obs, actions, nxt)
     print(f"relabelling {len(obs)} steps (true reward − λ_T·u_T): {time.perf_counter() - wall:.1f} s wall, "
           f"{time.process_time() - cpu:.1f} s CPU", flush=True)
-    learner = TD3BC(steps=args.every, warm_steps=args.every, alpha=args.alpha, hidden=tuple(args.hidden))
+    learner: TD3BC | FilteredBC
+    if args.fraction is None:
+        learner, knob = TD3BC(steps=args.every, warm_steps=args.every, alpha=args.alpha,
+                              hidden=tuple(args.hidden)), {"alpha": args.alpha}
+    else:
+        learner, knob = FilteredBC(steps=args.every, warm_steps=args.every, fraction=args.fraction,
+                                   hidden=tuple(args.hidden)), {"fraction": args.fraction}
     policy, rows = None, []
     for piece in range(args.steps // args.every):
         wall, cpu = time.perf_counter(), time.process_time()
@@ -104,7 +114,7 @@ def curve(args: argparse.Namespace, out: Path) -> pd.DataFrame:
         wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
         result = evaluate(env, policy, rngs["evaluation"])
         refs = env.reference_returns()
-        rows.append({"dataset": args.dataset, "seed": args.seed, "alpha": args.alpha, "lambda_T": lambda_T,
+        rows.append({"dataset": args.dataset, "seed": args.seed, **knob, "lambda_T": lambda_T,
                      "hidden": "x".join(map(str, args.hidden)), "steps": (piece + 1) * args.every,
                      "score": refs.score(result.value),
                      "stderr": 100 * result.stderr / (refs.optimal - refs.random),
@@ -148,6 +158,8 @@ def main() -> None:
     parser.add_argument("--alpha", type=float, default=2.5)
     parser.add_argument("--lambda-t", type=float, default=None,
                         help="λ_T of the objective (default: the environment's)")
+    parser.add_argument("--fraction", type=float, default=None,
+                        help="run filtered-bc keeping this share of the episodes instead of td3-bc")
     parser.add_argument("--hidden", type=int, nargs="+", default=[256, 256])
     parser.add_argument("--speed", action="store_true")
     parser.add_argument("--speed-steps", type=int, default=1000)
@@ -159,7 +171,9 @@ def main() -> None:
     CURVES.mkdir(exist_ok=True)
     hidden = "x".join(map(str, args.hidden))
     penalty = "" if args.lambda_t is None else f"-lambdaT{args.lambda_t:g}"
-    name = f"td3bc-halfcheetah-{args.dataset}-{hidden}-alpha{args.alpha:g}{penalty}-seed{args.seed}"
+    kind, knob = (("td3bc", f"alpha{args.alpha:g}") if args.fraction is None
+                  else ("filteredbc", f"fraction{args.fraction:g}"))
+    name = f"{kind}-halfcheetah-{args.dataset}-{hidden}-{knob}{penalty}-seed{args.seed}"
     print(curve(args, CURVES / f"{name}.csv").to_string(index=False))
 
 

@@ -83,4 +83,5 @@ def test_an_unknown_candidate_start_is_refused_in_one_line():
 
 def test_the_learners_say_whether_they_keep_their_warm_starts():
     kept = {name: learner.warm_start_kept for name, learner in pbrl_bench.learners().items()}
-    assert kept == {"factored-dp": True, "sb3-ppo": False, "sb3-sac": False, "tabular-dp": True, "td3-bc": True}
+    assert kept == {"factored-dp": True, "sb3-ppo": False, "sb3-sac": False, "tabular-dp": True, "td3-bc": True,
+                    "filtered-bc": True}

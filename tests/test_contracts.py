@@ -38,7 +38,7 @@ def test_first_party_plugins_are_registered():
     assert {"star-mdp", "gridworld", "sepsis", "minigrid-fourrooms", "halfcheetah"} <= set(ENVIRONMENTS)
     assert {"oprl-uniform", "oprl-uncertainty", "sim-oprl", "pbop"} <= set(STRATEGIES)
     assert {"bradley-terry", "deterministic"} <= set(LABELLERS)
-    assert {"tabular-dp", "sb3-ppo", "factored-dp", "sb3-sac", "td3-bc"} <= set(LEARNERS)
+    assert {"tabular-dp", "sb3-ppo", "factored-dp", "sb3-sac", "td3-bc", "filtered-bc"} <= set(LEARNERS)
     assert {"smoke", "paper-tabular", "paper-sepsis", "paper-minigrid", "paper-halfcheetah"} <= set(SUITES)
 
 
@@ -80,8 +80,9 @@ def test_labeller_contract(name):  # a person's labeller (interactive) has its o
 FAST = {"sb3-ppo": dict(params={"total_timesteps": 4000, "warm_timesteps": 256}, tolerance=20.0),
         "sb3-sac": dict(params={"steps": 200, "warm_steps": 50, "n_envs": 8, "learning_starts": 50,
                                 "batch_size": 64}),
-        "td3-bc": dict(params={"steps": 100, "warm_steps": 10, "batch_size": 64, "hidden": (32, 32)})}
-NOT_ENUMERABLE = {"factored-dp", "sb3-sac", "td3-bc"}
+        "td3-bc": dict(params={"steps": 100, "warm_steps": 10, "batch_size": 64, "hidden": (32, 32)}),
+        "filtered-bc": dict(params={"steps": 100, "warm_steps": 10, "batch_size": 16, "hidden": (32, 32)})}
+NOT_ENUMERABLE = {"factored-dp", "sb3-sac", "td3-bc", "filtered-bc"}
 
 
 def learner_cases():
@@ -113,7 +114,7 @@ def test_every_learner_is_checked_in_each_model_it_accepts():
     assert {"policy-enumerable", "optimal"} <= rules["tabular-dp"] and "policy-box" not in rules["tabular-dp"]
     assert {"policy-enumerable", "policy-factored", "seeded-factored"} <= rules["sb3-ppo"]
     assert {"policy-factored", "refuses"} <= rules["factored-dp"] and "optimal" not in rules["factored-dp"]
-    assert {"policy-box", "seeded-box", "refuses"} <= rules["sb3-sac"] & rules["td3-bc"]
+    assert {"policy-box", "seeded-box", "refuses"} <= rules["sb3-sac"] & rules["td3-bc"] & rules["filtered-bc"]
 
 
 @pytest.mark.parametrize("name", sorted(SUITES))

@@ -55,6 +55,9 @@ class TwoActionData:
         rows = np.arange(len(self.obs)) if n is None else rng.integers(len(self.obs), size=n)
         return self.obs[rows], self.actions[rows], self.nxt[rows]
 
+    def data_episodes(self):
+        return np.arange(len(self.obs)) // 10
+
     def step(self, obs, actions, rng):
         return rng.uniform(-1, 1, np.shape(obs)), np.zeros(len(obs), bool)
 

@@ -137,6 +137,8 @@ class BoxModel(LearnedModel, Protocol):
     data_transitions(n, rng): (obs (n, D), actions (n, A), next obs (n, D)), draws of the data's own
         steps (MOPO's real share of each learner batch); ``n`` None: every step of the data once, in
         order (model-free learners), ``rng`` unused.
+    data_episodes(): (N,) int64, the episode (0, 1, ...) of each step of ``data_transitions(None, ·)``,
+        in its order (learners that rank the data's episodes, ``filtered-bc``).
     step(obs, actions, rng): a draw of (next obs (N, D), ended (N,) bool) from ``T_hat``.
     """
 
@@ -148,6 +150,8 @@ class BoxModel(LearnedModel, Protocol):
 
     def data_transitions(self, n: int | None, rng: np.random.Generator
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+    def data_episodes(self) -> np.ndarray: ...
 
     def step(self, obs: np.ndarray, actions: np.ndarray, rng: np.random.Generator
              ) -> tuple[np.ndarray, np.ndarray]: ...

@@ -171,6 +171,10 @@ class BoxLine(_StepModel):
         rows = np.arange(len(self.obs)) if n is None else rng.integers(len(self.obs), size=n)
         return self.obs[rows], self.actions[rows], self.next_obs[rows]
 
+    def data_episodes(self) -> np.ndarray:
+        """(256,) int64: the data's steps as 32 episodes of 8 consecutive steps."""
+        return np.arange(len(self.obs), dtype=np.int64) // 8
+
     def step(self, obs: np.ndarray, actions: np.ndarray, rng: np.random.Generator
              ) -> tuple[np.ndarray, np.ndarray]:
         return np.clip(np.asarray(obs) + 0.5 * np.asarray(actions), -1, 1), np.zeros(len(obs), bool)

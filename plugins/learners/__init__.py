@@ -1,5 +1,5 @@
 """Policy-learner plugins (``sb3-ppo`` and ``sb3-sac`` import stable-baselines3 only when used;
-``td3-bc`` is model-free, trained on the learned model's data)."""
+``td3-bc`` and ``filtered-bc`` are model-free, trained on the learned model's data)."""
 
 from pbrl_bench import hookimpl
 
@@ -12,4 +12,5 @@ def pbrl_bench_learners():
         "sb3-ppo": "pbrl_bench_plugins.learners.sb3_ppo:SB3PPO",
         "sb3-sac": "pbrl_bench_plugins.learners.sb3_sac:SB3SAC",
         "td3-bc": "pbrl_bench_plugins.learners.td3_bc:TD3BC",
+        "filtered-bc": "pbrl_bench_plugins.learners.filtered_bc:FilteredBC",
     }

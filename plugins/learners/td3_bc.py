@@ -51,6 +51,12 @@ class Actor:
         """(N, D) standardised observations -> (N, A) actions of ``net`` (the actor or its target)."""
         return self.center + self.half * torch.tanh(net(x)[0])
 
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """(N, D) raw observations -> (N, A) float32 actions, no gradient."""
+        with torch.no_grad():
+            actions = self.squash(self.net, self.normalise(obs))
+        return actions.numpy().astype(np.float32)
+
 
 @dataclass
 class Trainer:
@@ -77,9 +83,7 @@ class TD3BCPolicy(Policy):
     trainer: Trainer | None = field(default=None, compare=False, repr=False)
 
     def act(self, obs: np.ndarray, t: int, rng: np.random.Generator) -> np.ndarray:
-        with torch.no_grad():
-            actions = self.actor.squash(self.actor.net, self.actor.normalise(obs))
-        return actions.numpy().astype(np.float32)
+        return self.actor.act(obs)
 
     def __reduce__(self) -> tuple:
         return (TD3BCPolicy, (self.actor,))

@@ -88,6 +88,10 @@ class GaussianEnsembleModel(ObjectiveRecipe, BoxModel):
         obs, actions = self._data.observations, self._data.actions
         return obs[episode, t], actions[episode, t], obs[episode, t + 1]
 
+    def data_episodes(self) -> np.ndarray:
+        """(N,) int64: the episode of each step of ``data_transitions(None, ·)``."""
+        return self._steps[:, 0].astype(np.int64)
+
     def step(self, obs: np.ndarray, actions: np.ndarray, rng: np.random.Generator
              ) -> tuple[np.ndarray, np.ndarray]:
         """A draw of next obs (N, D) from ``T_hat`` (clipped, class docstring); ends (N,) all False."""

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from pbrl_bench.api.errors import PbrlBenchError
-from pbrl_bench.api.references import REFERENCES
+from pbrl_bench.api.references import REFERENCE_PARTS, REFERENCES
 
 TRIAL_KINDS = ("elicitation", REFERENCES)
 TERMINATIONS = ("end", "absorb")
@@ -71,7 +71,9 @@ class TrialConfig:
     ``readings``: a value for some of the named readings (:mod:`pbrl_bench.experiment.readings`;
     the others keep their defaults), e.g. ``{"oracle_cut": "feasible"}``.
     ``kind="references"`` computes the ``pi-star``, ``pi-star-offline``, ``random``,
-    ``pessimism-only`` and ``zero-reward`` rows of (env, dataset, seed) instead of running a strategy.
+    ``pessimism-only`` and ``zero-reward`` rows of (env, dataset, seed) instead of running a strategy
+    (strategy ``references``), or one part of them (strategy ``pi-star-offline``, ``pessimism-only``
+    or ``zero-reward``: :data:`~pbrl_bench.api.references.REFERENCE_PARTS`).
     """
 
     env: str
@@ -112,6 +114,9 @@ class TrialConfig:
             raise PbrlBenchError(f"count_skips must be true or false, got {self.count_skips!r}")
         if self.kind not in TRIAL_KINDS:
             raise PbrlBenchError(f"kind must be one of {', '.join(TRIAL_KINDS)}, got {_short(self.kind)}")
+        if self.kind == REFERENCES and self.strategy not in (REFERENCES, *REFERENCE_PARTS):
+            raise PbrlBenchError(f"a references trial's strategy must be one of {REFERENCES}, "
+                                 f"{', '.join(REFERENCE_PARTS)}, got {_short(self.strategy)}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**32:
             raise PbrlBenchError(f"seed must be an integer in 0..2**32-1, got {_short(self.seed)}")
         for name in ("lambda_T", "lambda_R"):

@@ -16,7 +16,9 @@ A suite file::
         labellers: [teacher/oracle, teacher/noisy]   # ... and several labellers
 
 Each experiment yields one trial per (strategy, labeller, seed) plus one
-``references`` trial per seed. ``labellers`` (instead of ``labeller``) runs every
+``references`` trial per seed (``references: split``: three per seed, one per policy the
+references train, so that each fits a trial's time where one whole would not;
+``REFERENCE_PARTS``). ``labellers`` (instead of ``labeller``) runs every
 strategy under each of them. An experiment may set its own ``seeds``.
 
 A suite may ``include`` other suites, by name, or as a mapping with overrides that
@@ -45,6 +47,7 @@ import yaml
 
 from pbrl_bench.api import registry
 from pbrl_bench.api.errors import PbrlBenchError, SuiteError, UnknownNameError
+from pbrl_bench.api.references import REFERENCE_PARTS, REFERENCES
 from pbrl_bench.experiment.config import TrialConfig, check_positive_int
 from pbrl_bench.experiment.datasets import check_variant
 from pbrl_bench.experiment.defaults import setting
@@ -52,9 +55,11 @@ from pbrl_bench.experiment.readings import HARNESS_READINGS, resolve_readings
 
 _TRIAL_FIELDS = {f.name for f in dataclasses.fields(TrialConfig)} - {"seed", "strategy", "kind"}
 _LISTS = ("strategies", "labellers")
-_SUITE_FIELDS = {"name", "description", "seeds", "experiments", "include", *_LISTS} | _TRIAL_FIELDS
-_EXPERIMENT_FIELDS = _TRIAL_FIELDS | set(_LISTS) | {"seeds"}
-_NOT_TRIAL = (*_LISTS, "seeds")
+_SUITE_FIELDS = {"name", "description", "seeds", "experiments", "include", "references", *_LISTS} | _TRIAL_FIELDS
+_EXPERIMENT_FIELDS = _TRIAL_FIELDS | set(_LISTS) | {"seeds", "references"}
+_NOT_TRIAL = (*_LISTS, "seeds", "references")
+REFERENCES_LAYOUTS = ("whole", "split")
+"""An experiment's ``references``: one trial per seed (``whole``, the default) or one per part."""
 """Experiment fields that are not TrialConfig fields."""
 MAX_SEEDS = 1000
 """Most seeds a suite (or ``--seeds``) may ask for."""
@@ -127,7 +132,7 @@ def load_suite(path: Path, including: tuple[Path, ...] = ()) -> Suite:
         if key in data and (not isinstance(data[key], str) or not data[key].strip() and key == "name"):
             raise _fail(path, key, f"expected a non-empty string, got {type(data[key]).__name__}")
     seeds = _seeds(path, "seeds", data.get("seeds", 1))
-    shared = {k: v for k, v in data.items() if k in _TRIAL_FIELDS or k in _LISTS}
+    shared = {k: v for k, v in data.items() if k in _TRIAL_FIELDS or k in _LISTS or k == "references"}
     own = data.get("experiments", [])
     if not isinstance(own, list) or "experiments" in data and not own:
         raise _fail(path, "experiments", "expected a non-empty list of experiments")
@@ -169,6 +174,9 @@ def _experiment(path: Path, where: str, base: dict[str, Any], raw: Any) -> dict[
         raise _fail(path, where, "set labeller or labellers, not both")
     if "seeds" in experiment:
         experiment["seeds"] = _seeds(path, f"{where}.seeds", experiment["seeds"])
+    if experiment.get("references", "whole") not in REFERENCES_LAYOUTS:
+        raise _fail(path, f"{where}.references",
+                    f"expected one of {', '.join(REFERENCES_LAYOUTS)}, got {experiment['references']!r}"[:200])
     try:
         TrialConfig(strategy="check", seed=0, **{k: v for k, v in experiment.items() if k not in _NOT_TRIAL})
     except (PbrlBenchError, TypeError) as exc:
@@ -319,9 +327,10 @@ def expand_with_origins(
                 _check_params("strategy", name, fields.get("strategy_params") or {})
         n_seeds = seeds or experiment.get("seeds", suite.seeds)
         references = {**fields, "strategy_params": {}}  # a strategy's parameters do not change them
+        parts = REFERENCE_PARTS if experiment.get("references") == "split" else (REFERENCES,)
         trials.extend(
-            (TrialConfig(strategy="references", kind="references", seed=seed, **references), origin)
-            for seed in range(n_seeds)
+            (TrialConfig(strategy=part, kind=REFERENCES, seed=seed, **references), origin)
+            for seed in range(n_seeds) for part in parts
         )
         trials.extend((TrialConfig(strategy=name, seed=seed, **{**fields, "labeller": teacher}), origin)
                       for name in names for teacher in labellers for seed in range(n_seeds))

@@ -22,6 +22,7 @@ from pbrl_bench.api.learner import PolicyLearner
 from pbrl_bench.api.model import Featurizer, LearnedModel
 from pbrl_bench.api.objective import TrueReward
 from pbrl_bench.api.policy import Policy
+from pbrl_bench.api.references import REFERENCE_PARTS, REFERENCE_ROWS, REFERENCES
 from pbrl_bench.api.trajectories import PreferencePairs, Trajectories
 from pbrl_bench.experiment.accuracy import AccuracyProbe
 from pbrl_bench.experiment.config import TrialConfig
@@ -224,22 +225,23 @@ def _references(config: TrialConfig, plugins: Plugins, emit: Reporter, sealed: b
     fit = _fit_transitions(plugins, int(rngs["transitions"].integers(2**31)))
     model = fit(load_offline(env, config.dataset, config.seed), None)
     learner = _learner(config, plugins, model)
-    offline_policy = learner.optimize(
-        model, model.objective(base=_true_reward(env), transition_coef=-settings.lambda_T), seed=config.seed,
-    )
     zero = _zero_reward(env)
-    pessimism_only = learner.optimize(
-        model, model.objective(base=zero, transition_coef=-settings.lambda_T), seed=config.seed,
-    )
-    zero_reward = learner.optimize(model, model.objective(base=zero), seed=config.seed)
+    objectives = {"pi-star-offline": lambda: model.objective(base=_true_reward(env),
+                                                             transition_coef=-settings.lambda_T),
+                  "pessimism-only": lambda: model.objective(base=zero, transition_coef=-settings.lambda_T),
+                  "zero-reward": lambda: model.objective(base=zero)}
+    rows = REFERENCE_ROWS if config.strategy == REFERENCES else REFERENCE_PARTS[config.strategy]
+    learned = {name: learner.optimize(model, objectives[name](), seed=config.seed)
+               for name in objectives if name in rows}
     declared = env.reference_returns() is not None  # then pi-star and random are those values
-    for name, policy in (
-        ("pi-star", None if declared else optimal_policy(env)),
-        ("pi-star-offline", offline_policy),
-        ("random", None if declared else random_policy(env)),
-        ("pessimism-only", pessimism_only),
-        ("zero-reward", zero_reward),
-    ):
+    for name in rows:
+        policy: Policy | None
+        if name in learned:
+            policy = learned[name]
+        elif name == "pi-star":
+            policy = None if declared else optimal_policy(env)
+        else:
+            policy = None if declared else random_policy(env)
         if policy is None:
             result = Evaluation(refs.optimal if name == "pi-star" else refs.random)
         else:

@@ -25,7 +25,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from pbrl_bench import BoxModel, EnsembleMLP, LearnedModel, Objective, PbrlBenchError, Policy, PolicyLearner
+from pbrl_bench import BoxModel, LearnedModel, Objective, PbrlBenchError, Policy, PolicyLearner
 from pbrl_bench_plugins.learners.td3_bc import Actor, relabel
 
 
@@ -110,19 +110,13 @@ class FilteredBC(PolicyLearner):
         """A copy of ``warm_start``'s cloner when it is a filtered-bc policy of these shapes, else None."""
         if not isinstance(warm_start, FilteredBCPolicy) or warm_start.cloner is None:
             return None
-        actor = warm_start.actor
-        if (warm_start.cloner.hidden != self.hidden or actor.mean.shape != (obs_dim,)
-                or actor.center.shape != space.shape):
+        if warm_start.cloner.hidden != self.hidden or not warm_start.actor.fits(obs_dim, space):
             return None
         return copy.deepcopy(warm_start.cloner)
 
     def _fresh(self, obs: np.ndarray, space: gym.spaces.Box, generator: torch.Generator) -> Cloner:
         """A new actor (fan-in uniform init from ``generator``) with the data's normaliser."""
-        low, high = (torch.as_tensor(np.asarray(b, np.float32)) for b in (space.low, space.high))
-        mean = torch.as_tensor(obs.mean(axis=0), dtype=torch.float32)
-        std = torch.as_tensor(obs.std(axis=0), dtype=torch.float32) + 1e-3
-        actor = Actor(EnsembleMLP(1, obs.shape[1], space.shape[0], self.hidden, generator), mean, std,
-                      (high + low) / 2, (high - low) / 2)
+        actor = Actor.fresh(obs, space, self.hidden, generator)
         return Cloner(actor, torch.optim.Adam(actor.net.parameters(), lr=self.lr), self.hidden)
 
     def _train(self, cloner: Cloner, states: torch.Tensor, targets: torch.Tensor, steps: int,

@@ -51,6 +51,21 @@ class Actor:
         """(N, D) standardised observations -> (N, A) actions of ``net`` (the actor or its target)."""
         return self.center + self.half * torch.tanh(net(x)[0])
 
+    @classmethod
+    def fresh(cls, obs: np.ndarray, space: gym.spaces.Box, hidden: tuple[int, ...],
+              generator: torch.Generator) -> Actor:
+        """A new actor of ``hidden`` layers (fan-in uniform init from ``generator``) for ``space``,
+        standardising by the mean and std (+ 10⁻³, the paper's ε) of ``obs`` (N, D)."""
+        low, high = (torch.as_tensor(np.asarray(b, np.float32)) for b in (space.low, space.high))
+        mean = torch.as_tensor(obs.mean(axis=0), dtype=torch.float32)
+        std = torch.as_tensor(obs.std(axis=0), dtype=torch.float32) + 1e-3
+        return cls(EnsembleMLP(1, obs.shape[1], space.shape[0], hidden, generator), mean, std,
+                   (high + low) / 2, (high - low) / 2)
+
+    def fits(self, obs_dim: int, space: gym.spaces.Box) -> bool:
+        """Whether this actor reads ``obs_dim`` observations and acts in ``space``'s shape."""
+        return self.mean.shape == (obs_dim,) and self.center.shape == space.shape
+
     def act(self, obs: np.ndarray) -> np.ndarray:
         """(N, D) raw observations -> (N, A) float32 actions, no gradient."""
         with torch.no_grad():
@@ -143,21 +158,14 @@ class TD3BC(PolicyLearner):
         """A copy of ``warm_start``'s trainer when it is a td3-bc policy of these shapes, else None."""
         if not isinstance(warm_start, TD3BCPolicy) or warm_start.trainer is None:
             return None
-        actor = warm_start.actor
-        if (warm_start.trainer.hidden != self.hidden or actor.mean.shape != (obs_dim,)
-                or actor.center.shape != space.shape):
+        if warm_start.trainer.hidden != self.hidden or not warm_start.actor.fits(obs_dim, space):
             return None
         return copy.deepcopy(warm_start.trainer)
 
     def _fresh(self, obs: np.ndarray, space: gym.spaces.Box, generator: torch.Generator) -> Trainer:
         """New networks (fan-in uniform init from ``generator``) and the data's normaliser."""
-        obs_dim, action_dim = obs.shape[1], space.shape[0]
-        low, high = (torch.as_tensor(np.asarray(b, np.float32)) for b in (space.low, space.high))
-        mean = torch.as_tensor(obs.mean(axis=0), dtype=torch.float32)
-        std = torch.as_tensor(obs.std(axis=0), dtype=torch.float32) + 1e-3  # the paper's ε
-        actor = Actor(EnsembleMLP(1, obs_dim, action_dim, self.hidden, generator), mean, std,
-                      (high + low) / 2, (high - low) / 2)
-        critic = EnsembleMLP(2, obs_dim + action_dim, 1, self.hidden, generator)
+        actor = Actor.fresh(obs, space, self.hidden, generator)
+        critic = EnsembleMLP(2, obs.shape[1] + space.shape[0], 1, self.hidden, generator)
         return Trainer(actor, copy.deepcopy(actor.net), critic, copy.deepcopy(critic),
                        torch.optim.Adam(actor.net.parameters(), lr=self.lr),
                        torch.optim.Adam(critic.parameters(), lr=self.lr), self.hidden)

@@ -34,20 +34,20 @@ class EpisodeActions:
     horizon = 20
     action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
 
-    def __init__(self, episodes: int = 100, pay: float = 1.0):
+    def __init__(self, episodes: int = 100, pay: float = 1.0, offset: float = 0.0):
         rng = np.random.default_rng(0)
         self.episodes = np.repeat(np.arange(episodes), 20)
         per_episode = rng.choice([-0.5, 0.2, 0.5], size=episodes)
         self.actions = per_episode[self.episodes][:, None].astype(np.float32)
         self.obs = rng.uniform(-1, 1, (len(self.episodes), 1))
         self.nxt = rng.uniform(-1, 1, (len(self.episodes), 1))
-        self.pay = pay
+        self.pay, self.offset = pay, offset
 
     def u_T(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
         return np.zeros(len(obs))
 
     def objective(self, rewards=None, member=None, lambda_R=0.0, transition_coef=0.0, base=None) -> Objective:
-        return Objective(fn=lambda o, a, n, t: self.pay * np.asarray(a, float)[:, 0])
+        return Objective(fn=lambda o, a, n, t: self.pay * np.asarray(a, float)[:, 0] + self.offset)
 
     def simulate(self, policy, n, rng, horizon=None):
         raise NotImplementedError
@@ -88,6 +88,10 @@ def test_it_clones_the_best_episodes_not_all_of_them():
     assert abs(mean_action(everything) - model.actions.mean()) < 0.1
     flat = EpisodeActions(pay=0.0)  # ranks nothing: a random tenth, mostly not the +0.5 episodes
     assert mean_action(FilteredBC(steps=600, **SMALL).optimize(flat, flat.objective(), seed=0)) < 0.45
+    negative = EpisodeActions(pay=-1.0, offset=-1.0)  # every return below 0 (the best: the −0.5 episodes),
+    # and episode ids with gaps: only the data's episodes are ranked, not the ids between them
+    negative.episodes = negative.episodes * 3 + 7
+    assert mean_action(FilteredBC(steps=600, **SMALL).optimize(negative, negative.objective(), seed=0)) < -0.45
 
 
 def test_a_warm_start_continues_a_copy_and_a_pickled_policy_acts_alike():

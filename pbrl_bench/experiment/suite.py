@@ -58,9 +58,9 @@ _LISTS = ("strategies", "labellers")
 _SUITE_FIELDS = {"name", "description", "seeds", "experiments", "include", "references", *_LISTS} | _TRIAL_FIELDS
 _EXPERIMENT_FIELDS = _TRIAL_FIELDS | set(_LISTS) | {"seeds", "references"}
 _NOT_TRIAL = (*_LISTS, "seeds", "references")
+"""Experiment fields that are not TrialConfig fields."""
 REFERENCES_LAYOUTS = ("whole", "split")
 """An experiment's ``references``: one trial per seed (``whole``, the default) or one per part."""
-"""Experiment fields that are not TrialConfig fields."""
 MAX_SEEDS = 1000
 """Most seeds a suite (or ``--seeds``) may ask for."""
 MAX_DEPTH = 20

@@ -90,8 +90,8 @@ class FilteredBC(PolicyLearner):
             raise PbrlBenchError(f"learner 'filtered-bc' acts in bounded Box action spaces; got {space}")
         rng = np.random.default_rng(seed)
         obs, actions, nxt = model.data_transitions(None, rng)
-        episodes = np.asarray(model.data_episodes(), np.int64)
-        returns = np.bincount(episodes, weights=relabel(objective, obs, actions, nxt))
+        _, episodes = np.unique(np.asarray(model.data_episodes(), np.int64), return_inverse=True)
+        returns = np.bincount(episodes, weights=relabel(objective, obs, actions, nxt))  # (E,), E episodes
         rows = np.flatnonzero(np.isin(episodes, best_episodes(returns, self.fraction, rng)))
         if len(rows) < self.batch_size:
             raise PbrlBenchError(f"learner 'filtered-bc': the kept episodes have {len(rows)} steps, fewer "

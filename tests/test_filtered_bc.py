@@ -137,3 +137,15 @@ def test_a_halfcheetah_trial_and_its_references_run_with_it():
     curve = pbrl_bench.run_trial({**base, "strategy": "oprl-uniform", "budget": 2, "batch_size": 1},
                                  plugins=tiny)
     assert curve["n_prefs"].tolist() == [0, 1, 2] and np.isfinite(curve["score"]).all()
+
+
+def test_a_policy_crosses_as_arrays():
+    model = EpisodeActions()
+    learner = FilteredBC(steps=50, **SMALL)
+    policy = learner.optimize(model, model.objective(), seed=0)
+    header, arrays = learner.policy_arrays(policy)
+    again = learner.policy_from_arrays(header, arrays, model)
+    assert header == {"kind": "filtered-bc"} and again.cloner is None
+    assert np.array_equal(again.act(STATES, 0, None), policy.act(STATES, 0, None))
+    with pytest.raises(ValueError, match="not a filtered-bc policy"):
+        learner.policy_from_arrays({"kind": "td3-bc"}, arrays, model)

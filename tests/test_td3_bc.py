@@ -152,3 +152,34 @@ def test_a_halfcheetah_trial_and_its_references_run_with_it():
     curve = pbrl_bench.run_trial({**base, "strategy": "oprl-uniform", "budget": 2, "batch_size": 1},
                                  plugins=tiny)
     assert curve["n_prefs"].tolist() == [0, 1, 2] and np.isfinite(curve["score"]).all()
+
+
+def test_a_policy_crosses_as_arrays_and_bad_arrays_are_refused_in_one_line():
+    model = TwoActionData()
+    learner = TD3BC(steps=50, **SMALL)
+    policy = learner.optimize(model, model.objective(), seed=0)
+    header, arrays = learner.policy_arrays(policy)
+    again = learner.policy_from_arrays(header, arrays, model)
+    assert again.trainer is None and np.array_equal(again.act(STATES, 0, None), policy.act(STATES, 0, None))
+    assert learner.policy_arrays(object()) is None
+    for bad, says in (({**arrays, "w0": arrays["w0"][:, :3]}, "actor array 'w0' must be finite floats"),
+                      ({**arrays, "mean": np.full(1, np.nan, np.float32)}, "actor array 'mean' must be finite"),
+                      ({k: v for k, v in arrays.items() if k != "half"}, "an actor's arrays are")):
+        with pytest.raises(ValueError, match=says) as info:
+            learner.policy_from_arrays(header, bad, model)
+        assert "\n" not in str(info.value)
+    with pytest.raises(ValueError, match="not a td3-bc policy"):
+        learner.policy_from_arrays({"kind": "sb3-sac"}, arrays, model)
+
+
+def test_a_sealed_halfcheetah_trial_gives_the_unsealed_curve(tmp_path):
+    """Sealed (the runner's default), the worker's td3-bc policies cross to the trusted process as arrays."""
+    tiny = {"environment": functools.partial(HalfCheetah, dataset_steps=2000),
+            "model": functools.partial(pbrl_bench.model_families()["gaussian"], hidden=(32, 32), steps=50,
+                                       refit_steps=5)}
+    config = {"env": "halfcheetah", "dataset": "random", "seed": 0, "learner": "td3-bc", "strategy": "oprl-uniform",
+              "budget": 2, "batch_size": 1, "learner_params": {"steps": 60, "warm_steps": 20, "hidden": [32, 32]}}
+    columns = ["n_prefs", "score", "value", "stderr"]
+    plain = pbrl_bench.run_trial(config, plugins=tiny)
+    sealed = pbrl_bench.run_trial(config, trial_dir=tmp_path, plugins=tiny, sealed=True)
+    assert sealed[columns].equals(plain[columns])

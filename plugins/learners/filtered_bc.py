@@ -19,14 +19,16 @@ from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import torch
 
 from pbrl_bench import BoxModel, LearnedModel, Objective, PbrlBenchError, Policy, PolicyLearner
-from pbrl_bench_plugins.learners.td3_bc import Actor, relabel
+from pbrl_bench_plugins.learners.td3_bc import Actor, actor_arrays, actor_from_arrays, relabel
 
 
 @dataclass
@@ -79,6 +81,19 @@ class FilteredBC(PolicyLearner):
             raise ValueError(f"fraction must be a number in (0, 1], got {fraction!r}")
         self.steps, self.warm_steps, self.fraction, self.hidden = steps, warm_steps, fraction, tuple(hidden)
         self.batch_size, self.lr = batch_size, lr
+
+    def policy_arrays(self, policy: Policy) -> tuple[dict[str, Any], dict[str, np.ndarray]] | None:
+        """Sealed mode: a ``FilteredBCPolicy`` as its actor's arrays (``td3_bc.actor_arrays``)."""
+        if not isinstance(policy, FilteredBCPolicy):
+            return None
+        return {"kind": "filtered-bc"}, actor_arrays(policy.actor)
+
+    def policy_from_arrays(self, header: Mapping[str, Any], arrays: Mapping[str, np.ndarray],
+                           model: LearnedModel) -> Policy:
+        """The ``FilteredBCPolicy`` of those arrays (checked by ``actor_from_arrays``), with no cloner."""
+        if header.get("kind") != "filtered-bc" or not isinstance(model, BoxModel):
+            raise ValueError(f"not a filtered-bc policy of a Box model: {dict(header)}"[:200])
+        return FilteredBCPolicy(actor_from_arrays(arrays, self.hidden, model.action_space))
 
     def optimize(self, model: LearnedModel, objective: Objective, warm_start: Policy | None = None,
                  seed: int = 0) -> Policy:

@@ -19,7 +19,9 @@ states and normaliser for ``warm_steps``; the previous policy is left as it was.
 from __future__ import annotations
 
 import copy
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -129,6 +131,17 @@ class TD3BC(PolicyLearner):
         self.batch_size, self.lr, self.gamma, self.tau = batch_size, lr, gamma, tau
         self.policy_noise, self.noise_clip, self.policy_delay = policy_noise, noise_clip, policy_delay
 
+    def policy_arrays(self, policy: Policy) -> tuple[dict[str, Any], dict[str, np.ndarray]] | None:
+        """Sealed mode: a ``TD3BCPolicy`` as its actor's arrays (``actor_arrays``)."""
+        return ({"kind": "td3-bc"}, actor_arrays(policy.actor)) if isinstance(policy, TD3BCPolicy) else None
+
+    def policy_from_arrays(self, header: Mapping[str, Any], arrays: Mapping[str, np.ndarray],
+                           model: LearnedModel) -> Policy:
+        """The ``TD3BCPolicy`` of those arrays (checked by ``actor_from_arrays``), with no trainer."""
+        if header.get("kind") != "td3-bc" or not isinstance(model, BoxModel):
+            raise ValueError(f"not a td3-bc policy of a Box model: {dict(header)}"[:200])
+        return TD3BCPolicy(actor_from_arrays(arrays, self.hidden, model.action_space))
+
     def optimize(self, model: LearnedModel, objective: Objective, warm_start: Policy | None = None,
                  seed: int = 0) -> Policy:
         torch.set_num_threads(1)
@@ -205,6 +218,41 @@ class TD3BC(PolicyLearner):
             with torch.no_grad():
                 for target_params, params in pairs:
                     torch._foreach_lerp_(target_params, params, self.tau)
+
+
+def actor_arrays(actor: Actor) -> dict[str, np.ndarray]:
+    """Sealed mode: ``actor`` as named float32 arrays, ``w{i}`` (d_in, d_out) and ``b{i}`` (d_out,)
+    per layer, and its ``mean``, ``std`` (D,), ``center``, ``half`` (A,)."""
+    arrays = {f"w{i}": w.detach()[0].numpy().copy() for i, w in enumerate(actor.net.weights)}
+    arrays |= {f"b{i}": b.detach()[0, 0].numpy().copy() for i, b in enumerate(actor.net.biases)}
+    return arrays | {name: getattr(actor, name).numpy().copy() for name in ("mean", "std", "center", "half")}
+
+
+def actor_from_arrays(arrays: Mapping[str, np.ndarray], hidden: tuple[int, ...], space: gym.spaces.Box) -> Actor:
+    """The :class:`Actor` ``actor_arrays`` wrote, for ``hidden`` layers acting in ``space``; a one-line
+    ``ValueError`` for any other names, shapes or a value that is not finite (the arrays come from
+    the untrusted worker)."""
+    mean = np.asarray(arrays.get("mean"))
+    dims = [mean.shape[0] if mean.ndim == 1 else -1, *hidden, space.shape[0]]
+    shapes = {f"w{i}": (d_in, d_out) for i, (d_in, d_out) in enumerate(zip(dims[:-1], dims[1:]))}
+    shapes |= {f"b{i}": (d_out,) for i, d_out in enumerate(dims[1:])}
+    shapes |= {"mean": (dims[0],), "std": (dims[0],), "center": space.shape, "half": space.shape}
+    if set(arrays) != set(shapes) or dims[0] < 1:
+        raise ValueError(f"an actor's arrays are {', '.join(sorted(shapes))}; "
+                         f"got {', '.join(sorted(arrays))}"[:200])
+    for name, shape in shapes.items():
+        value = np.asarray(arrays[name])
+        if value.shape != tuple(shape) or value.dtype.kind != "f" or not np.isfinite(value).all():
+            raise ValueError(f"actor array {name!r} must be finite floats of shape {tuple(shape)}, got "
+                             f"{value.dtype} {value.shape}")
+    net = EnsembleMLP(1, dims[0], dims[-1], hidden, torch.Generator().manual_seed(0))
+    with torch.no_grad():
+        for i, (w, b) in enumerate(zip(net.weights, net.biases)):
+            w.copy_(torch.as_tensor(np.asarray(arrays[f"w{i}"], np.float32))[None])
+            b.copy_(torch.as_tensor(np.asarray(arrays[f"b{i}"], np.float32))[None, None])
+    tensors = {name: torch.as_tensor(np.asarray(arrays[name], np.float32))
+               for name in ("mean", "std", "center", "half")}
+    return Actor(net, **tensors)
 
 
 def relabel(objective: Objective, obs: np.ndarray, actions: np.ndarray, nxt: np.ndarray) -> np.ndarray:

@@ -177,8 +177,9 @@ def test_a_sealed_halfcheetah_trial_gives_the_unsealed_curve(tmp_path):
     tiny = {"environment": functools.partial(HalfCheetah, dataset_steps=2000),
             "model": functools.partial(pbrl_bench.model_families()["gaussian"], hidden=(32, 32), steps=50,
                                        refit_steps=5)}
-    config = {"env": "halfcheetah", "dataset": "random", "seed": 0, "learner": "td3-bc", "strategy": "oprl-uniform",
-              "budget": 2, "batch_size": 1, "learner_params": {"steps": 60, "warm_steps": 20, "hidden": [32, 32]}}
+    config = {"env": "halfcheetah", "dataset": "random", "seed": 0, "learner": "td3-bc",
+              "strategy": "oprl-uniform", "budget": 2, "batch_size": 1,
+              "learner_params": {"steps": 60, "warm_steps": 20, "hidden": [32, 32]}}
     columns = ["n_prefs", "score", "value", "stderr"]
     plain = pbrl_bench.run_trial(config, plugins=tiny)
     sealed = pbrl_bench.run_trial(config, trial_dir=tmp_path, plugins=tiny, sealed=True)

@@ -87,6 +87,26 @@ def test_a_reading_reaches_every_trial_of_the_plan():
     assert {t.env: t.readings for t in both} == {"star-mdp": {"reward": "decision-state"}, "gridworld": {}}
 
 
+def test_a_dataset_keeps_its_experiments_and_a_bad_one_is_one_line(capsys, tmp_path):
+    from pbrl_bench.experiment import suite
+
+    chosen = suite.get_suite("paper-halfcheetah")
+    whole = suite.expand(chosen, seeds=6, check=False)
+    kept = suite.expand(chosen, seeds=6, check=False, datasets=["medium-expert"])
+    assert kept == [t for t in whole if t.dataset == "medium-expert"]  # the same trials, ids and order
+    assert {t.seed for t in kept} == set(range(6)) and len(kept) < len(whole)
+    assert len(suite.expand(suite.get_suite("paper-tabular"), datasets=["paper"])) == len(
+        suite.expand(suite.get_suite("paper-tabular")))  # an experiment naming no dataset has "paper"
+    line = fails_with_one_line(capsys, ["run", "--suite", "paper-halfcheetah", "--dataset", "expert",
+                                        "--output", str(tmp_path / "run")])
+    assert "unknown dataset in suite 'paper-halfcheetah' 'expert'" in line
+    assert "known: medium, medium-expert, random" in line
+    line = fails_with_one_line(capsys, ["run", "--suite", "paper", "--env", "sepsis", "--dataset", "random",
+                                        "--output", str(tmp_path / "run")])
+    assert "on sepsis" in line and "known: paper" in line
+    assert not (tmp_path / "run").exists()
+
+
 def test_a_termination_reaches_every_trial_and_a_bad_one_is_one_line(capsys, tmp_path):
     from pbrl_bench.experiment import suite
 

@@ -60,6 +60,10 @@ def _check_type(name: str, value: Any, allowed: tuple[type, ...], what: str) -> 
         raise PbrlBenchError(f"{name} must be {what}, got {_short(value)} ({type(value).__name__})")
 
 
+DEFAULT_DATASET = "paper"
+"""The dataset variant of a trial (or suite experiment) that names none."""
+
+
 @dataclass(frozen=True)
 class TrialConfig:
     """One trial: (env, dataset, strategy, labeller, learner, seed, hyper-parameters).
@@ -80,7 +84,7 @@ class TrialConfig:
     strategy: str
     budget: int
     seed: int = 0
-    dataset: str = "paper"
+    dataset: str = DEFAULT_DATASET
     labeller: str | None = None
     learner: str | None = None
     kind: str = "elicitation"

@@ -48,7 +48,7 @@ import yaml
 from pbrl_bench.api import registry
 from pbrl_bench.api.errors import PbrlBenchError, SuiteError, UnknownNameError
 from pbrl_bench.api.references import REFERENCE_PARTS, REFERENCES
-from pbrl_bench.experiment.config import TrialConfig, check_positive_int
+from pbrl_bench.experiment.config import DEFAULT_DATASET, TrialConfig, check_positive_int
 from pbrl_bench.experiment.datasets import check_variant
 from pbrl_bench.experiment.defaults import setting
 from pbrl_bench.experiment.readings import HARNESS_READINGS, resolve_readings
@@ -236,11 +236,12 @@ def expand(
     readings: dict[str, str] | None = None,
     settings: dict[str, str] | None = None,
     check: bool = True,
+    datasets: list[str] | None = None,
 ) -> list[TrialConfig]:
     """The suite's trials, with the CLI's overrides (:func:`expand_with_origins` without the
     origins)."""
     return [trial for trial, _ in expand_with_origins(suite, envs, strategies, seeds, budget, labeller, readings,
-                                                      settings, check)]
+                                                      settings, check, datasets)]
 
 
 def expand_with_origins(
@@ -253,6 +254,7 @@ def expand_with_origins(
     readings: dict[str, str] | None = None,
     settings: dict[str, str] | None = None,
     check: bool = True,
+    datasets: list[str] | None = None,
 ) -> list[tuple[TrialConfig, str]]:
     """The suite's trials, with the CLI's overrides, each with the name of the (included) suite
     whose experiment gave it (``Suite.origins``; a trial two included suites share counts for
@@ -272,6 +274,8 @@ def expand_with_origins(
     Every plugin name, and every reading, is checked against the registry before anything runs;
     ``check=False`` leaves out the checks of each experiment's plugins and their parameters (which
     import the model families), for counting a suite's trials.
+    datasets: keep only the experiments on these datasets (each must be one of the kept
+        experiments'; ``run --dataset``), e.g. a suite's cheapest dataset for all its seeds first.
     Trials are ordered strategy-major (all seeds' references first), so the
     trials running side by side are mostly different seeds and the later ones
     of a seed reuse its cached transition fit.
@@ -288,6 +292,11 @@ def expand_with_origins(
         registry.get("environment", name)
         if name not in in_suite:
             raise UnknownNameError(f"environment in suite {suite.name!r}", name, set(in_suite))
+    kept_datasets = [e.get("dataset", DEFAULT_DATASET) for e in suite.experiments if not envs or e["env"] in envs]
+    for name in datasets or []:
+        if name not in kept_datasets:
+            raise UnknownNameError(f"dataset in suite {suite.name!r}"
+                                   + (f" on {', '.join(envs)}" if envs else ""), name, set(kept_datasets))
     for name in strategies or []:
         registry.get("strategy", name)
     if readings:  # the environments are made only to learn which readings they offer
@@ -300,7 +309,8 @@ def expand_with_origins(
                                      f"readings: {', '.join(sorted(offered))}")
     trials: list[tuple[TrialConfig, str]] = []
     for experiment, origin in zip(suite.experiments, suite.origins, strict=True):
-        if envs and experiment["env"] not in envs:
+        if (envs and experiment["env"] not in envs
+                or datasets and experiment.get("dataset", DEFAULT_DATASET) not in datasets):
             continue
         fields = {k: v for k, v in experiment.items() if k not in _NOT_TRIAL}
         if budget is not None:

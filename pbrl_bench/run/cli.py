@@ -64,6 +64,8 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="run a suite through Ray Tune")
     p.add_argument("--suite", required=True)
     p.add_argument("--env", action="append", help="keep only this environment (repeatable)")
+    p.add_argument("--dataset", action="append",
+                   help="keep only the experiments on this dataset (repeatable), e.g. all seeds of one first")
     p.add_argument("--strategy", action="append", help="run this strategy instead of the suite's (repeatable)")
     p.add_argument("--seeds", help="run seeds 0..N-1 (overrides the suite)")
     p.add_argument("--budget", help="preference budget of every trial (overrides the suite)")
@@ -205,7 +207,7 @@ def _run(args) -> int:
     readings = dict(_reading(text) for text in args.reading)
     with_origins = suite.expand_with_origins(chosen, envs=args.env, strategies=args.strategy, seeds=seeds,
                                              budget=budget, labeller=args.labeller, readings=readings,
-                                             settings=_settings(args))
+                                             settings=_settings(args), datasets=args.dataset)
     trials = [trial for trial, _ in with_origins]
     origins = {trial.trial_id: origin for trial, origin in with_origins}
     output = args.output or Path("runs") / file_name(chosen.name)
@@ -262,7 +264,7 @@ def _baselines_of(args, chosen, seeds: int | None, budget: int | None, readings:
         raise PbrlBenchError(f"--baselines ranks one strategy: pass exactly one --strategy, got "
                              f"{len(args.strategy or [])}")
     wanted = [trial for trial in expand(chosen, envs=args.env, seeds=seeds, budget=budget, labeller=args.labeller,
-                                        readings=readings, settings=_settings(args))
+                                        readings=readings, settings=_settings(args), datasets=args.dataset)
               if trial.strategy != args.strategy[0]]
     return baselines.match(args.baselines, wanted)
 

@@ -223,6 +223,24 @@ def test_claims_of_a_suite_see_only_its_trials_and_their_references():
     assert board["verdict"].tolist() == ["not run"]  # slow's trials are not the suite's
 
 
+def test_another_learners_references_of_the_same_seed_are_not_a_trials():
+    """A folder of an older run beside (another learner's references of the same env, dataset and
+    seed, as ``results/paper``'s ``sb3-sac`` HalfCheetah trials beside ``results/paper-halfcheetah``)
+    changes neither the trials' ``pi-star-offline`` nor the reach of ``N_p`` to 100 − ε."""
+    frame = curves(reach={"half": [4, 8, 4, 8, 4, 8], "never": [None] * 6}, offline=90.0)
+    old = frame[frame["strategy"].isin(["pi-star", "pi-star-offline", "random"])].assign(
+        learner="other", trial_id=lambda f: "old_" + f["trial_id"])
+    old.loc[old["strategy"] == "pi-star-offline", "score"] = 0.0  # the old learner could not learn
+    both = pd.concat([frame, old], ignore_index=True)
+    claims = {"claims": [claim(suite="s", pairs=[["half", "never"]], measure=["np_to_eps", "np_to_offline"])]}
+    ids = {f"paper_{name}_{seed}" for name in ("half", "never") for seed in range(6)}
+    alone = scoreboard(frame, claims, suite_trials=lambda name: ids)
+    beside = scoreboard(both, claims, suite_trials=lambda name: ids)
+    assert alone["verdict"].tolist() == beside["verdict"].tolist() == ["reproduced", "reproduced"]
+    assert alone["reason"].tolist() == beside["reason"].tolist()
+    assert set(of_trials(both, ids)["learner"]) == {"dp"}
+
+
 FINE = "{kind: ahead, claim: first, section: Table 2, env: e, paper: p, page: x, pairs: [[a, b]]}"
 
 

@@ -109,22 +109,24 @@ def at_measure(measure: str) -> tuple[str, int] | None:
 def per_seed(curves: pd.DataFrame, epsilon: float, budgets: tuple[int, ...] = (),
              at: tuple[str, ...] = ()) -> pd.DataFrame:
     """One row per (strategy trial, seed): N_p to ``100 − ε``, N_p to within ε of
-    ``pi-star-offline`` of the same (env, dataset, ``ref_setting``, seed) (NaN also when there is no
+    ``pi-star-offline`` of the same (env, dataset, learner, ``ref_setting``, seed) (NaN also when there is no
     such reference: ``offline_score``, its score, is NaN then), the final score, ``auc``
     (:func:`score_auc`), ``score@N`` for each of ``budgets`` and each measure ``COLUMN@N`` of
     ``at`` (:func:`at_measure`)."""
     wanted = {**{f"score@{b}": ("score", b) for b in budgets}, **{m: at_measure(m) for m in at}}
     curves = with_settings(curves)
     refs = curves[curves["strategy"].isin(REFERENCE_ROWS)]
-    # one value per (env, dataset, setting, seed): runs under several labellers each carry the same references
+    # one value per (env, dataset, learner, setting, seed): runs under several labellers each carry the same
+    # references; another learner's (an older run's, in a folder read beside) is another optimum
     offline = refs[refs["strategy"] == "pi-star-offline"].groupby(
-        ["env", "dataset", "ref_setting", "seed"])["score"].mean()
+        ["env", "dataset", "learner", "ref_setting", "seed"])["score"].mean()
     rows = []
     runs = curves[~curves["strategy"].isin(REFERENCE_ROWS)]
     for key, curve in runs.groupby([*GROUP, "seed"], sort=True):
         record = dict(zip([*GROUP, "seed"], key))
         curve = curve.sort_values("n_prefs")
-        off = offline.get((record["env"], record["dataset"], curve["ref_setting"].iloc[0], record["seed"]), np.nan)
+        off = offline.get((record["env"], record["dataset"], record["learner"], curve["ref_setting"].iloc[0],
+                           record["seed"]), np.nan)
         record.update(
             online=bool(curve["online"].iloc[0]),
             unsealed=_unsealed(curve),

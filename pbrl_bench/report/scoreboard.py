@@ -314,11 +314,12 @@ def _judge(claim: dict[str, Any], measure: str, seeds: pd.DataFrame, epsilon: fl
 
 def of_trials(curves: pd.DataFrame, trial_ids: set[str]) -> pd.DataFrame:
     """The curves of the strategy trials ``trial_ids`` and the references of their (env, dataset,
-    seed), whatever their references' ids (older runs wrote them with the budget)."""
+    learner, seed), whatever their references' ids (older runs wrote them with the budget); another
+    learner's references of the same seed (an older run's) are not theirs."""
     runs = curves[curves["trial_id"].isin(trial_ids)]
-    keys = set(zip(runs["env"], runs["dataset"], runs["seed"]))
+    keys = set(zip(runs["env"], runs["dataset"], runs["learner"], runs["seed"]))
     refs = curves[curves["strategy"].isin(REFERENCE_ROWS)]
-    mine = [key in keys for key in zip(refs["env"], refs["dataset"], refs["seed"])]
+    mine = [key in keys for key in zip(refs["env"], refs["dataset"], refs["learner"], refs["seed"])]
     return pd.concat([refs[mine], runs.loc[~runs["strategy"].isin(REFERENCE_ROWS)]], ignore_index=True)
 
 

@@ -1,0 +1,22 @@
+env: halfcheetah
+strategy: sim-oprl
+budget: 50
+seed: 0
+dataset: medium-expert
+labeller: bradley-terry
+learner: filtered-bc
+kind: elicitation
+batch_size: 10
+lambda_T: null
+lambda_R: null
+transition_model: null
+reward_model: null
+termination: null
+eval_every: 1
+eval_pairs: null
+count_skips: null
+strategy_params:
+  candidate_start: final
+labeller_params: {}
+learner_params: {}
+readings: {}

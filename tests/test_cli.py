@@ -374,12 +374,33 @@ def test_datasets_are_built_only_for_the_trials_a_run_has_not_finished(tmp_path:
 
     built = []
     monkeypatch.setattr(runner, "ensure_dataset", lambda env, variant, seed: built.append(seed))
-    trials = [TrialConfig(env="star-mdp", strategy="oprl-uniform", budget=4, seed=s) for s in range(3)]
+    monkeypatch.setattr(runner, "dataset_cached", lambda env, variant, seed: seed == 2)
+    trials = [TrialConfig(env="star-mdp", strategy="oprl-uniform", budget=4, seed=s) for s in range(4)]
     kept = tmp_path / runner.FINISHED / trials[1].trial_id  # seed 1 finished: it replays without data
     kept.mkdir(parents=True)
     (kept / runner.DONE).write_text("{}")
-    assert runner.prepare_datasets(trials, tmp_path) >= 0 and built == [0, 2]
-    assert runner.prepare_datasets(trials) >= 0 and built == [0, 2, 0, 1, 2]
+    assert runner.prepare_datasets(trials, tmp_path) >= 0 and built == [0, 3]  # seed 2 is cached
+    assert runner.prepare_datasets(trials) >= 0 and built == [0, 3, 0, 1, 3]
+
+
+def test_missing_datasets_are_built_in_as_many_processes_as_workers(tmp_path: Path, monkeypatch):
+    from pbrl_bench.api import registry
+    from pbrl_bench.experiment.config import TrialConfig
+    from pbrl_bench.experiment.datasets import dataset_cached
+    from pbrl_bench.run import runner
+
+    def in_the_driver(env, variant, seed):
+        raise AssertionError(f"seed {seed} was built in the driver")
+
+    monkeypatch.setenv("PBRL_BENCH_DATA", str(tmp_path / "data"))
+    monkeypatch.setattr(runner, "ensure_dataset", in_the_driver)  # the builders' processes have the real one
+    trials = [TrialConfig(env="star-mdp", strategy="oprl-uniform", budget=4, seed=s) for s in (7, 8)]
+    assert runner.prepare_datasets(trials, workers=2) >= 0
+    env = registry.environment("star-mdp")
+    assert [dataset_cached(env, "paper", s) for s in (7, 8, 9)] == [True, True, False]
+    with pytest.raises(PbrlBenchError, match="unknown dataset 'nope' for environment 'star-mdp'; allowed: "):
+        runner.prepare_datasets([TrialConfig(env="star-mdp", strategy="oprl-uniform", budget=4, seed=9,
+                                             dataset="nope")], workers=2)
 
 
 def test_a_killed_run_keeps_its_start_record_and_a_resume_lists_it(tmp_path: Path):

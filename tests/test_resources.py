@@ -66,7 +66,7 @@ def test_force_runs_a_suite_the_guard_refuses(monkeypatch, tmp_path, capsys):
         raise Started
 
     monkeypatch.setattr(resources, "available_mb", lambda: 100.0)  # a machine with 100 MiB to spare
-    monkeypatch.setattr(runner, "prepare_datasets", lambda trials, output=None: 0.0)
+    monkeypatch.setattr(runner, "prepare_datasets", lambda trials, output=None, workers=1: 0.0)
     monkeypatch.setattr(runner, "run_trials", start)
     out = tmp_path / "run"
     assert cli.main([*SHORT, "--output", str(out)]) == 2

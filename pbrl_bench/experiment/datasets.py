@@ -61,6 +61,13 @@ def _minari():
     return minari
 
 
+def dataset_cached(env: Environment, variant: str, seed: int) -> bool:
+    """Whether :func:`ensure_dataset` would load (env, variant, seed) without building it: cached,
+    intact and stamped by this harness. One-line error on a variant ``env`` cannot build."""
+    check_variant(env, variant)
+    return verify_dataset(data_dir() / dataset_id(env.name, variant, seed, env.dataset_tag(variant))) is None
+
+
 def ensure_dataset(env: Environment, variant: str, seed: int):
     """The cached Minari dataset for (env, variant, seed), generated if missing.
 

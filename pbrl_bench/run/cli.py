@@ -230,7 +230,7 @@ def _run(args) -> int:
     if not (args.force or args.address or os.environ.get("RAY_ADDRESS")):  # a cluster: its nodes' memory
         check_memory(trials, workers)
     # a dataset an environment cannot build is bad input: before any folder exists
-    datasets_s = prepare_datasets(trials, output)
+    datasets_s = prepare_datasets(trials, output, workers)
     replayed = _replayed(args, against) if against is not None else {}
     with lock_output(output):
         try:

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import concurrent.futures
 import contextlib
 import fcntl
 import json
 import logging
+import multiprocessing
 import os
 import shutil
 import subprocess
@@ -29,9 +31,10 @@ from rich.progress import (
 )
 
 from pbrl_bench.api import registry
+from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.config import TrialConfig
-from pbrl_bench.experiment.datasets import ensure_dataset
+from pbrl_bench.experiment.datasets import dataset_cached, ensure_dataset
 from pbrl_bench.experiment.readings import resolve_readings
 from pbrl_bench.models.allocator import ENVIRONMENT, keep_freed_memory
 from pbrl_bench.sealed import forkserver
@@ -183,19 +186,46 @@ def _trial_dirname(trial) -> str:
     return trial.config["trial"]["id"]
 
 
-def prepare_datasets(trials: list[TrialConfig], output: Path | None = None) -> float:
-    """Build every missing dataset in the driver, once, before trials start in parallel, and return
-    the seconds it took. Trials already finished in ``output`` replay from their kept outputs and
-    need no data, so their datasets are not built."""
+def prepare_datasets(trials: list[TrialConfig], output: Path | None = None, workers: int | None = 1) -> float:
+    """Build every missing dataset in the driver, before trials start in parallel, and return the
+    seconds it took. Trials already finished in ``output`` replay from their kept outputs and need
+    no data, so their datasets are not built. With ``workers`` > 1 (``None``: one per core) and more
+    than one dataset missing, they are built in that many processes at once (each build is one
+    core's work: a HalfCheetah dataset takes minutes); a build's bad input is raised here, one line.
+    """
     start = time.perf_counter()
     done = finished_trials(output) if output is not None else set()
-    needed = {(t.env, t.dataset, t.seed, json.dumps(t.readings, sort_keys=True)) for t in trials
-              if t.trial_id not in done}
-    for env_name, variant, seed, readings in sorted(needed):
-        env = registry.environment(env_name)
-        resolve_readings(json.loads(readings), env)
-        ensure_dataset(env, variant, seed)
+    needed = sorted({(t.env, t.dataset, t.seed, json.dumps(t.readings, sort_keys=True)) for t in trials
+                     if t.trial_id not in done})
+    missing = [key for key in needed if not dataset_cached(_dataset_env(key), key[1], key[2])]
+    processes = min(workers or os.cpu_count() or 1, len(missing))
+    if processes <= 1:
+        for key in missing:
+            build_dataset(key)
+        return time.perf_counter() - start
+    log.info("building %d datasets in %d processes", len(missing), processes)
+    spawn = multiprocessing.get_context("spawn")  # no forked copy of the driver's torch or Ray state
+    with concurrent.futures.ProcessPoolExecutor(processes, mp_context=spawn) as pool:
+        builds = [pool.submit(build_dataset, key) for key in missing]
+        try:
+            for build in concurrent.futures.as_completed(builds):
+                build.result()
+        except BaseException:
+            pool.shutdown(cancel_futures=True)
+            raise
     return time.perf_counter() - start
+
+
+def _dataset_env(key: tuple[str, str, int, str]) -> Environment:
+    """The environment of a (env, dataset, seed, readings as JSON) key, its readings applied."""
+    env = registry.environment(key[0])
+    resolve_readings(json.loads(key[3]), env)
+    return env
+
+
+def build_dataset(key: tuple[str, str, int, str]) -> None:
+    """Build (or load) the dataset of one (env, dataset, seed, readings as JSON) key."""
+    ensure_dataset(_dataset_env(key), key[1], key[2])
 
 
 def run_trials(
@@ -230,7 +260,7 @@ def run_trials(
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     output = Path(output).resolve()
     output.mkdir(parents=True, exist_ok=True)
-    prepare_datasets(trials, output)
+    prepare_datasets(trials, output, workers)
     keep_freed_memory()  # before the sealed-worker server and Ray's workers start: they inherit it
     if sealed:
         os.environ[forkserver.SERVER_VARIABLE] = forkserver.address()

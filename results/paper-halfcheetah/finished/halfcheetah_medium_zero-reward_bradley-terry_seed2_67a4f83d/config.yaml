@@ -1,0 +1,23 @@
+env: halfcheetah
+strategy: zero-reward
+budget: 50
+seed: 2
+dataset: medium
+labeller: bradley-terry
+learner: td3-bc
+kind: references
+batch_size: 10
+lambda_T: null
+lambda_R: null
+transition_model: null
+reward_model: null
+termination: null
+eval_every: 1
+eval_pairs: null
+count_skips: null
+strategy_params: {}
+labeller_params: {}
+learner_params:
+  alpha: 2.5
+  warm_steps: 2000
+readings: {}

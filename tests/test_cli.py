@@ -370,10 +370,10 @@ def test_a_resumed_run_keeps_the_record_of_the_run_before_it(tmp_path: Path, cap
 
 def test_datasets_are_built_only_for_the_trials_a_run_has_not_finished(tmp_path: Path, monkeypatch):
     from pbrl_bench.experiment.config import TrialConfig
-    from pbrl_bench.run import runner
+    from pbrl_bench.run import dataset_builder, runner
 
     built = []
-    monkeypatch.setattr(runner, "ensure_dataset", lambda env, variant, seed: built.append(seed))
+    monkeypatch.setattr(dataset_builder, "ensure_dataset", lambda env, variant, seed: built.append(seed))
     monkeypatch.setattr(runner, "dataset_cached", lambda env, variant, seed: seed == 2)
     trials = [TrialConfig(env="star-mdp", strategy="oprl-uniform", budget=4, seed=s) for s in range(4)]
     kept = tmp_path / runner.FINISHED / trials[1].trial_id  # seed 1 finished: it replays without data
@@ -383,17 +383,17 @@ def test_datasets_are_built_only_for_the_trials_a_run_has_not_finished(tmp_path:
     assert runner.prepare_datasets(trials) >= 0 and built == [0, 3, 0, 1, 3]
 
 
-def test_missing_datasets_are_built_in_as_many_processes_as_workers(tmp_path: Path, monkeypatch):
+def test_missing_datasets_are_built_in_as_many_processes_as_workers(tmp_path: Path, monkeypatch, capsys):
     from pbrl_bench.api import registry
     from pbrl_bench.experiment.config import TrialConfig
     from pbrl_bench.experiment.datasets import dataset_cached
-    from pbrl_bench.run import runner
+    from pbrl_bench.run import dataset_builder, runner
 
     def in_the_driver(env, variant, seed):
         raise AssertionError(f"seed {seed} was built in the driver")
 
     monkeypatch.setenv("PBRL_BENCH_DATA", str(tmp_path / "data"))
-    monkeypatch.setattr(runner, "ensure_dataset", in_the_driver)  # the builders' processes have the real one
+    monkeypatch.setattr(dataset_builder, "ensure_dataset", in_the_driver)  # the builders have the real one
     trials = [TrialConfig(env="star-mdp", strategy="oprl-uniform", budget=4, seed=s) for s in (7, 8)]
     assert runner.prepare_datasets(trials, workers=2) >= 0
     env = registry.environment("star-mdp")
@@ -401,6 +401,9 @@ def test_missing_datasets_are_built_in_as_many_processes_as_workers(tmp_path: Pa
     with pytest.raises(PbrlBenchError, match="unknown dataset 'nope' for environment 'star-mdp'; allowed: "):
         runner.prepare_datasets([TrialConfig(env="star-mdp", strategy="oprl-uniform", budget=4, seed=9,
                                              dataset="nope")], workers=2)
+    monkeypatch.undo()  # the real ensure_dataset, whose check a builder's own bad input meets
+    assert dataset_builder.main(['[["star-mdp", "nope", 9, "{}"]]']) == 2
+    assert capsys.readouterr().err.startswith("pbrl-bench: error: unknown dataset 'nope' for environment")
 
 
 def test_a_killed_run_keeps_its_start_record_and_a_resume_lists_it(tmp_path: Path):

@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-import concurrent.futures
 import contextlib
 import fcntl
 import json
 import logging
-import multiprocessing
 import os
 import shutil
 import subprocess
+import sys
+import tempfile
 import time
 import traceback
 from collections.abc import Iterable
@@ -30,13 +30,11 @@ from rich.progress import (
     TimeElapsedColumn,
 )
 
-from pbrl_bench.api import registry
-from pbrl_bench.api.environment import Environment
 from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.config import TrialConfig
-from pbrl_bench.experiment.datasets import dataset_cached, ensure_dataset
-from pbrl_bench.experiment.readings import resolve_readings
+from pbrl_bench.experiment.datasets import dataset_cached
 from pbrl_bench.models.allocator import ENVIRONMENT, keep_freed_memory
+from pbrl_bench.run.dataset_builder import build_dataset, dataset_env
 from pbrl_bench.sealed import forkserver
 from pbrl_bench.sealed.session import SealedWorkerDied
 from pbrl_bench.trial.loop import CURVE_COLUMNS
@@ -190,42 +188,42 @@ def prepare_datasets(trials: list[TrialConfig], output: Path | None = None, work
     """Build every missing dataset in the driver, before trials start in parallel, and return the
     seconds it took. Trials already finished in ``output`` replay from their kept outputs and need
     no data, so their datasets are not built. With ``workers`` > 1 (``None``: one per core) and more
-    than one dataset missing, they are built in that many processes at once (each build is one
-    core's work: a HalfCheetah dataset takes minutes); a build's bad input is raised here, one line.
+    than one dataset missing, they are built in that many processes at once
+    (:mod:`pbrl_bench.run.dataset_builder`; each build is one core's work: a HalfCheetah dataset
+    takes minutes); a build's bad input is raised here, one line.
     """
     start = time.perf_counter()
     done = finished_trials(output) if output is not None else set()
     needed = sorted({(t.env, t.dataset, t.seed, json.dumps(t.readings, sort_keys=True)) for t in trials
                      if t.trial_id not in done})
-    missing = [key for key in needed if not dataset_cached(_dataset_env(key), key[1], key[2])]
+    missing = [key for key in needed if not dataset_cached(dataset_env(key), key[1], key[2])]
     processes = min(workers or os.cpu_count() or 1, len(missing))
     if processes <= 1:
         for key in missing:
             build_dataset(key)
-        return time.perf_counter() - start
-    log.info("building %d datasets in %d processes", len(missing), processes)
-    spawn = multiprocessing.get_context("spawn")  # no forked copy of the driver's torch or Ray state
-    with concurrent.futures.ProcessPoolExecutor(processes, mp_context=spawn) as pool:
-        builds = [pool.submit(build_dataset, key) for key in missing]
-        try:
-            for build in concurrent.futures.as_completed(builds):
-                build.result()
-        except BaseException:
-            pool.shutdown(cancel_futures=True)
-            raise
+    else:
+        _build_in_processes(missing, processes)
     return time.perf_counter() - start
 
 
-def _dataset_env(key: tuple[str, str, int, str]) -> Environment:
-    """The environment of a (env, dataset, seed, readings as JSON) key, its readings applied."""
-    env = registry.environment(key[0])
-    resolve_readings(json.loads(key[3]), env)
-    return env
-
-
-def build_dataset(key: tuple[str, str, int, str]) -> None:
-    """Build (or load) the dataset of one (env, dataset, seed, readings as JSON) key."""
-    ensure_dataset(_dataset_env(key), key[1], key[2])
+def _build_in_processes(missing: list[tuple[str, str, int, str]], processes: int) -> None:
+    """Build ``missing`` datasets in ``processes`` child interpreters, every ``processes``-th key
+    in each; raise the first one's error line."""
+    log.info("building %d datasets in %d processes", len(missing), processes)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))  # the driver's plugins
+    with contextlib.ExitStack() as stack:
+        logs = [stack.enter_context(tempfile.TemporaryFile("w+")) for _ in range(processes)]
+        children = [subprocess.Popen([sys.executable, "-m", "pbrl_bench.run.dataset_builder",
+                                      json.dumps(missing[i::processes])],
+                                     env=env, stdout=subprocess.DEVNULL, stderr=logs[i])
+                    for i in range(processes)]
+        codes = [child.wait() for child in children]
+        for code, err in zip(codes, logs):
+            if code:
+                err.seek(0)
+                lines = [line.strip() for line in err if line.strip()]
+                last = lines[-1] if lines else f"exit status {code}"
+                raise PbrlBenchError(last.removeprefix("pbrl-bench: error: "))
 
 
 def run_trials(

@@ -34,7 +34,7 @@ from pbrl_bench.api.errors import PbrlBenchError
 from pbrl_bench.experiment.config import TrialConfig
 from pbrl_bench.experiment.datasets import dataset_cached
 from pbrl_bench.models.allocator import ENVIRONMENT, keep_freed_memory
-from pbrl_bench.run.dataset_builder import build_dataset, dataset_env
+from pbrl_bench.run.dataset_builder import Key, build_dataset, dataset_env
 from pbrl_bench.sealed import forkserver
 from pbrl_bench.sealed.session import SealedWorkerDied
 from pbrl_bench.trial.loop import CURVE_COLUMNS
@@ -185,12 +185,12 @@ def _trial_dirname(trial) -> str:
 
 
 def prepare_datasets(trials: list[TrialConfig], output: Path | None = None, workers: int | None = 1) -> float:
-    """Build every missing dataset in the driver, before trials start in parallel, and return the
-    seconds it took. Trials already finished in ``output`` replay from their kept outputs and need
-    no data, so their datasets are not built. With ``workers`` > 1 (``None``: one per core) and more
-    than one dataset missing, they are built in that many processes at once
-    (:mod:`pbrl_bench.run.dataset_builder`; each build is one core's work: a HalfCheetah dataset
-    takes minutes); a build's bad input is raised here, one line.
+    """Build every missing dataset before trials start in parallel, and return the seconds it
+    took. Trials already finished in ``output`` replay from their kept outputs and need no data, so
+    their datasets are not built. One missing dataset, or ``workers`` 1, is built in the driver;
+    with ``workers`` > 1 (``None``: one per core) several are built in that many child processes
+    at once (:mod:`pbrl_bench.run.dataset_builder`; each build is one core's work: a HalfCheetah
+    dataset takes minutes); a build's bad input is raised here, one line.
     """
     start = time.perf_counter()
     done = finished_trials(output) if output is not None else set()
@@ -206,7 +206,7 @@ def prepare_datasets(trials: list[TrialConfig], output: Path | None = None, work
     return time.perf_counter() - start
 
 
-def _build_in_processes(missing: list[tuple[str, str, int, str]], processes: int) -> None:
+def _build_in_processes(missing: list[Key], processes: int) -> None:
     """Build ``missing`` datasets in ``processes`` child interpreters, every ``processes``-th key
     in each; raise the first one's error line."""
     log.info("building %d datasets in %d processes", len(missing), processes)
